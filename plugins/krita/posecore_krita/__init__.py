@@ -1,0 +1,28 @@
+"""posecore's "Pose" docker for Krita 5.
+
+Krita imports this package at start-up (``pykrita/posecore_krita``); it
+registers the docker.  The engine is posecore itself, imported in Krita's
+process from the environment recorded by ``posecore install krita`` (see
+:mod:`.env`); when that fails the docker shows why instead of its controls.
+"""
+DOCKER_ID = "posecore_pose_docker"
+
+
+def _register():
+    from krita import DockWidgetFactory, DockWidgetFactoryBase, Krita
+    from .docker import make_docker_class
+    Krita.instance().addDockWidgetFactory(
+        DockWidgetFactory(DOCKER_ID, DockWidgetFactoryBase.DockRight, make_docker_class()))
+
+
+try:
+    import krita as _krita  # noqa: F401  (present only inside Krita)
+except ImportError:
+    _krita = None
+
+if _krita is not None and hasattr(_krita, "DockWidgetFactory"):
+    try:
+        _register()
+    except Exception as _exc:  # never break Krita's start-up
+        import sys
+        print(f"posecore: the Pose docker could not be registered: {_exc}", file=sys.stderr)

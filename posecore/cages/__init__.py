@@ -1,0 +1,1 @@
+"""Cage generators: bones + selection -> a cage polygon, and posed bones -> posed cage."""

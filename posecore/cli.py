@@ -1,0 +1,141 @@
+"""The ``posecore`` command line.
+
+    posecore pose INPUT -s SPEC.json -o OUTPUT [--force]
+    posecore demo [-o DIR]
+    posecore plugins
+    posecore bench [--quick] [--json FILE]
+    posecore install krita [--resources DIR] | gimp [--plug-ins DIR]
+
+Bad input exits with status 2 and one line ``posecore: error: ...`` on stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+from pathlib import Path
+
+from .errors import PosecoreError, PosecoreWarning
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, like every other bad input
+        raise PosecoreError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="posecore", description="Change the pose of a character in a finished 2D illustration.")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser)
+    pose = sub.add_parser("pose", help="pose the parts of an image as a spec says")
+    pose.add_argument("input")
+    pose.add_argument("-s", "--spec", required=True, help="pose spec (JSON, format v1)")
+    pose.add_argument("-o", "--output", required=True,
+                      help="output image; .ora keeps layers, flat formats get the composite")
+    pose.add_argument("--force", action="store_true", help="allow the output to be the input file")
+    demo = sub.add_parser("demo", help="run on the embedded sample and write pictures")
+    demo.add_argument("-o", "--output", default="demo-out", help="folder for the pictures (default demo-out)")
+    sub.add_parser("plugins", help="list every strategy by family, with its plugin")
+    bench = sub.add_parser("bench", help="benchmarks against the paper's solver and peers")
+    bench.add_argument("--quick", action="store_true")
+    bench.add_argument("--json", help="write the records to this file")
+    inst = sub.add_parser("install", help="install an application adapter")
+    inst.add_argument("app", choices=["krita", "gimp"])
+    inst.add_argument("--resources", help="Krita resource folder (default: ~/.local/share/krita)")
+    inst.add_argument("--plug-ins", dest="plug_ins", help="GIMP plug-ins folder")
+    return p
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", PosecoreWarning)
+            code = run(argv)
+        for w in caught:
+            if issubclass(w.category, PosecoreWarning):
+                print(f"posecore: warning: {w.message}", file=sys.stderr)
+        return code
+    except PosecoreError as exc:
+        print(f"posecore: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("posecore: error: interrupted", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print("posecore: error: out of memory (try a smaller image or part)", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug: still one line, unless asked for the traceback
+        if os.environ.get("POSECORE_DEBUG"):
+            raise
+        print(f"posecore: error: internal error: {type(exc).__name__}: {exc} "
+              f"(set POSECORE_DEBUG=1 for a traceback)", file=sys.stderr)
+        return 1
+
+
+def run(argv) -> int:
+    args = _parser().parse_args(argv)
+    if args.command == "pose":
+        return cmd_pose(args)
+    if args.command == "demo":
+        from .demo import run_demo
+        for path in run_demo(Path(args.output)):
+            print(path)
+        return 0
+    if args.command == "plugins":
+        return cmd_plugins()
+    if args.command == "bench":
+        from .bench import run_bench
+        return run_bench(quick=args.quick, json_path=args.json)
+    if args.command == "install":
+        if args.app == "krita":
+            from .install_krita import install
+            print(install(args.resources))
+        else:
+            from .install_gimp import install
+            print(install(args.plug_ins))
+        return 0
+    _parser().print_help()
+    return 2
+
+
+def same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def cmd_pose(args) -> int:
+    from . import apply_spec, load_spec, read_document, write_document
+    from .formats import format_for
+    from .progress import ProgressBar
+    src, out = Path(args.input), Path(args.output)
+    if same_file(src, out) and not args.force:
+        raise PosecoreError(f"output {out} is the input file; refusing to overwrite it (use --force)")
+    fmt = format_for(out, "write")  # unknown output extension fails before any work
+    if not (out.parent if str(out.parent) else Path(".")).is_dir():
+        raise PosecoreError(f"output folder does not exist: {out.parent}")
+    spec = load_spec(Path(args.spec))
+    document = read_document(src)
+    bar = ProgressBar()
+    try:
+        result = apply_spec(document, spec, progress=bar)
+    finally:
+        bar.close()
+    write_document(out, result.document if getattr(fmt, "layered", False) else result.flat_document())
+    return 0
+
+
+def cmd_plugins() -> int:
+    from .plugins import FAMILIES, registry
+    reg = registry()
+    for family in FAMILIES:
+        print(f"{family.replace('_', ' ')}:")
+        for name in reg.names(family):
+            print(f"  {name:<18} {reg.entry(family, name).plugin}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

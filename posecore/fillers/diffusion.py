@@ -1,0 +1,159 @@
+"""``diffusion``: fill the vacated area smoothly from the pixels around it.
+
+Every quantity is interpolated by a *weighted harmonic* fill: on the fill
+domain ``D`` (the connected components of ``avoid`` that contain hole pixels,
+4-connected) the unknown field ``x`` minimises
+
+.. math::
+
+    \\sum_{i \\sim j,\\ i, j \\in D} (x_i - x_j)^2
+    + \\sum_{i \\in D,\\ k \\notin \\mathrm{avoid},\\ i \\sim k} w_k (x_i - v_k)^2
+
+where ``i ~ k`` are 4-neighbours, ``v_k`` is the value at the known pixel ``k``
+and ``w_k >= 0`` its weight.  ``w_k = 1`` everywhere is the ordinary harmonic
+(Laplace) fill with Dirichlet data on the known ring, which reproduces constant
+and linear fields exactly; ``w_k = 0`` turns a neighbour into a reflecting
+(Neumann) wall.  A component of ``D`` that receives no weight at all takes a
+given default value.  The normal equations are one sparse symmetric positive
+definite system per weight map, factorised once (SuperLU) and solved for all
+channels together; nothing loops over pixels in Python.
+
+How alpha and colour are filled (shared with ``exemplar``) is documented in
+:mod:`posecore.fillers.coverage`.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy import ndimage
+from scipy.sparse.linalg import splu
+
+from .coverage import bbox, fill_domain, fill_rgba
+
+_OFFSETS = ((0, 1), (1, 0))  # each undirected 4-neighbour edge once
+
+
+def weighted_harmonic(domain, known, weights, values, default=0.0):
+    """Weighted harmonic interpolation of ``values`` into ``domain``.
+
+    Parameters
+    ----------
+    domain : (H, W) bool ndarray
+        Unknown pixels to solve for.
+    known : (H, W) bool ndarray
+        Pixels whose values may be used (must not overlap ``domain``).  Pixels
+        that are neither known nor in the domain are ignored (Neumann).
+    weights : (H, W) float ndarray
+        Confidence ``w_k >= 0`` of each known pixel; ignored elsewhere.
+    values : (H, W) or (H, W, C) float ndarray
+        Values ``v_k`` at the known pixels; ignored elsewhere (never read).
+    default : float or sequence of float
+        Value of a domain component that touches no known pixel of positive
+        weight.
+
+    Returns
+    -------
+    (N, C) float64 ndarray
+        The solution at ``np.flatnonzero(domain)`` (row-major order).
+    """
+    values = np.asarray(values, dtype=np.float64)
+    if values.ndim == 2:
+        values = values[..., None]
+    h, w = domain.shape
+    nch = values.shape[2]
+    flat = np.flatnonzero(domain)
+    n = flat.size
+    if n == 0:
+        return np.zeros((0, nch))
+    index = np.full(h * w, -1, dtype=np.int64)
+    index[flat] = np.arange(n)
+    index = index.reshape(h, w)
+    ys, xs = np.divmod(flat, w)
+
+    ext_w = np.zeros(n)
+    rhs = np.zeros((n, nch))
+    rows, cols, seen = [], [], []
+    wk = np.where(known, np.asarray(weights, dtype=np.float64), 0.0)
+    for dy, dx in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+        ny, nx = ys + dy, xs + dx
+        inside = (ny >= 0) & (ny < h) & (nx >= 0) & (nx < w)
+        sel = np.flatnonzero(inside)
+        ny, nx = ny[sel], nx[sel]
+        j = index[ny, nx]
+        inner = j >= 0
+        if (dy, dx) in _OFFSETS:
+            rows.append(sel[inner])
+            cols.append(j[inner])
+        ext = ~inner & known[ny, nx]
+        e = sel[ext]
+        we = wk[ny[ext], nx[ext]]
+        # within one direction every domain pixel occurs once: no duplicates
+        v = values[ny[ext], nx[ext]]
+        ext_w[e] += we
+        rhs[e] += we[:, None] * v
+        seen.append(v[we > 0])
+    default = np.broadcast_to(np.asarray(default, dtype=np.float64), (nch,))
+    seen = np.concatenate(seen)
+    if np.all(seen == default):
+        # every source equals the default: the solution is that constant exactly
+        return np.tile(default, (n, 1))
+    rows = np.concatenate(rows)
+    cols = np.concatenate(cols)
+    # graph Laplacian of the inner edges plus the known neighbours' weights
+    diag = ext_w + np.bincount(np.concatenate([rows, cols]), minlength=n)
+
+    # components without any source take the default value (L @ const == 0,
+    # so (L + I) x = default has x == default there exactly)
+    labels, count = ndimage.label(domain)
+    comp = labels.ravel()[flat] - 1
+    source = np.bincount(comp, weights=ext_w, minlength=count)
+    dead = source[comp] <= 0.0
+    if dead.any():
+        diag[dead] += 1.0
+        rhs[dead] = default
+
+    off = -np.ones(rows.size)
+    a = sp.coo_matrix((np.concatenate([diag, off, off]),
+                       (np.concatenate([np.arange(n), rows, cols]),
+                        np.concatenate([np.arange(n), cols, rows]))), shape=(n, n)).tocsc()
+    return splu(a, permc_spec="MMD_AT_PLUS_A").solve(rhs)
+
+
+class DiffusionFiller:
+    """Smooth fill from the surrounding pixels (weighted harmonic, sparse direct solve).
+
+    Good for flat colour and smooth gradients; blurs texture and line work.
+    Alpha follows the silhouette rule of :mod:`posecore.fillers.coverage`.
+    """
+
+    name = "diffusion"
+
+    def fill(self, layer, hole, avoid):
+        """Fill ``hole`` of ``layer`` without reading ``avoid``.
+
+        Parameters
+        ----------
+        layer : (H, W, 4) float32 ndarray
+            Premultiplied RGBA in [0, 1], the parts already taken off.
+        hole : (H, W) bool ndarray
+            The vacated area to fill.
+        avoid : (H, W) bool ndarray
+            Pixels never to sample (the parts' rest footprints, incl. the hole).
+
+        Returns
+        -------
+        (H, W, 4) float32 ndarray
+            ``layer`` with the hole filled; bit-identical outside the hole.
+        """
+        layer = np.asarray(layer, dtype=np.float32)
+        hole = np.asarray(hole, dtype=bool)
+        avoid = np.asarray(avoid, dtype=bool) | hole
+        out = layer.copy()
+        if not hole.any():
+            return out
+        domain = fill_domain(hole, avoid)
+        box = bbox(domain, 2)
+        rgba = fill_rgba(layer[box], domain[box], ~avoid[box], weighted_harmonic)
+        sub = out[box]
+        sub[hole[box]] = rgba[hole[box]]
+        return out

@@ -1,0 +1,81 @@
+"""Install posecore's GIMP 3 plug-in: ``posecore install gimp [--plug-ins DIR]``.
+
+GIMP runs Python plug-ins with its own Python (3.13 on Debian trixie, something else on
+Windows/macOS builds), which usually cannot import posecore's compiled dependencies.  So the
+plug-in holds no engine: it runs posecore as a worker process in *this* environment.  Installing
+copies the plug-in folder ``posecore_pose/`` into GIMP's plug-ins folder and writes
+``posecore_pose/posecore.json`` recording this interpreter (``sys.executable``), which is the
+one the worker runs under.  Re-run it after moving the environment.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+from .errors import PosecoreError
+
+PLUGIN_NAME = "posecore_pose"
+#: the files of the plug-in folder; GIMP runs the one named like its folder
+PLUGIN_FILES = ("posecore_pose.py", "posecore_worker.py")
+
+
+def plugin_source() -> Path:
+    """The folder holding the plug-in's files (``plugins/gimp/posecore_pose`` in a checkout)."""
+    here = Path(__file__).resolve().parent
+    candidates = [here / "data" / "gimp" / PLUGIN_NAME,              # packaged copy, if any
+                  here.parent / "plugins" / "gimp" / PLUGIN_NAME]    # source checkout
+    for c in candidates:
+        if all((c / f).is_file() for f in PLUGIN_FILES):
+            return c
+    raise PosecoreError("the GIMP plug-in files are not part of this posecore installation "
+                        "(install posecore from a source checkout: pip install -e .)")
+
+
+def default_plugins_dir() -> Path:
+    """GIMP 3's per-user plug-ins folder (honours GIMP3_DIRECTORY, like GIMP does)."""
+    override = os.environ.get("GIMP3_DIRECTORY")
+    if override:
+        return Path(override) / "plug-ins"
+    if sys.platform.startswith("win"):
+        base = Path(os.environ.get("APPDATA") or Path.home() / "AppData" / "Roaming")
+    elif sys.platform == "darwin":
+        base = Path.home() / "Library" / "Application Support"
+    else:
+        base = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config")
+    return base / "GIMP" / "3.0" / "plug-ins"
+
+
+def install(plugins_dir: str | None = None) -> str:
+    """Install the plug-in into ``plugins_dir`` (default: GIMP 3's user plug-ins folder).
+
+    Returns the installed plug-in file's path.  Raises PosecoreError on failure.
+    """
+    src = plugin_source()
+    target_root = Path(plugins_dir).expanduser() if plugins_dir else default_plugins_dir()
+    dest = target_root / PLUGIN_NAME
+    try:
+        dest.mkdir(parents=True, exist_ok=True)
+        for name in PLUGIN_FILES:
+            tmp = dest / (name + ".tmp")
+            shutil.copyfile(src / name, tmp)
+            os.replace(tmp, dest / name)
+        main = dest / PLUGIN_FILES[0]
+        main.chmod(0o755)
+        config = {"python": sys.executable, "posecore": str(Path(__file__).resolve().parent)}
+        tmp = dest / "posecore.json.tmp"
+        tmp.write_text(json.dumps(config, indent=1) + "\n", encoding="utf-8")
+        os.replace(tmp, dest / "posecore.json")
+    except OSError as exc:
+        raise PosecoreError(f"cannot install the GIMP plug-in into {dest}: {exc.strerror or exc}") from None
+    return str(main)
+
+
+if __name__ == "__main__":   # python -m posecore.install_gimp [DIR]
+    try:
+        print(install(sys.argv[1] if len(sys.argv) > 1 else None))
+    except PosecoreError as exc:
+        print(f"posecore: {exc}", file=sys.stderr)
+        sys.exit(1)

@@ -1,0 +1,365 @@
+"""The posecore pipeline, top to bottom.
+
+    selection -> cage -> weights        build_rig()   (once per part: the expensive part)
+    joints -> posed cage -> posed mesh   pose_part()   (every drag: cheap)
+    posed mesh -> posed pixels           pose_part()   (the warper)
+    vacated area -> filled               compose()     (the hole-filler)
+    parts over the filled layer          compose()
+
+:func:`apply_spec` runs all of it for a document and a spec.  Each stage is a
+registered strategy looked up by name (``posecore plugins`` lists them).
+"""
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import dataclass, field, replace
+from typing import Callable, Sequence
+
+import numpy as np
+
+from . import __version__, plugins
+from .data import Patch, Rig, Selection
+from .document import Document, Group, Layer, place
+from .errors import PosecoreError, PosecoreWarning
+from .pixels import disjoint_over, over
+from .selection import select
+from .spec import PartSpec, Spec, check_against_image
+
+Progress = Callable[[float, str], None]
+RIG_ATTACHMENT = "posecore/rig.json"
+#: a pixel is vacated when the part's alpha there dropped by more than this
+VACATED = 1.0 / 512
+
+
+@dataclass(frozen=True)
+class PosedPart:
+    """One pose of a rig: the posed cage, the posed mesh and the posed pixels."""
+
+    cage: np.ndarray
+    points: np.ndarray
+    patch: Patch
+    folded: bool = False
+
+
+@dataclass(frozen=True)
+class Composition:
+    """The result of posing a document.
+
+    Attributes
+    ----------
+    document : the output layer stack: per source layer, the posed parts
+        (topmost first), the filled layer, and the untouched original (hidden).
+    composite : (H, W, 4) the flattened result (what flat outputs store).
+    parts : the posed part layers, in spec order.
+    filled : the filled layers (one per source layer), in order of first use.
+    rigs : the rigs, in spec order (reuse them to pose again cheaply).
+    warnings : messages about surprising but accepted input (e.g. a folded cage).
+    """
+
+    document: Document
+    composite: np.ndarray
+    parts: tuple
+    filled: tuple
+    rigs: tuple
+    warnings: tuple = ()
+
+    def flat_document(self) -> Document:
+        return Document.single(self.composite, self.document.pixel_format, name="composite")
+
+
+# --------------------------------------------------------------------------- rig
+
+def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selection | None = None,
+              where: str = "part") -> Rig:
+    """Selection -> cage -> weights for one part of a canvas-sized layer.
+
+    Parameters
+    ----------
+    layer : (H, W, 4) premultiplied pixels the part is taken from.
+    part : the part's spec (selection steps, rest bones).
+    spec : the whole spec (names of the cage generator and weight solver).
+    selection : a ready selection (e.g. from an application); overrides ``part.selection``.
+    """
+    if selection is None:
+        selection = select(layer, part.selection, f"{where}.selection")
+    box = selection.bbox()
+    if box is None:
+        raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
+    bones = np.asarray(part.bones, np.float64)
+    generator = plugins.get("cage_generators", spec.cage_generator)
+    try:
+        cage = generator.build(bones, selection)
+    except PosecoreError as exc:
+        raise PosecoreError(f"{where} ({part.name}): {exc}") from None
+    weights = plugins.get("weight_solvers", spec.solver).solve(cage)
+    h, w = layer.shape[:2]
+    x0 = max(int(np.floor(cage.vertices[:, 0].min())), 0)
+    y0 = max(int(np.floor(cage.vertices[:, 1].min())), 0)
+    x1 = min(int(np.ceil(cage.vertices[:, 0].max())) + 1, w)
+    y1 = min(int(np.ceil(cage.vertices[:, 1].max())) + 1, h)
+    pixels = layer[y0:y1, x0:x1] * selection.coverage[y0:y1, x0:x1, None]
+    return Rig(name=part.name, bones=bones, selection=selection,
+               part=Patch(pixels.astype(np.float32), x0, y0), cage=cage, weights=weights,
+               generator=generator, joint_rule=spec.joint_rule,
+               draw_order=draw_order(weights, bones))
+
+
+def draw_order(weights, bones: np.ndarray) -> np.ndarray:
+    """Triangles sorted by their rest centroid's position along the chain (root first)."""
+    from .geometry import distance_to_segments
+    centroids = weights.points[weights.triangles].mean(axis=1)
+    _, seg, t = distance_to_segments(centroids, bones[:-1], bones[1:])
+    return np.argsort(seg + t, kind="stable")
+
+
+# --------------------------------------------------------------------------- pose
+
+def pose_part(rig: Rig, joints, mode: str = "natural", cage=None, warper: str = "mesh",
+              canvas: tuple[int, int] | None = None) -> PosedPart:
+    """New joint positions -> posed pixels, reusing the rig (the drag loop).
+
+    Parameters
+    ----------
+    rig : from :func:`build_rig`.
+    joints : (n, 2) target joints (same count as the rig's bones).
+    mode : ``natural``, ``translate`` or ``cage``.
+    cage : target cage vertices, mode ``cage`` only.
+    warper : a registered warper's name.
+    canvas : (H, W) of the output; defaults to the selection's canvas.
+    """
+    joints = np.asarray(joints, np.float64)
+    if mode != "cage" and joints.shape != rig.bones.shape:
+        raise PosecoreError(f"{rig.name}: {len(joints)} joints given, the rig has {len(rig.bones)}")
+    if mode == "cage":
+        if cage is None or len(cage) != len(rig.cage.vertices):
+            got = 0 if cage is None else len(cage)
+            raise PosecoreError(f"{rig.name}: mode 'cage' needs {len(rig.cage.vertices)} cage vertices, got {got}")
+    posed_cage = rig.pose_cage(joints, mode, None if cage is None else np.asarray(cage, np.float64))
+    points = rig.weights.deform(posed_cage)
+    folded = is_folded(rig.weights.points, points, rig.weights.triangles)
+    canvas = canvas or rig.selection.shape
+    patch = plugins.get("warpers", warper).warp(rig.part, rig.weights.points, points,
+                                                 rig.weights.triangles, rig.draw_order, canvas)
+    return PosedPart(cage=posed_cage, points=points, patch=patch, folded=folded)
+
+
+def is_folded(rest: np.ndarray, posed: np.ndarray, triangles: np.ndarray) -> bool:
+    """True when some triangle flips orientation (the posed cage folds over itself)."""
+    def signed(p):
+        a, b, c = p[triangles[:, 0]], p[triangles[:, 1]], p[triangles[:, 2]]
+        return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    r, q = signed(rest), signed(posed)
+    return bool(np.any(np.sign(r) * q < -1e-9))
+
+
+# --------------------------------------------------------------------------- compose
+
+def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart], fill: str
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fill the vacated area and put the posed parts back.
+
+    Parameters
+    ----------
+    layer : the source layer, before any part was taken off.
+    remaining : the layer with the parts taken off (``layer * (1 - coverage)``).
+    posed : posed parts from this layer, in z-order (later on top).
+    fill : a registered hole-filler's name.
+
+    Returns
+    -------
+    composite : the layer with the parts posed (disjoint-over, exact when unmoved).
+    under : the layer to stack under the part layers: src-over of the parts on it
+        gives ``composite`` exactly.
+    hole : the vacated area that was filled.
+    """
+    h, w = layer.shape[:2]
+    parts_all = np.zeros((h, w, 4), np.float32)
+    for p in posed:
+        parts_all = over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), parts_all)
+    footprint = (layer[..., 3] - remaining[..., 3]) > 0
+    rest_parts_alpha = layer[..., 3] - remaining[..., 3]
+    hole = footprint & (rest_parts_alpha - parts_all[..., 3] > VACATED)
+    filled = remaining
+    if hole.any():
+        result = plugins.get("hole_fillers", fill).fill(remaining.copy(), hole.copy(), footprint.copy())
+        filled = remaining.copy()
+        filled[hole] = np.asarray(result, np.float32)[hole]
+    composite = filled
+    for p in posed:
+        composite = disjoint_over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), composite)
+    composite = np.clip(composite, 0.0, 1.0)
+    # the layer under the parts, so that src-over of the part layers reproduces the composite
+    a = parts_all[..., 3:4]
+    open_ = a[..., 0] < 1.0 - 1e-4
+    under = filled.copy()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        solved = (composite - parts_all) / (1.0 - a)
+    solved = np.clip(solved, 0.0, 1.0)
+    solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
+    under[open_] = solved[open_]
+    return composite.astype(np.float32), under.astype(np.float32), hole
+
+
+# --------------------------------------------------------------------------- whole spec
+
+def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None,
+               progress: Progress | None = None) -> Composition:
+    """Pose every part of ``spec`` on ``document``.
+
+    Parts apply in spec order (later parts on top).  A part takes its pixels from
+    its ``layer`` (default: the topmost visible paint layer); parts on one layer
+    take pixels one after another, so overlapping selections never duplicate a pixel.
+
+    Parameters
+    ----------
+    document : the input (see :func:`posecore.read_document`).
+    spec : from :func:`posecore.load_spec`.
+    rigs : rigs from an earlier call for the same document and spec (skips
+        selection, cage and weights).
+    progress : called with (fraction done, message).
+    """
+    def report(f, msg):
+        if progress:
+            progress(f, msg)
+
+    document = restore_original(document)
+    check_against_image(spec, document.width, document.height)
+    W, H = document.width, document.height
+    n = len(spec.parts)
+    messages = []
+    by_layer: dict[int, list[int]] = {}
+    layer_of: dict[int, Layer] = {}
+    for i, part in enumerate(spec.parts):
+        if part.layer is None:
+            layer = document.top_visible_layer()
+            if layer is None:
+                raise PosecoreError("the image has no visible layer to pose")
+        else:
+            layer = document.find_layer(part.layer)
+            if layer is None:
+                names = ", ".join(repr(l.name) for l, *_ in document.layers())
+                raise PosecoreError(f"spec parts[{i}].layer: no layer named {part.layer!r} (layers: {names})")
+        layer_of[id(layer)] = layer
+        by_layer.setdefault(id(layer), []).append(i)
+
+    built: list[Rig | None] = list(rigs) if rigs is not None else [None] * n
+    posed: list[PosedPart | None] = [None] * n
+    per_layer = {}
+    for key, indices in by_layer.items():
+        src = layer_of[key]
+        canvas = document.canvas_pixels(src)
+        remaining = canvas.copy()
+        for i in indices:
+            part = spec.parts[i]
+            where = f"spec parts[{i}]"
+            if built[i] is None:
+                report(i / n, f"{part.name}: selection, cage, weights")
+                built[i] = build_rig(remaining, part, spec, where=where)
+            rig = built[i]
+            cov = rig.selection.coverage[..., None]
+            remaining = (remaining * (1.0 - cov)).astype(np.float32)
+            report((i + 0.5) / n, f"{part.name}: pose")
+            p = pose_part(rig, part.pose, part.mode, part.cage, spec.warper, (H, W))
+            if p.folded:
+                msg = f"{where} ({part.name}): the pose folds the cage over itself; where the part overlaps itself the part nearer the chain's tip is shown"
+                messages.append(msg)
+                warnings.warn(msg, PosecoreWarning, stacklevel=2)
+            posed[i] = p
+        report(0.95, f"{src.name}: fill and compose")
+        composite_l, under, _ = compose(canvas, remaining, [posed[i] for i in indices], spec.fill)
+        per_layer[key] = (src, indices, composite_l, under)
+
+    part_layers = [None] * n
+    filled_layers = []
+    replacements = {}
+    for key, (src, indices, composite_l, under) in per_layer.items():
+        filled = Layer(f"{src.name} (filled)", under, composite_op=src.composite_op,
+                       opacity=src.opacity)
+        filled_layers.append(filled)
+        new = []
+        for i in reversed(indices):  # topmost first
+            p = posed[i]
+            lay = Layer(spec.parts[i].name, p.patch.pixels, p.patch.x, p.patch.y,
+                        composite_op=src.composite_op, opacity=src.opacity)
+            part_layers[i] = lay
+            new.append(lay)
+        new.append(filled)
+        replacements[key] = (new, replace(src, visible=False))
+    root = _replace_layers(document.root, replacements, offset=(0, 0))
+    out_doc = replace(document, root=root, attachments={
+        **document.attachments,
+        RIG_ATTACHMENT: rig_record(spec, built, per_layer).encode("utf-8")})
+    composite = out_doc.composite() if len(per_layer) > 1 or len(list(document.layers())) > 1 else \
+        next(iter(per_layer.values()))[2]
+    report(1.0, "done")
+    return Composition(document=out_doc, composite=composite, parts=tuple(part_layers),
+                       filled=tuple(filled_layers), rigs=tuple(built), warnings=tuple(messages))
+
+
+def _replace_layers(group: Group, replacements: dict, offset) -> Group:
+    children = []
+    ox, oy = offset[0] + group.x, offset[1] + group.y
+    for child in group.children:
+        if isinstance(child, Group):
+            children.append(_replace_layers(child, replacements, (ox, oy)))
+        elif id(child) in replacements:
+            new, original = replacements[id(child)]
+            # new layers are placed on the canvas: undo the enclosing groups' offset
+            children.extend(replace(lay, x=lay.x - ox, y=lay.y - oy) for lay in new)
+            children.append(original)
+        else:
+            children.append(child)
+    return replace(group, children=tuple(children))
+
+
+def rig_record(spec: Spec, rigs, per_layer) -> str:
+    """The private rig file stored in layered outputs (re-editable poses)."""
+    layers = []
+    for src, indices, *_ in per_layer.values():
+        layers.append({"source": src.name, "filled": f"{src.name} (filled)",
+                       "parts": [spec.parts[i].name for i in indices]})
+    return json.dumps({
+        "posecore": __version__,
+        "spec": spec.to_json(),
+        "layers": layers,
+        "rest_cages": [r.cage.vertices.tolist() for r in rigs],
+    }, indent=1)
+
+
+def restore_original(document: Document) -> Document:
+    """If ``document`` is a posecore output, the document as it was before posing.
+
+    posecore's layered outputs keep the untouched original layer (hidden) and a
+    private rig record naming the layers posecore made; this drops those and shows
+    the original again, so a new pose starts from the original pixels.
+    """
+    raw = document.attachments.get(RIG_ATTACHMENT)
+    if raw is None:
+        return document
+    try:
+        record = json.loads(raw)
+        made = set()
+        sources = set()
+        for entry in record["layers"]:
+            made.add(entry["filled"])
+            made.update(entry["parts"])
+            sources.add(entry["source"])
+    except (ValueError, KeyError, TypeError) as exc:
+        raise PosecoreError(f"the posecore rig record inside the file is malformed: {exc}") from None
+
+    def clean(group: Group) -> Group:
+        children = []
+        for child in group.children:
+            if isinstance(child, Group):
+                children.append(clean(child))
+            elif child.name in made and child.name not in sources:
+                continue
+            elif child.name in sources:
+                children.append(replace(child, visible=True))
+            else:
+                children.append(child)
+        return replace(group, children=tuple(children))
+
+    attachments = {k: v for k, v in document.attachments.items() if k != RIG_ATTACHMENT}
+    return replace(document, root=clean(document.root), attachments=attachments)

@@ -1,0 +1,1 @@
+"""Weight solvers: a cage -> harmonic coordinates on a mesh of its interior."""

@@ -1,0 +1,312 @@
+"""Pose spec format v1: parsing and validation.
+
+A spec says which parts of a picture to move and where their joints go::
+
+    {"version": 1,
+     "solver": "harmonic", "warper": "mesh", "fill": "auto",
+     "cage_generator": "bones", "joint_rule": "moved",
+     "parts": [{"name": "left arm",
+                "layer": "ink",                      # layered inputs only
+                "selection": [{"op": "add", "polygon": [[x, y], ...]}],
+                "bones": [[x, y], ...], "pose": [[x, y], ...],
+                "mode": "natural", "cage": [[x, y], ...]}]}
+
+Every problem raises :class:`~posecore.errors.PosecoreError` naming the
+offending field, e.g. ``spec parts[0].bones[2]: ...``.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import plugins
+from .errors import PosecoreError
+from .limits import Limits
+
+SPEC_VERSION = 1
+MODES = ("natural", "translate", "cage")
+OPS = ("add", "subtract", "intersect")
+JOINT_RULES = ("moved", "neighbours")
+#: coordinates beyond this magnitude are refused as absurd before any geometry runs
+MAX_COORDINATE = 1e6
+
+DEFAULTS = {"solver": "harmonic", "warper": "mesh", "fill": "auto",
+            "cage_generator": "bones", "joint_rule": "moved"}
+TOP_KEYS = {"version", "parts", *DEFAULTS}
+PART_KEYS = {"name", "layer", "selection", "bones", "pose", "mode", "cage"}
+FAMILY_OF = {"solver": "weight_solvers", "warper": "warpers", "fill": "hole_fillers",
+             "cage_generator": "cage_generators"}
+
+
+@dataclass(frozen=True)
+class SelectionStep:
+    """One entry of a part's selection: combine ``source`` with what came before by ``op``."""
+
+    op: str
+    source: str
+    params: Any
+
+
+@dataclass(frozen=True)
+class PartSpec:
+    name: str
+    selection: tuple[SelectionStep, ...]
+    bones: tuple[tuple[float, float], ...]
+    pose: tuple[tuple[float, float], ...]
+    mode: str = "natural"
+    cage: tuple[tuple[float, float], ...] | None = None
+    layer: str | None = None
+
+
+@dataclass(frozen=True)
+class Spec:
+    parts: tuple[PartSpec, ...]
+    solver: str = "harmonic"
+    warper: str = "mesh"
+    fill: str = "auto"
+    cage_generator: str = "bones"
+    joint_rule: str = "moved"
+    version: int = SPEC_VERSION
+    base_dir: Path = field(default=Path("."), compare=False)
+
+    def to_json(self) -> dict:
+        """The spec as plain JSON data (paths stay as written)."""
+        return {
+            "version": self.version, "solver": self.solver, "warper": self.warper,
+            "fill": self.fill, "cage_generator": self.cage_generator,
+            "joint_rule": self.joint_rule,
+            "parts": [_part_json(p) for p in self.parts],
+        }
+
+    def with_poses(self, poses) -> "Spec":
+        """The same spec with new target joints per part (a list, one per part)."""
+        from dataclasses import replace
+        parts = tuple(replace(p, pose=tuple(map(tuple, pose))) for p, pose in zip(self.parts, poses))
+        return replace(self, parts=parts)
+
+
+def _part_json(p: PartSpec) -> dict:
+    out = {"name": p.name,
+           "selection": [{"op": s.op, s.source: _param_json(s.params)} for s in p.selection],
+           "bones": [list(b) for b in p.bones], "pose": [list(b) for b in p.pose],
+           "mode": p.mode}
+    if p.cage is not None:
+        out["cage"] = [list(c) for c in p.cage]
+    if p.layer is not None:
+        out["layer"] = p.layer
+    return out
+
+
+def _param_json(params):
+    to_json = getattr(params, "to_json", None)
+    return to_json() if to_json else params
+
+
+def load_spec(source: str | Path | dict, base_dir: str | Path | None = None,
+              limits: Limits | None = None) -> Spec:
+    """Read and validate a spec.
+
+    Parameters
+    ----------
+    source : path to a JSON file, a JSON string, or already-decoded data.
+    base_dir : folder that relative paths in the spec (masks) resolve against;
+        defaults to the spec file's folder, or the current folder.
+    limits : caps on parts and joints.
+    """
+    limits = limits or Limits.from_env()
+    if isinstance(source, dict):
+        data = source
+        base = Path(base_dir) if base_dir else Path(".")
+    else:
+        text = None
+        if isinstance(source, Path) or (isinstance(source, str) and not source.lstrip().startswith("{")):
+            path = Path(source)
+            try:
+                text = path.read_text(encoding="utf-8")
+            except FileNotFoundError:
+                raise PosecoreError(f"spec file not found: {path}") from None
+            except (OSError, UnicodeDecodeError) as exc:
+                raise PosecoreError(f"cannot read spec file {path}: {exc}") from None
+            base = Path(base_dir) if base_dir else path.parent
+        else:
+            text = source
+            base = Path(base_dir) if base_dir else Path(".")
+        data = parse_json(text)
+    return parse_spec(data, base, limits)
+
+
+def parse_json(text: str) -> Any:
+    def no_constants(name):
+        raise PosecoreError(f"spec: {name} is not allowed (numbers must be finite)")
+    try:
+        return json.loads(text, parse_constant=no_constants)
+    except json.JSONDecodeError as exc:
+        raise PosecoreError(f"spec is not valid JSON: line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise PosecoreError("spec is not valid JSON: nested too deeply") from None
+
+
+def parse_spec(data: Any, base_dir: Path, limits: Limits) -> Spec:
+    if not isinstance(data, dict):
+        raise PosecoreError(f"spec: expected a JSON object at the top, got {_kind(data)}")
+    unknown = sorted(set(data) - TOP_KEYS)
+    if unknown:
+        raise PosecoreError(f"spec: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(TOP_KEYS))})")
+    if "version" not in data:
+        raise PosecoreError("spec: missing key 'version' (use 1)")
+    version = data["version"]
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise PosecoreError(f"spec version: expected a whole number, got {_kind(version)}")
+    if version != SPEC_VERSION:
+        raise PosecoreError(f"spec version: unsupported version {version} (this posecore reads version {SPEC_VERSION})")
+    reg = plugins.registry()
+    options = {}
+    for key, default in DEFAULTS.items():
+        value = data.get(key, default)
+        if not isinstance(value, str):
+            raise PosecoreError(f"spec {key}: expected a string, got {_kind(value)}")
+        if key == "joint_rule":
+            if value not in JOINT_RULES:
+                raise PosecoreError(f"spec joint_rule: unknown joint rule {value!r} (known: {', '.join(JOINT_RULES)})")
+        elif value not in reg.families[FAMILY_OF[key]]:
+            known = ", ".join(reg.names(FAMILY_OF[key]))
+            raise PosecoreError(f"spec {key}: unknown {key.replace('_', ' ')} {value!r} (known: {known})")
+        options[key] = value
+    if "parts" not in data:
+        raise PosecoreError("spec: missing key 'parts'")
+    parts_raw = data["parts"]
+    if not isinstance(parts_raw, list):
+        raise PosecoreError(f"spec parts: expected a list, got {_kind(parts_raw)}")
+    if not parts_raw:
+        raise PosecoreError("spec parts: the list is empty (give at least one part)")
+    if len(parts_raw) > limits.max_parts:
+        raise PosecoreError(f"spec parts: {len(parts_raw)} parts, over the cap of {limits.max_parts} (set POSECORE_MAX_PARTS to raise it)")
+    parts = tuple(_parse_part(p, f"spec parts[{i}]", base_dir, limits, reg)
+                  for i, p in enumerate(parts_raw))
+    return Spec(parts=parts, version=version, base_dir=base_dir, **options)
+
+
+def _parse_part(raw, where, base_dir, limits, reg) -> PartSpec:
+    if not isinstance(raw, dict):
+        raise PosecoreError(f"{where}: expected an object, got {_kind(raw)}")
+    unknown = sorted(set(raw) - PART_KEYS)
+    if unknown:
+        raise PosecoreError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(PART_KEYS))})")
+    for key in ("selection", "bones", "pose"):
+        if key not in raw:
+            raise PosecoreError(f"{where}: missing key {key!r}")
+    name = raw.get("name", where.split()[-1])
+    if not isinstance(name, str):
+        raise PosecoreError(f"{where}.name: expected a string, got {_kind(name)}")
+    layer = raw.get("layer")
+    if layer is not None and not isinstance(layer, str):
+        raise PosecoreError(f"{where}.layer: expected a string, got {_kind(layer)}")
+    mode = raw.get("mode", "natural")
+    if not isinstance(mode, str):
+        raise PosecoreError(f"{where}.mode: expected a string, got {_kind(mode)}")
+    if mode not in MODES:
+        raise PosecoreError(f"{where}.mode: unknown mode {mode!r} (known: {', '.join(MODES)})")
+    bones = points(raw["bones"], f"{where}.bones")
+    pose = points(raw["pose"], f"{where}.pose")
+    if len(bones) < 2:
+        raise PosecoreError(f"{where}.bones: a chain needs at least 2 joints, got {len(bones)}")
+    if len(bones) > limits.max_joints:
+        raise PosecoreError(f"{where}.bones: {len(bones)} joints, over the cap of {limits.max_joints} (set POSECORE_MAX_JOINTS to raise it)")
+    if len(pose) != len(bones):
+        raise PosecoreError(f"{where}.pose: {len(pose)} joints, but bones has {len(bones)}")
+    for label, chain in (("bones", bones), ("pose", pose)):
+        for k in range(1, len(chain)):
+            if math.dist(chain[k - 1], chain[k]) < 1e-6:
+                raise PosecoreError(f"{where}.{label}[{k}]: repeats joint {k - 1} (zero-length bone)")
+    cage = raw.get("cage")
+    if mode == "cage":
+        if cage is None:
+            raise PosecoreError(f"{where}.cage: mode 'cage' needs the target cage vertices")
+        cage = points(cage, f"{where}.cage")
+    elif cage is not None:
+        raise PosecoreError(f"{where}.cage: only allowed with mode 'cage' (mode is {mode!r})")
+    selection = _parse_selection(raw["selection"], f"{where}.selection", base_dir, reg)
+    return PartSpec(name=name, selection=selection, bones=bones, pose=pose, mode=mode,
+                    cage=cage, layer=layer)
+
+
+def _parse_selection(raw, where, base_dir, reg) -> tuple[SelectionStep, ...]:
+    if not isinstance(raw, list):
+        raise PosecoreError(f"{where}: expected a list, got {_kind(raw)}")
+    if not raw:
+        raise PosecoreError(f"{where}: the list is empty (give at least one entry)")
+    sources = reg.families["selection_sources"]
+    steps = []
+    for i, entry in enumerate(raw):
+        here = f"{where}[{i}]"
+        if not isinstance(entry, dict):
+            raise PosecoreError(f"{here}: expected an object, got {_kind(entry)}")
+        op = entry.get("op", "add")
+        if op not in OPS:
+            raise PosecoreError(f"{here}.op: unknown op {op!r} (known: {', '.join(OPS)})")
+        keys = [k for k in entry if k != "op"]
+        if len(keys) != 1:
+            known = ", ".join(sorted(sources))
+            if not keys:
+                raise PosecoreError(f"{here}: names no selection source (known: {known})")
+            raise PosecoreError(f"{here}: names {len(keys)} selection sources {sorted(keys)}; give one per entry")
+        key = keys[0]
+        if key not in sources:
+            raise PosecoreError(f"{here}: unknown selection source {key!r} (known: {', '.join(sorted(sources))})")
+        params = sources[key].strategy.parse(entry[key], f"{here}.{key}", base_dir)
+        steps.append(SelectionStep(op=op, source=key, params=params))
+    return tuple(steps)
+
+
+def number(value, where) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise PosecoreError(f"{where}: expected a number, got {_kind(value)}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise PosecoreError(f"{where}: expected a finite number, got {value}")
+    return value
+
+
+def point(value, where) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise PosecoreError(f"{where}: expected [x, y], got {_kind(value)}")
+    x, y = number(value[0], f"{where}[0]"), number(value[1], f"{where}[1]")
+    if abs(x) > MAX_COORDINATE or abs(y) > MAX_COORDINATE:
+        raise PosecoreError(f"{where}: coordinate ({x:g}, {y:g}) is absurd (limit ±{MAX_COORDINATE:g} px)")
+    return (x, y)
+
+
+def points(value, where) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, list):
+        raise PosecoreError(f"{where}: expected a list of [x, y], got {_kind(value)}")
+    return tuple(point(v, f"{where}[{i}]") for i, v in enumerate(value))
+
+
+def _kind(value) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return f"boolean {str(value).lower()}"
+    if isinstance(value, (int, float)):
+        return f"number {value!r}"
+    if isinstance(value, str):
+        return f"string {value[:40]!r}"
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    if isinstance(value, dict):
+        return "an object"
+    return type(value).__name__
+
+
+def check_against_image(spec: Spec, width: int, height: int) -> None:
+    """Refuse joints further outside the image than the image's own size."""
+    for i, part in enumerate(spec.parts):
+        for label in ("bones", "pose"):
+            for k, (x, y) in enumerate(getattr(part, label)):
+                if x < -width or x > 2 * width or y < -height or y > 2 * height:
+                    raise PosecoreError(
+                        f"spec parts[{i}].{label}[{k}]: joint ({x:g}, {y:g}) is further outside the "
+                        f"{width}x{height} image than its own size")

@@ -1,0 +1,75 @@
+"""What a strategy of each hook family looks like (for plugin authors and type checkers).
+
+Every strategy has a ``name`` (unique in its family).  Pixels are float32
+(H, W, 4) premultiplied RGBA in [0, 1]; coordinates are image pixels, y down.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from .data import Cage, Patch, Selection, Weights
+from .document import Document
+from .limits import Limits
+
+
+class SelectionSource(Protocol):
+    """Selected by the key of a selection entry: ``{"op": "add", "<name>": params}``."""
+
+    name: str
+
+    def parse(self, raw: Any, where: str, base_dir: Path) -> Any:
+        """Validate the entry's value (raise PosecoreError naming ``where``); return params."""
+
+    def coverage(self, params: Any, layer: np.ndarray, where: str) -> np.ndarray:
+        """(H, W) float32 coverage in [0, 1] on the layer's canvas."""
+
+
+class CageGenerator(Protocol):
+    name: str
+
+    def build(self, bones: np.ndarray, selection: Selection) -> Cage:
+        """A simple cage polygon containing the selection, hung off the (n, 2) rest bones."""
+
+    def deform(self, cage: Cage, bones: np.ndarray, pose: np.ndarray, mode: str,
+               joint_rule: str = "moved") -> np.ndarray:
+        """(K, 2) posed cage vertices for mode ``natural`` or ``translate``."""
+
+
+class WeightSolver(Protocol):
+    name: str
+
+    def solve(self, cage: Cage) -> Weights:
+        """Cage coordinates on a mesh covering the cage interior."""
+
+
+class Warper(Protocol):
+    name: str
+
+    def warp(self, part: Patch, rest: np.ndarray, posed: np.ndarray, triangles: np.ndarray,
+             order: np.ndarray, canvas: tuple[int, int]) -> Patch:
+        """The part's pixels with mesh vertices moved from ``rest`` to ``posed`` (M, 2);
+        triangles drawn in ``order`` (later on top); the result clipped to ``canvas`` (H, W)."""
+
+
+class HoleFiller(Protocol):
+    name: str
+
+    def fill(self, layer: np.ndarray, hole: np.ndarray, avoid: np.ndarray) -> np.ndarray:
+        """``layer`` with the ``hole`` (bool) filled; never sample ``avoid`` (bool).
+        Only the hole's pixels of the result are used."""
+
+
+class ImageFormat(Protocol):
+    name: str
+    extensions: tuple[str, ...]
+    can_read: bool
+    can_write: bool
+    layered: bool  # True: write() gets the whole layer stack; else the flat composite
+
+    def read(self, path: Path, limits: Limits) -> Document: ...
+
+    def write(self, path: Path, document: Document) -> None:
+        """Write exactly to ``path`` (posecore handles the temp file and rename)."""

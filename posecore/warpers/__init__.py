@@ -1,0 +1,1 @@
+"""Warpers: part pixels + rest/posed mesh -> posed pixels."""

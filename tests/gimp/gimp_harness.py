@@ -1,0 +1,112 @@
+"""Helpers: run the GIMP plug-in in the real GIMP 3 (Debian trixie chroot made by .ci/setup-gimp.sh).
+
+Every GIMP run happens in a private mount namespace (``unshare``) with /proc, /dev, a tmpfs
+/tmp and the test's work folder bind-mounted at /mnt/work, so nothing stays mounted after it.
+The plug-in is installed with ``posecore.install_gimp.install`` run by the chroot's posecore
+venv, into a GIMP profile inside the work folder.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import zlib
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+CHROOT = Path(os.environ.get("POSECORE_GIMP_CHROOT", "/var/cache/posecore/gimp-trixie"))
+VENV_PY = "/opt/posecore-venv/bin/python"
+WORK_IN_CHROOT = "/mnt/work"
+HERE = Path(__file__).resolve().parent
+
+
+def chroot_ready() -> str | None:
+    """None when GIMP can run, else why not."""
+    if os.geteuid() != 0:
+        return "the GIMP tests need root (chroot, mounts)"
+    if not (CHROOT / "usr/bin/gimp-console-3.0").exists():
+        return f"no GIMP 3 chroot at {CHROOT} (run .ci/setup-gimp.sh)"
+    if not (CHROOT / VENV_PY.lstrip("/")).exists():
+        return f"no posecore venv in {CHROOT} (run .ci/setup-gimp.sh)"
+    if shutil.which("unshare") is None:
+        return "unshare (util-linux) is missing"
+    return None
+
+
+def in_chroot(work: Path, argv: list[str], env: dict[str, str], timeout: float = 900):
+    """Run argv inside the chroot with ``work`` at /mnt/work; returns CompletedProcess."""
+    script = r'''
+set -e
+r="$1"; w="$2"; shift 2
+mount -t proc proc "$r/proc"
+mount --rbind /dev "$r/dev"
+mount -t tmpfs tmpfs "$r/tmp"
+mkdir -p "$r/mnt/work"
+mount --bind "$w" "$r/mnt/work"
+exec chroot "$r" "$@"
+'''
+    full_env = ["/usr/bin/env", "-i", "PATH=/usr/local/bin:/usr/bin:/bin", "HOME=/mnt/work/home",
+                "LANG=C.UTF-8", "TMPDIR=/tmp"] + [f"{k}={v}" for k, v in env.items()]
+    return subprocess.run(
+        ["unshare", "--mount", "--propagation", "private", "--", "bash", "-c", script, "in_chroot",
+         str(CHROOT), str(work), *full_env, *argv],
+        capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+
+
+class Gimp:
+    """A GIMP profile with the plug-in installed, in one work folder."""
+
+    def __init__(self, work: Path):
+        self.work = work
+        (work / "home").mkdir(parents=True, exist_ok=True)
+        self.env = {"GIMP3_DIRECTORY": f"{WORK_IN_CHROOT}/gimp3"}
+        out = in_chroot(work, [VENV_PY, "-c",
+                               "from posecore.install_gimp import install; "
+                               f"print(install('{WORK_IN_CHROOT}/gimp3/plug-ins'))"], self.env, timeout=300)
+        assert out.returncode == 0, out.stderr
+        self.plugin_file = out.stdout.strip().splitlines()[-1]
+
+    def batch(self, script: Path, job: dict, timeout: float = 900) -> dict:
+        """Run ``script`` in gimp-console with ``job`` (JSON) and return what it wrote."""
+        name = script.stem
+        shutil.copy(script, self.work / f"{name}.py")
+        (self.work / f"{name}.job.json").write_text(json.dumps(job))
+        result_file = self.work / f"{name}.result.json"
+        result_file.unlink(missing_ok=True)
+        code = (f"JOB = '{WORK_IN_CHROOT}/{name}.job.json'; "
+                f"exec(open('{WORK_IN_CHROOT}/{name}.py').read())")
+        out = in_chroot(self.work, ["gimp-console-3.0", "-i", "--batch-interpreter=python-fu-eval",
+                                    "-b", code, "--quit"], self.env, timeout=timeout)
+        (self.work / f"{name}.gimp.log").write_text(out.stdout + "\n--- stderr ---\n" + out.stderr)
+        assert out.returncode == 0, f"GIMP batch failed ({out.returncode}):\n{out.stderr[-4000:]}"
+        assert result_file.exists(), f"the batch wrote no result:\n{out.stderr[-4000:]}"
+        return json.loads(result_file.read_text())
+
+
+# ---------------------------------------------------------------------- pixels on the host
+
+def write_png16(path: Path, pixels: np.ndarray) -> None:
+    """(H, W, C) float in [0, 1] -> 16-bit PNG (C = 1 grey, 2 grey+alpha, 4 RGBA)."""
+    h, w, c = pixels.shape
+    data = np.round(np.clip(pixels, 0, 1) * 65535).astype(">u2").reshape(h, w * c)
+    rows = b"".join(b"\x00" + data[y].tobytes() for y in range(h))
+
+    def chunk(kind, body):
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+    color = {1: 0, 2: 4, 4: 6}[c]
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 16, color, 0, 0, 0))
+                     + chunk(b"IDAT", zlib.compress(rows, 3)) + chunk(b"IEND", b""))
+
+
+def read_raw_layer(work: Path, entry: dict) -> np.ndarray:
+    """A layer the batch dumped as straight R'G'B'A u16 -> premultiplied float32 (h, w, 4)."""
+    raw = np.frombuffer((work / entry["raw"]).read_bytes(), dtype=np.uint16)
+    px = raw.reshape(entry["height"], entry["width"], 4).astype(np.float32) / 65535.0
+    px[..., :3] *= px[..., 3:4]
+    return px

@@ -1,0 +1,102 @@
+# Runs INSIDE gimp-console-3.0 (python-fu-eval), like a user's script would: loads the picture,
+# makes the selection and the bone paths, calls the posecore procedure non-interactively, and
+# dumps what came out (layer names, offsets, visibility, pixels as raw R'G'B'A u16) to /mnt/work.
+# JOB (set by the caller) names a JSON file: {"image", "mask", "scenarios": [...]}.
+import hashlib
+import json
+import traceback
+
+import gi
+gi.require_version("Gimp", "3.0")
+gi.require_version("Gegl", "0.4")
+from gi.repository import Gegl, Gimp, Gio  # noqa: E402
+
+WORK = "/mnt/work"
+job = json.load(open(JOB))  # noqa: F821 - JOB comes from the -b command
+
+
+def pixels(drawable):
+    w, h = drawable.get_width(), drawable.get_height()
+    return drawable.get_buffer().get(Gegl.Rectangle.new(0, 0, w, h), 1.0, "R'G'B'A u16",
+                                     Gegl.AbyssPolicy.NONE)
+
+
+def describe(image, tag):
+    out = []
+    for i, layer in enumerate(image.get_layers()):
+        raw = f"{tag}-{i}.raw"
+        data = pixels(layer)
+        open(f"{WORK}/{raw}", "wb").write(data)
+        _, x, y = layer.get_offsets()
+        out.append({"name": layer.get_name(), "visible": layer.get_visible(), "x": x, "y": y,
+                    "width": layer.get_width(), "height": layer.get_height(), "raw": raw,
+                    "sha1": hashlib.sha1(data).hexdigest()})
+    return out
+
+
+def make_path(image, name, strokes):
+    path = Gimp.Path.new(image, name)
+    image.insert_path(path, None, 0)
+    for joints in strokes:
+        points = []
+        for x, y in joints:          # control, anchor, control: a polyline through the joints
+            points += [x, y, x, y, x, y]
+        path.stroke_new_from_points(Gimp.PathStrokeType.BEZIER, points, False)
+    return path
+
+
+def scenario(sc):
+    image = Gimp.file_load(Gimp.RunMode.NONINTERACTIVE, Gio.File.new_for_path(f"{WORK}/{job['image']}"))
+    layer = image.get_layers()[0]
+    # the selection: posecore's coverage of the sample's lasso, carried in a PNG's alpha
+    mask = Gimp.file_load_layer(Gimp.RunMode.NONINTERACTIVE, image,
+                                Gio.File.new_for_path(f"{WORK}/{job['mask']}"))
+    image.insert_layer(mask, None, 0)
+    image.select_item(Gimp.ChannelOps.REPLACE, mask)
+    image.remove_layer(mask)
+    if sc.get("two_strokes"):
+        bones = make_path(image, "bones", [sc["rest"], sc["target"]])
+        target = None
+    else:
+        bones = make_path(image, "bones", [sc["rest"]])
+        target = make_path(image, "pose", [sc["target"]])
+    image.set_selected_layers([layer])
+    image.clean_all()
+    before = describe(image, f"{sc['name']}-before")
+    n_paths = len(image.get_paths())
+
+    pdb = Gimp.get_pdb()
+    proc = pdb.lookup_procedure("plug-in-posecore-pose")
+    config = proc.create_config()
+    config.set_property("run-mode", Gimp.RunMode.NONINTERACTIVE)
+    config.set_property("image", image)
+    config.set_core_object_array("drawables", [layer])
+    config.set_property("bones-path", bones)
+    config.set_property("pose-path", target)
+    config.set_property("mode", sc.get("mode", "natural"))
+    config.set_property("fill", sc.get("fill", "auto"))
+    config.set_property("output", sc.get("output", "new-layers"))
+    result = proc.run(config)
+    status = result.index(0)
+    error = pdb.get_last_error() if status != Gimp.PDBStatusType.SUCCESS else ""
+    after = describe(image, sc["name"])
+    record = {"status": status.value_nick, "error": error, "before": before, "after": after,
+              "n_paths": [n_paths, len(image.get_paths())],
+              "dirty": image.is_dirty(), "procedure": proc.get_name()}
+    # one undo group: undoing once gives back the picture as it was
+    if sc.get("save_ora"):
+        Gimp.file_save(Gimp.RunMode.NONINTERACTIVE, image, Gio.File.new_for_path(f"{WORK}/{sc['save_ora']}"),
+                       None)
+        record["ora"] = sc["save_ora"]
+    image.delete()
+    return record
+
+
+results = {}
+for sc in job["scenarios"]:
+    try:
+        results[sc["name"]] = scenario(sc)
+    except Exception:  # recorded for the test to report, so one scenario cannot hide the others
+        results[sc["name"]] = {"exception": traceback.format_exc()}
+with open(JOB.replace(".job.json", ".result.json"), "w") as f:  # noqa: F821
+    json.dump(results, f)

@@ -1,0 +1,284 @@
+"""Hole-fillers on synthetic arrays: the rules every filler obeys, and what each is good for."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from posecore import plugins
+from posecore.fillers import auto, exemplar
+from posecore.fillers.auto import choose
+from posecore.fillers.diffusion import weighted_harmonic
+
+ALL = ["none", "diffusion", "exemplar", "auto"]
+FILLING = ["diffusion", "exemplar", "auto"]
+
+
+def filler(name):
+    return plugins.get("hole_fillers", name)
+
+
+def disc(h, w, cy, cx, r):
+    yy, xx = np.mgrid[:h, :w]
+    return (yy - cy) ** 2 + (xx - cx) ** 2 < r * r
+
+
+def premul(rgb, a):
+    out = np.zeros(rgb.shape[:2] + (4,), np.float32)
+    out[..., :3] = rgb * a[..., None]
+    out[..., 3] = a
+    return out
+
+
+def noisy_body(h=96, w=96, seed=0):
+    """An opaque, textured layer (blocky random colours)."""
+    rng = np.random.default_rng(seed)
+    rgb = rng.random((h // 4, w // 4, 3)).repeat(4, 0).repeat(4, 1)
+    return premul(rgb, np.ones((h, w)))
+
+
+def stripes(h, w, period=8):
+    xx = np.mgrid[:h, :w][1]
+    on = ((xx % period) < period // 2).astype(np.float64)
+    rgb = np.stack([on, 0.2 + 0.0 * on, 1.0 - on], axis=-1)
+    return premul(rgb, np.ones((h, w)))
+
+
+def arm_scene(h=120, w=120):
+    """A body (x >= 60) on transparent ground; an arm (x in [30, 80), y in [20, 100)) over both.
+
+    Returns the layer with the arm taken off (junk left in its footprint), the hole (the whole
+    footprint: the arm moved away) and the body colour.
+    """
+    body = np.array([0.2, 0.6, 0.9])
+    rgb = np.zeros((h, w, 3))
+    a = np.zeros((h, w))
+    rgb[:, 60:] = body
+    a[:, 60:] = 1.0
+    foot = np.zeros((h, w), bool)
+    foot[20:100, 30:80] = True
+    layer = premul(rgb, a)
+    layer[foot] = (0.9, 0.1, 0.1, 1.0)  # remnants of the red arm: must never show up
+    return layer, foot, body
+
+
+def test_the_four_fillers_are_registered():
+    assert set(ALL) <= set(plugins.registry().names("hole_fillers"))
+    for name in ALL:
+        assert filler(name).name == name
+
+
+@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_only_the_hole_changes_bit_for_bit(name, seed):
+    rng = np.random.default_rng(seed)
+    h, w = 64, 80
+    a = (rng.random((h, w)) > 0.3) * rng.random((h, w))
+    layer = premul(rng.random((h, w, 3)), a.astype(np.float64))
+    avoid = ndimage.binary_dilation(rng.random((h, w)) > 0.97, iterations=4)
+    hole = avoid & (rng.random((h, w)) > 0.3)
+    before = layer.copy()
+    out = filler(name).fill(layer, hole, avoid)
+    assert out.shape == layer.shape and out.dtype == np.float32
+    np.testing.assert_array_equal(layer, before)  # input untouched
+    assert np.array_equal(out[~hole].view(np.uint32), layer[~hole].view(np.uint32))
+    assert np.all(np.isfinite(out)) and out.min() >= 0.0 and out.max() <= 1.0
+    # premultiplied: colour never exceeds alpha
+    assert np.all(out[..., :3] <= out[..., 3:] + 1e-6)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_empty_hole_changes_nothing(name):
+    layer = noisy_body(32, 32)
+    hole = np.zeros((32, 32), bool)
+    out = filler(name).fill(layer, hole, hole.copy())
+    np.testing.assert_array_equal(out, layer)
+
+
+@pytest.mark.parametrize("name", FILLING)
+def test_result_does_not_depend_on_what_lies_in_avoid(name):
+    """Nothing inside ``avoid`` is read: two different junk contents give bit-identical fills."""
+    layer = stripes(96, 96)
+    layer[8:32, 60:92] = noisy_body(24, 32, seed=4)
+    avoid = disc(96, 96, 48, 40, 20)
+    hole = avoid & disc(96, 96, 48, 44, 15)
+    junk1, junk2 = layer.copy(), layer.copy()
+    junk1[avoid] = (1.0, 0.0, 1.0, 1.0)
+    junk2[avoid] = (0.0, 0.0, 0.0, 0.0)
+    out1 = filler(name).fill(junk1, hole, avoid)
+    out2 = filler(name).fill(junk2, hole, avoid)
+    assert np.array_equal(out1[hole].view(np.uint32), out2[hole].view(np.uint32))
+    # and the unique colour never reaches the hole
+    magenta = (out1[..., 0] > 0.9) & (out1[..., 1] < 0.1) & (out1[..., 2] > 0.9)
+    assert not magenta[hole].any()
+
+
+@pytest.mark.parametrize("name", FILLING)
+def test_vacated_area_over_empty_ground_turns_transparent_and_over_body_opaque(name):
+    layer, hole, body = arm_scene()
+    out = filler(name).fill(layer, hole, hole.copy())
+    xx = np.mgrid[:120, :120][1]
+    outside = hole & (xx < 50)
+    inside = hole & (xx >= 70)
+    assert outside.sum() > 1000 and inside.sum() > 500
+    assert np.all(out[outside, 3] == 0.0), "the arm's old place over empty ground must be clear"
+    assert np.all(out[outside, :3] == 0.0)
+    assert np.all(out[inside, 3] == 1.0), "the arm's old place over the body must be opaque"
+    np.testing.assert_allclose(out[inside, :3], np.broadcast_to(body, (inside.sum(), 3)), atol=1e-4)
+    # the red arm never shows up anywhere in the hole
+    assert np.all(out[hole, 0] <= out[hole, 3] * 0.25)
+    # the new silhouette edge is crisp: at most ~2 px of partial alpha per row
+    partial = hole & (out[..., 3] > 0) & (out[..., 3] < 1)
+    assert partial.sum(axis=1).max() <= 3
+
+
+@pytest.mark.parametrize("name", FILLING)
+def test_no_transparent_pixel_inside_an_opaque_body(name):
+    layer = noisy_body(96, 96, seed=3)
+    avoid = disc(96, 96, 50, 45, 24)
+    hole = avoid & ~disc(96, 96, 30, 45, 14)  # part of the footprint still covered
+    junk = layer.copy()
+    junk[avoid] = 0.0  # the part taken off leaves nothing behind
+    out = filler(name).fill(junk, hole, avoid)
+    assert np.all(out[hole, 3] == 1.0)
+
+
+def test_diffusion_reproduces_a_constant_colour():
+    layer = premul(np.broadcast_to([0.3, 0.5, 0.7], (64, 64, 3)).copy(), np.ones((64, 64)))
+    avoid = disc(64, 64, 30, 30, 18)
+    hole = disc(64, 64, 30, 30, 14)
+    junk = layer.copy()
+    junk[avoid] = (1, 0, 0, 1)
+    out = filler("diffusion").fill(junk, hole, avoid)
+    np.testing.assert_allclose(out[hole], layer[hole], atol=1e-6)
+
+
+@pytest.mark.parametrize("translucent", [1.0, 0.4])
+def test_diffusion_reproduces_a_linear_colour_field(translucent):
+    h, w = 64, 96
+    yy, xx = np.mgrid[:h, :w].astype(np.float64)
+    rgb = np.stack([xx / w, 0.25 + 0.5 * yy / h, 1 - xx / w], axis=-1)
+    layer = premul(rgb, np.full((h, w), translucent))
+    avoid = disc(h, w, 32, 48, 25)
+    hole = avoid & (xx > 30)
+    junk = layer.copy()
+    junk[avoid] = 0.0
+    out = filler("diffusion").fill(junk, hole, avoid)
+    np.testing.assert_allclose(out[hole], layer[hole], atol=2e-5)
+
+
+def test_weighted_harmonic_closed_form_and_dead_components():
+    # 1-D strip between known 0 (left) and known 1 (right): a linear ramp
+    domain = np.zeros((3, 12), bool)
+    domain[:, 1:11] = True
+    known = ~domain
+    values = np.zeros((3, 12))
+    values[:, 11] = 1.0
+    x = weighted_harmonic(domain, known, np.ones((3, 12)), values)[:, 0].reshape(3, 10)
+    np.testing.assert_allclose(x, np.tile(np.arange(1, 11) / 11.0, (3, 1)), atol=1e-12)
+    # weight 0 on the right makes it a wall: everything takes the left value
+    wts = np.ones((3, 12))
+    wts[:, 11] = 0.0
+    x = weighted_harmonic(domain, known, wts, values)[:, 0]
+    np.testing.assert_allclose(x, 0.0, atol=1e-12)
+    # no source at all: the default
+    x = weighted_harmonic(domain, known, np.zeros((3, 12)), values, default=0.25)[:, 0]
+    np.testing.assert_allclose(x, 0.25)
+
+
+def test_diffusion_keeps_a_translucent_layer_translucent():
+    layer = premul(np.broadcast_to([0.2, 0.4, 0.8], (48, 48, 3)).copy(), np.full((48, 48), 0.4))
+    hole = disc(48, 48, 24, 24, 12)
+    out = filler("diffusion").fill(layer, hole, hole.copy())
+    np.testing.assert_allclose(out[hole, 3], 0.4, atol=1e-6)
+    np.testing.assert_allclose(out[hole, :3], layer[hole, :3], atol=1e-6)
+
+
+@pytest.mark.parametrize("name", FILLING)
+def test_footprint_enclosing_the_image_leaves_it_clear(name):
+    layer = noisy_body(32, 32)
+    hole = np.zeros((32, 32), bool)
+    hole[8:24, 8:24] = True
+    avoid = np.ones((32, 32), bool)  # nothing may be sampled
+    out = filler(name).fill(layer, hole, avoid)
+    assert np.all(out[hole] == 0.0)
+    np.testing.assert_array_equal(out[~hole], layer[~hole])
+
+
+def test_exemplar_reproduces_stripes_better_than_diffusion():
+    layer = stripes(128, 128, period=8)
+    hole = disc(128, 128, 64, 64, 22)
+    junk = layer.copy()
+    junk[hole] = 0.5
+    err = {}
+    for name in ("diffusion", "exemplar"):
+        out = filler(name).fill(junk, hole, hole.copy())
+        err[name] = float(np.mean((out[hole] - layer[hole]) ** 2))
+    assert err["exemplar"] < 0.3 * err["diffusion"], err
+    # the synthesised hole keeps the texture's contrast (diffusion flattens it)
+    out = filler("exemplar").fill(junk, hole, hole.copy())
+    assert out[hole, 0].std() > 0.8 * layer[hole, 0].std()
+
+
+def test_exemplar_is_deterministic():
+    layer = stripes(64, 64, period=6)
+    hole = disc(64, 64, 32, 32, 10)
+    a = filler("exemplar").fill(layer, hole, hole.copy())
+    b = filler("exemplar").fill(layer, hole, hole.copy())
+    assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_exemplar_source_patches_lie_inside_the_image_and_outside_avoid(seed):
+    rng = np.random.default_rng(seed)
+    h, w = 40, 50
+    known = ~ndimage.binary_dilation(rng.random((h, w)) > 0.985, iterations=2)
+    hole = ~known & (rng.random((h, w)) > 0.5)
+    lv = exemplar._Level(np.zeros((h, w, 4), np.float32), known, hole,
+                         np.zeros((h, w), np.float32), exemplar.R)
+    r = exemplar.R
+    assert lv.srcy.size > 0
+    for y, x in zip(lv.srcy, lv.srcx):
+        assert r <= y < h - r and r <= x < w - r
+        assert known[y - r:y + r + 1, x - r:x + r + 1].all()
+    # and every centre that qualifies is offered
+    count = sum(known[y - r:y + r + 1, x - r:x + r + 1].all()
+                for y in range(r, h - r) for x in range(r, w - r))
+    assert count == lv.srcy.size
+
+
+def test_auto_rule_picks_by_texture_of_the_ring():
+    hole = disc(96, 96, 48, 48, 16)
+    flat = premul(np.broadcast_to([0.3, 0.6, 0.2], (96, 96, 3)).copy(), np.ones((96, 96)))
+    yy, xx = np.mgrid[:96, :96]
+    ramp = premul(np.stack([xx / 96, yy / 96, 0 * xx + 0.5], -1).astype(np.float64), np.ones((96, 96)))
+    assert choose(flat, hole, hole) == "diffusion"
+    assert choose(ramp, hole, hole) == "diffusion"  # soft shading is not texture
+    assert choose(stripes(96, 96), hole, hole) == "exemplar"
+    assert choose(noisy_body(96, 96), hole, hole) == "exemplar"
+    # a silhouette edge alone is not texture: flat body on empty ground
+    body = flat.copy()
+    body[:, :40] = 0.0
+    assert choose(body, hole, hole) == "diffusion"
+    # no opaque ring at all
+    assert choose(np.zeros((96, 96, 4), np.float32), hole, hole) == "diffusion"
+    assert np.isnan(auto.texture_density(np.zeros((96, 96, 4), np.float32), hole, hole))
+
+
+@pytest.mark.parametrize("kind", ["flat", "stripes"])
+def test_auto_gives_exactly_what_its_choice_gives(kind):
+    layer = stripes(64, 64) if kind == "stripes" else \
+        premul(np.broadcast_to([0.3, 0.6, 0.2], (64, 64, 3)).copy(), np.ones((64, 64)))
+    hole = disc(64, 64, 32, 32, 10)
+    picked = choose(layer, hole, hole)
+    assert picked == ("exemplar" if kind == "stripes" else "diffusion")
+    a = filler("auto").fill(layer, hole, hole.copy())
+    b = filler(picked).fill(layer, hole, hole.copy())
+    assert np.array_equal(a, b)
+
+
+def test_none_clears_the_hole():
+    layer = noisy_body(32, 32)
+    hole = disc(32, 32, 16, 16, 8)
+    out = filler("none").fill(layer, hole, hole.copy())
+    assert np.all(out[hole] == 0.0)
