@@ -116,6 +116,8 @@ def cmd_pose(args) -> int:
     fmt = format_for(out, "write")  # unknown output extension fails before any work
     if not (out.parent if str(out.parent) else Path(".")).is_dir():
         raise PosecoreError(f"output folder does not exist: {out.parent}")
+    if out.is_dir():
+        raise PosecoreError(f"output {out} is a folder, not a file")
     spec = load_spec(Path(args.spec))
     document = read_document(src)
     bar = ProgressBar()

@@ -147,6 +147,8 @@ def parse_json(text: str) -> Any:
         raise PosecoreError(f"spec is not valid JSON: line {exc.lineno} column {exc.colno}: {exc.msg}") from None
     except RecursionError:
         raise PosecoreError("spec is not valid JSON: nested too deeply") from None
+    except ValueError:  # an integer beyond Python's digit limit for conversions
+        raise PosecoreError("spec is not valid JSON: a number has too many digits") from None
 
 
 def parse_spec(data: Any, base_dir: Path, limits: Limits) -> Spec:
@@ -198,7 +200,7 @@ def _parse_part(raw, where, base_dir, limits, reg) -> PartSpec:
     for key in ("selection", "bones", "pose"):
         if key not in raw:
             raise PosecoreError(f"{where}: missing key {key!r}")
-    name = raw.get("name", where.split()[-1])
+    name = raw.get("name", "part " + str(int(where.rsplit("[", 1)[1].rstrip("]")) + 1))
     if not isinstance(name, str):
         raise PosecoreError(f"{where}.name: expected a string, got {_kind(name)}")
     layer = raw.get("layer")
@@ -264,7 +266,10 @@ def _parse_selection(raw, where, base_dir, reg) -> tuple[SelectionStep, ...]:
 def number(value, where) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise PosecoreError(f"{where}: expected a number, got {_kind(value)}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # a JSON integer of hundreds of digits
+        raise PosecoreError(f"{where}: expected a finite number, got {_kind(value)}") from None
     if not math.isfinite(value):
         raise PosecoreError(f"{where}: expected a finite number, got {value}")
     return value
@@ -290,6 +295,8 @@ def _kind(value) -> str:
         return "null"
     if isinstance(value, bool):
         return f"boolean {str(value).lower()}"
+    if isinstance(value, int) and abs(value) >= 10**40:
+        return "a number too large"
     if isinstance(value, (int, float)):
         return f"number {value!r}"
     if isinstance(value, str):
@@ -302,8 +309,18 @@ def _kind(value) -> str:
 
 
 def check_against_image(spec: Spec, width: int, height: int) -> None:
-    """Refuse joints further outside the image than the image's own size."""
+    """Refuse joints further outside the image than the image's own size, and lassos
+    (added or intersected) that lie entirely outside the image."""
     for i, part in enumerate(spec.parts):
+        for j, step in enumerate(part.selection):
+            if step.source != "polygon" or step.op == "subtract":
+                continue
+            xs = [p[0] for p in step.params]
+            ys = [p[1] for p in step.params]
+            if max(xs) <= 0 or min(xs) >= width or max(ys) <= 0 or min(ys) >= height:
+                raise PosecoreError(
+                    f"spec parts[{i}].selection[{j}].polygon: the lasso lies entirely outside the "
+                    f"{width}x{height} image")
         for label in ("bones", "pose"):
             for k, (x, y) in enumerate(getattr(part, label)):
                 if x < -width or x > 2 * width or y < -height or y > 2 * height:

@@ -174,10 +174,15 @@ def mask_png(size, value=255):
     return write
 
 
-def bowtie(d: Path):
-    """Even-odd fill rule: the lasso crosses itself; both lobes are selected, moved and filled."""
-    out = moved(d)
-    return out
+def known(family: str) -> str:
+    from posecore.plugins import registry
+    return ", ".join(registry().names(family))
+
+
+def extensions() -> str:
+    from posecore.plugins import registry
+    return ", ".join(sorted({x for e in registry().families["image_formats"].values()
+                             for x in getattr(e.strategy, "extensions", ())}))
 
 
 def far_joint(k, pt):
@@ -189,12 +194,12 @@ def far_joint(k, pt):
 CASES: list[Case] = [
     # ---------------------------------------------------------------- spec
     Case("spec-not-json", "spec", "spec.json holds `{\"version\": 1,` (not JSON)",
-         E + "spec is not valid JSON: line 1 column 14: Expecting property name enclosed in double quotes",
+         E + "spec is not valid JSON: line 1 column 15: Expecting property name enclosed in double quotes",
          spec_row('{"version": 1,')),
     Case("spec-empty-file", "spec", "spec.json is empty",
          E + "spec is not valid JSON: line 1 column 1: Expecting value", spec_row("")),
     Case("spec-not-utf8", "spec", "spec.json is not UTF-8 text (Latin-1 bytes)",
-         E + "cannot read spec file spec.json: 'utf-8' codec can't decode byte 0xe9 in position 20: invalid continuation byte",
+         E + "cannot read spec file spec.json: 'utf-8' codec can't decode byte 0xe9 in position 21: invalid continuation byte",
          files_row(lambda d: (bar(d), (d / "spec.json").write_bytes(b'{"version": 1, "x": "\xe9t\xe9"}')), spec=None)),
     Case("spec-missing", "spec", "`-s nope.json`: the spec file does not exist",
          E + "spec file not found: nope.json",
@@ -247,6 +252,12 @@ CASES: list[Case] = [
     Case("spec-overflow", "spec", "a coordinate `1e400` (overflows to infinity)",
          E + "spec parts[0].bones[0][0]: expected a finite number, got inf",
          spec_row(json.dumps(GOOD).replace("[62, 40], [80, 40]", "[1e400, 40], [80, 40]", 1))),
+    Case("spec-huge-integer", "spec", "a coordinate written as a 400-digit integer",
+         E + "spec parts[0].bones[0][0]: expected a finite number, got a number too large",
+         spec_row(json.dumps(GOOD).replace("[62, 40], [80, 40]", "[" + "9" * 400 + ", 40], [80, 40]", 1))),
+    Case("spec-too-many-digits", "spec", "a number of 5000 digits (beyond what Python converts)",
+         E + "spec is not valid JSON: a number has too many digits",
+         spec_row(json.dumps(GOOD).replace("[62, 40], [80, 40]", "[" + "9" * 5000 + ", 40], [80, 40]", 1))),
     Case("spec-absurd-coordinate", "spec", "a joint at `[1e300, 40]`",
          E + "spec parts[0].bones[0]: coordinate (1e+300, 40) is absurd (limit ±1e+06 px)",
          spec_row(with_part(bones=[[1e300, 40], [80, 40], [98, 40]]))),
@@ -272,16 +283,16 @@ CASES: list[Case] = [
          E + "spec parts[0].mode: unknown mode 'bend' (known: natural, translate, cage)",
          spec_row(with_part(mode="bend"))),
     Case("spec-unknown-solver", "spec", "`\"solver\": \"green\"`",
-         E + "spec solver: unknown solver 'green' (known: harmonic, harmonic-grid)",
+         E + f"spec solver: unknown solver 'green' (known: {known('weight_solvers')})",
          spec_row(with_top(solver="green"))),
     Case("spec-unknown-fill", "spec", "`\"fill\": \"magic\"`",
-         E + "spec fill: unknown fill 'magic' (known: auto, diffusion, exemplar, none)",
+         E + f"spec fill: unknown fill 'magic' (known: {known('hole_fillers')})",
          spec_row(with_top(fill="magic"))),
     Case("spec-unknown-warper", "spec", "`\"warper\": \"bilinear\"`",
-         E + "spec warper: unknown warper 'bilinear' (known: forward, mesh)",
+         E + f"spec warper: unknown warper 'bilinear' (known: {known('warpers')})",
          spec_row(with_top(warper="bilinear"))),
     Case("spec-unknown-cage-generator", "spec", "`\"cage_generator\": \"hull\"`",
-         E + "spec cage_generator: unknown cage generator 'hull' (known: bones)",
+         E + f"spec cage_generator: unknown cage generator 'hull' (known: {known('cage_generators')})",
          spec_row(with_top(cage_generator="hull"))),
     Case("spec-unknown-joint-rule", "spec", "`\"joint_rule\": \"all\"`",
          E + "spec joint_rule: unknown joint rule 'all' (known: moved, neighbours)",
@@ -299,7 +310,7 @@ CASES: list[Case] = [
          E + "spec parts[0].selection: the list is empty (give at least one entry)",
          spec_row(with_part(selection=[]))),
     Case("spec-selection-unknown-source", "spec", "a selection entry `{\"op\": \"add\", \"circle\": 5}`",
-         E + "spec parts[0].selection[0]: unknown selection source 'circle' (known: alpha, mask, polygon, wand)",
+         E + f"spec parts[0].selection[0]: unknown selection source 'circle' (known: {known('selection_sources')})",
          spec_row(with_part(selection=[{"op": "add", "circle": 5}]))),
     Case("spec-selection-unknown-op", "spec", "a selection entry with `\"op\": \"xor\"`",
          E + "spec parts[0].selection[0].op: unknown op 'xor' (known: add, subtract, intersect)",
@@ -317,7 +328,7 @@ CASES: list[Case] = [
          E + "spec parts[0].selection[0].mask: mask is 60x40, the layer is 120x80",
          files_row(mask_png((60, 40)), spec=with_part(selection=[{"op": "add", "mask": "mask.png"}]))),
     Case("spec-mask-not-image", "spec", "`mask.png` is a text file",
-         E + "cannot read image mask.png: Could not open file \"mask.png\"",
+         E + "cannot read image mask.png: Not a PNG file",
          files_row(lambda d: (bar(d), (d / "mask.png").write_text("not a picture\n")),
                    spec=with_part(selection=[{"op": "add", "mask": "mask.png"}]))),
     Case("spec-wand-seed-outside", "spec", "a wand seed at `[500, 10]` on the 120x80 image",
@@ -346,15 +357,15 @@ CASES: list[Case] = [
     Case("geometry-bowtie-lasso", "geometry",
          "a self-intersecting (bow-tie) lasso (works: even-odd fill rule, see below)",
          "", spec_row(with_part(selection=[{"op": "add", "polygon": [[60, 25], [105, 55], [105, 25], [60, 55]]}])),
-         code=0, changes=("out.png",), check=bowtie),
+         code=0, changes=("out.png",), check=moved),
     Case("geometry-collinear-joints", "geometry", "all joints on one line, posed on another line (works)",
          "", spec_row(with_part(bones=[[62, 40], [71, 40], [80, 40], [89, 40], [98, 40]],
-                                pose=rotated(-25, lengths=(0, 9, 18, 27, 36)))),
+                                pose=[[57, 48], [66, 48], [75, 48], [84, 48], [93, 48]])),
          code=0, changes=("out.png",), check=moved),
     Case("geometry-joints-far-from-selection", "geometry",
-         "joints far from the selection (bones along the top edge, the lasso on the bar)",
-         E + "spec parts[0] (bar): cannot build a cage around the selection: 1 selected pixels stay within 2 px of the cage (is the selection far from the bones?)",
-         spec_row(with_part(bones=[[5, 2], [60, 2], [115, 2]], pose=[[5, 2], [60, 2], [115, 2]]))),
+         "joints far from the selection: bones 60 px above the image, the lasso on the bar (works: the cage reaches out to the selection)",
+         "", spec_row(with_part(bones=[[5, -60], [60, -60], [115, -60]], pose=[[5, -60], [60, -50], [110, -30]])),
+         code=0, changes=("out.png",), check=moved),
     Case("geometry-folded-cage", "geometry", "a pose that folds the cage over itself (works, with a warning)",
          "posecore: warning: spec parts[0] (bar): the pose folds the cage over itself; where the part overlaps itself the part nearer the chain's tip is shown",
          spec_row(with_part(pose=[[62, 40], [78, 48], [64, 52]])),
@@ -367,19 +378,19 @@ CASES: list[Case] = [
          E + "input is a folder, not an image: pics.png",
          files_row(lambda d: (d / "pics.png").mkdir(), ["pose", "pics.png", "-s", "spec.json", "-o", "out.png"])),
     Case("file-not-png", "files", "in.png is a text file",
-         E + "cannot read image in.png: Could not open file \"in.png\"",
+         E + "cannot read image in.png: Not a PNG file",
          files_row(lambda d: (d / "in.png").write_text("hello\n"))),
     Case("file-truncated-png", "files", "in.png cut off in the middle of its pixel data",
-         E + "cannot read image in.png: Read error: hit end of file in PNG reader",
+         E + "cannot read image in.png: corrupt pixel data",
          files_row(lambda d: (bar(d), (d / "in.png").write_bytes((d / "in.png").read_bytes()[:120])))),
     Case("file-zero-size", "files", "a PNG whose header says 0x0 pixels",
-         E + "cannot read image in.png: Could not open file \"in.png\"",
+         E + "image in.png has zero size (0x0)",
          files_row(lambda d: (d / "in.png").write_bytes(png_bytes(0, 0, zlib.compress(b""))))),
     Case("file-huge-header", "files", "a 100-byte PNG whose header claims 100000x100000 pixels",
          E + "image in.png is 100000x100000 = 10000000000 pixels, over the pixel cap of 100000000 (set POSECORE_MAX_PIXELS to raise it)",
          files_row(lambda d: (d / "in.png").write_bytes(png_bytes(100_000, 100_000, zlib.compress(b"\x00" * 64))))),
     Case("file-unsupported-format", "files", "the input is `in.xyz`",
-         E + "unsupported image format '.xyz' for 'in.xyz': cannot read it (known: bmp, dpx, exr, hdr, jp2, jpeg, jpg, jxl, ora, pgm, png, ppm, psd, sgi, tga, tif, tiff, webp)",
+         E + f"unsupported image format '.xyz' for 'in.xyz': cannot read it (known: {extensions()})",
          files_row(lambda d: bar(d, "in.xyz"), ["pose", "in.xyz", "-s", "spec.json", "-o", "out.png"])),
     Case("file-no-extension", "files", "the input is `picture` (no extension)",
          E + "cannot tell the image format of 'picture': it has no extension",
@@ -400,7 +411,7 @@ CASES: list[Case] = [
          "", files_row(bar, ["pose", "in.png", "-s", "spec.json", "-o", "in.png", "--force"]),
          code=0, changes=("in.png",), check=lambda d: output_ok(d, "in.png")),
     Case("file-output-unknown-extension", "files", "`-o out.docx`",
-         E + "unsupported image format '.docx' for 'out.docx': cannot write it (known: bmp, dpx, exr, hdr, jp2, jpeg, jpg, jxl, ora, pgm, png, ppm, psd, sgi, tga, tif, tiff, webp)",
+         E + f"unsupported image format '.docx' for 'out.docx': cannot write it (known: {extensions()})",
          files_row(bar, ["pose", "in.png", "-s", "spec.json", "-o", "out.docx"])),
     Case("cli-missing-spec-option", "files", "`posecore pose in.png -o out.png` (no `-s`)",
          E + "the following arguments are required: -s/--spec",

@@ -73,3 +73,44 @@ def test_cage_mode_takes_the_explicit_cage(tmp_path):
     assert np.array_equal(posed.cage, target)
     # a translated cage translates every point (linear precision)
     assert np.abs(posed.points - (rig.weights.points + [15.0, 5.0])).max() < 1e-9
+
+
+def test_a_folding_pose_warns_and_draws_the_tip_on_top():
+    import warnings
+    import posecore
+    from posecore.selection.lasso import rasterize_polygon
+    from posecore.spec import load_spec
+    cov = rasterize_polygon(np.asarray(ARM, float), 300, 400)
+    layer = np.zeros((300, 400, 4), np.float32)
+    layer[..., 0] = cov * (np.arange(400) < 200)       # upper arm red
+    layer[..., 2] = cov * (np.arange(400) >= 200)      # forearm blue
+    layer[..., 3] = cov
+    fold = BONES.copy()
+    fold[2] = rotate(BONES[2:3], BONES[1], 150)[0]     # forearm folded back over the upper arm
+    spec = load_spec({"version": 1, "fill": "none", "parts": [{
+        "selection": [{"op": "add", "polygon": ARM}], "bones": BONES.tolist(), "pose": fold.tolist()}]})
+    doc = posecore.Document.single(layer)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        first = posecore.apply_spec(doc, spec)
+    assert any("folds the cage over itself" in str(w.message) for w in caught)
+    assert first.warnings
+    again = posecore.apply_spec(doc, spec)
+    assert np.array_equal(first.composite, again.composite)  # deterministic
+    # the documented rule: triangles are drawn root to tip, so the tip's lie on top
+    rig = first.rigs[0]
+    centroids = rig.weights.points[rig.weights.triangles[rig.draw_order]].mean(axis=1)
+    along = centroids @ (BONES[2] - BONES[0])
+    assert along[-len(along) // 10:].mean() > along[:len(along) // 10].mean() + 100
+    # where the folded part overlaps itself, the forearm's blue shows, not the red below it
+    from posecore.warpers.raster import rasterize
+    w = rig.weights
+    posed = w.deform(first.rigs[0].pose_cage(fold, "natural"))
+    counts = np.zeros((300, 400), int)
+    for t in range(len(w.triangles)):
+        _, hit = rasterize(posed, w.triangles, np.array([t]), np.zeros((len(posed), 1)), (0, 0, 400, 300))
+        counts += hit
+    overlap = (counts >= 2) & (first.composite[..., 3] > 0.9)
+    assert overlap.sum() > 50
+    px = first.composite[overlap]
+    assert (px[:, 2] > px[:, 0]).mean() > 0.8

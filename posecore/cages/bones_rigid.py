@@ -74,14 +74,14 @@ def pair_positions(length: float, gap_start: float, gap_end: float, spacing: flo
     """Distances along a bone (px from its start) of its vertex pairs.
 
     Pairs start ``gap_start`` after the start joint and end ``gap_end`` before
-    the end joint, at most ``spacing`` apart; a bone too short for that gets one
-    pair in the middle of the free stretch, or none when there is no free stretch.
+    the end joint, at most ``spacing`` apart; a free stretch shorter than half
+    the spacing gets one pair in its middle, a bone with no free stretch none.
     """
     lo, hi = gap_start, length - gap_end
     if hi < lo - 1e-9:
         return np.zeros(0)
-    if hi - lo < 1e-9:
-        return np.array([lo])
+    if hi - lo < 0.5 * spacing:
+        return np.array([0.5 * (lo + hi)])
     count = int(np.ceil((hi - lo) / max(spacing, 1e-9))) + 1
     return np.linspace(lo, hi, count)
 
@@ -113,8 +113,9 @@ def rigid_layout(bones: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.
         gap_start = GAP * offs[k] if k > 0 else 0.5 * SPACING * half
         gap_end = GAP * offs[k + 1] if k + 1 < n - 1 else 0.5 * SPACING * half
         out = []
-        s_all = pair_positions(length, gap_start, gap_end, SPACING * max(half - TARGET, 1.0))
-        window = max(SPACING * half / 2, 1.0)
+        width = max(half - TARGET, 1.0)          # the limb's half width here, about
+        s_all = pair_positions(length, gap_start, gap_end, SPACING * width)
+        window = 0.75 * width
         for s in s_all:
             v = side_reach(points, bones, k, s, window, side) + TARGET
             out.append((s / length, side * v))

@@ -17,10 +17,12 @@ by the known pixels around it, then the split is made crisp:
    weight is ``clip(0.5 + (p - 0.5) / |grad p|, 0, 1)``, i.e. the pixel's
    signed distance to the level set, as a box-filtered step.
 4. Inside each class alpha is the harmonic fill of that class's own alpha
-   values (known antialiased edge pixels, those with an 8-neighbour of the
-   other class, are left out), so an opaque body stays exactly 1, empty
+   values (known antialiased edge pixels, those within 2 px of the other
+   class, are left out), so an opaque body stays exactly 1, empty
    background stays exactly 0, and a uniformly translucent layer (all
-   clear, say alpha 0.4) is filled with 0.4 rather than dropped.
+   clear, say alpha 0.4) is filled with 0.4 rather than dropped.  Faint
+   stray alpha in the ring does not haze the fill: a filled clear value below
+   1/255 is snapped to 0, a filled opaque value above 254/255 to 1.
    ``alpha = c * alpha_opaque + (1 - c) * alpha_clear`` with ``c`` from 3.
 
 Hence where a part stuck out over empty background, the vacated pixels become
@@ -44,7 +46,13 @@ from scipy import ndimage
 #: alpha at or above which a known pixel belongs to the body ("opaque" class)
 OPAQUE = 0.5
 
-_SQUARE = np.ones((3, 3), dtype=bool)
+#: filled class alphas this close to 0 (clear) or 1 (opaque) are snapped there
+SNAP = 1.0 / 255.0
+
+#: known pixels within this many pixels (chessboard) of the other class are edge pixels
+EDGE_BAND = 2
+
+_BAND = np.ones((2 * EDGE_BAND + 1,) * 2, dtype=bool)
 
 
 def fill_domain(hole, avoid):
@@ -117,13 +125,15 @@ def fill_alpha(layer, domain, known, solve):
     alpha = np.where(known, layer[..., 3].astype(np.float64), 0.0)
     opaque = known & (alpha >= OPAQUE)
     clear = known & ~opaque
-    edge = (opaque & ndimage.binary_dilation(clear, _SQUARE)) | \
-           (clear & ndimage.binary_dilation(opaque, _SQUARE))
+    edge = (opaque & ndimage.binary_dilation(clear, _BAND)) | \
+           (clear & ndimage.binary_dilation(opaque, _BAND))
     ones = np.ones(alpha.shape)
     p_dom = solve(domain, known, ones, opaque.astype(np.float64), 0.0)[:, 0]
     hi = solve(domain, known, (opaque & ~edge).astype(np.float64), alpha, 1.0)[:, 0]
     lo = solve(domain, known, (clear & ~edge).astype(np.float64), alpha, 0.0)[:, 0]
 
+    hi = np.where(hi > 1.0 - SNAP, 1.0, hi)
+    lo = np.where(lo < SNAP, 0.0, lo)
     p = opaque.astype(np.float64)
     p[domain] = p_dom
     gy, gx = np.gradient(p)

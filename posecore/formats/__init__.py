@@ -7,7 +7,9 @@ the target, so a failure leaves any previous file intact and no partial file.
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -44,7 +46,9 @@ def read_document(path: str | Path, limits: Limits | None = None) -> Document:
     if path.is_dir():
         raise PosecoreError(f"input is a folder, not an image: {path}")
     fmt = format_for(path, "read")
-    return fmt.read(path, limits)
+    check_claimed_size(path, limits)
+    with quiet_native_stderr():
+        return fmt.read(path, limits)
 
 
 def write_document(path: str | Path, document: Document) -> None:
@@ -54,12 +58,21 @@ def write_document(path: str | Path, document: Document) -> None:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise PosecoreError(f"output folder does not exist: {folder}")
+    if path.is_dir():
+        raise PosecoreError(f"output {path} is a folder, not a file")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
     os.close(fd)
     try:
-        fmt.write(Path(tmp), document)
-        os.chmod(tmp, _mode_for(path))
-        os.replace(tmp, path)
+        try:
+            with quiet_native_stderr():
+                fmt.write(Path(tmp), document)
+            _fsync(tmp)
+            os.chmod(tmp, _mode_for(path))
+            os.replace(tmp, path)
+        except PosecoreError as exc:  # name the file the user asked for, not the temp file
+            raise PosecoreError(str(exc).replace(str(tmp), str(path))) from None
+        except OSError as exc:  # disk full, permissions, ...: bad luck, not a bug
+            raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
     except BaseException:
         try:
             os.unlink(tmp)
@@ -81,5 +94,60 @@ def _mode_for(path: Path) -> int:
 def read_straight(path: str | Path, limits: Limits | None = None) -> tuple[np.ndarray, object]:
     """A flat image as straight float32 (H, W, C) plus its pixel format (for masks)."""
     from .oiio import read_stored
-    values, fmt = read_stored(Path(path), limits or Limits.from_env())
+    limits = limits or Limits.from_env()
+    check_claimed_size(Path(path), limits)
+    with quiet_native_stderr():
+        values, fmt = read_stored(Path(path), limits)
     return to_straight_float(values, fmt), fmt
+
+
+def _fsync(path) -> None:
+    """Flush a written file to the disk before it is renamed over the target."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def check_claimed_size(path: Path, limits: Limits) -> None:
+    """Apply the pixel cap to the size a PNG's header claims, before any decoder sees it.
+
+    (OpenImageIO refuses absurd headers itself, with a message that depends on the
+    machine's memory; posecore's own cap comes first and is configurable.)
+    """
+    try:
+        with open(path, "rb") as f:
+            head = f.read(24)
+    except OSError as exc:
+        raise PosecoreError(f"cannot read image {path}: {exc.strerror or exc}") from None
+    if len(head) == 24 and head[:8] == PNG_SIGNATURE and head[12:16] == b"IHDR":
+        width, height = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+        limits.check_pixels(width, height, f"image {path}")
+
+
+@contextlib.contextmanager
+def quiet_native_stderr():
+    """Silence what C libraries print on file descriptor 2 (``libpng error: ...``).
+
+    Their failures come back as return codes that become one :class:`PosecoreError`
+    line; their own printing would add a second, unformatted line.
+    """
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):  # no stderr at all (GUI hosts)
+        yield
+        return
+    try:
+        with tempfile.TemporaryFile() as sink:
+            os.dup2(sink.fileno(), 2)
+            try:
+                yield
+            finally:
+                os.dup2(saved, 2)
+    finally:
+        os.close(saved)

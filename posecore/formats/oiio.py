@@ -1,9 +1,28 @@
-"""Flat image files through OpenImageIO: PNG, TIFF, EXR, JPEG, PSD (composite), ...
+"""Flat image files through OpenImageIO: PNG, TIFF, EXR, JPEG, PSD (read), ...
 
-Alpha is read and written **unassociated** (straight), as PNG stores it:
-OpenImageIO would otherwise premultiply on read (``oiio:UnassociatedAlpha``).
-The stored bit depth and channel count are kept in the document's
-:class:`~posecore.data.PixelFormat`, so output matches input.
+Alpha.  posecore's stored pixels have **straight** alpha (see
+:mod:`posecore.pixels`).  OpenImageIO premultiplies unassociated alpha on read
+unless told not to, so every read passes ``oiio:UnassociatedAlpha=1``; a reader
+that honours it marks the returned spec with the same attribute.  Data read
+without that mark (OpenEXR, TIFF with associated alpha) is premultiplied and is
+unpremultiplied here.  Writes store straight alpha, except OpenEXR, whose alpha
+is associated by definition and gets premultiplied values.
+
+Depth and channels.  The stored type (``uint8``, ``uint16``, ``half``,
+``float``) and channel count (1-4) go into the document's
+:class:`~posecore.data.PixelFormat`, so output matches input where the output
+format can store it (PNG: 8/16 bit, TIFF: 8/16 bit and float, EXR: half and
+float, JPEG: 8 bit without alpha); otherwise the nearest type that loses nothing
+is used (a 16-bit image written as EXR becomes float, a float one as PNG 16 bit).
+
+PSD.  OpenImageIO exposes a PSD's merged composite as subimage 0 and its paint
+layers as subimages 1..n (bottom first, named by ``oiio:subimagename``, placed
+at the spec's origin).  A PSD reads as a document whose top layer is the
+composite (what is posed when a part names no layer) above a *hidden* group
+``PSD_LAYERS`` holding the PSD's layers topmost first, so a part can name one.
+OpenImageIO does not report the layers' visibility, opacity or blend modes, so
+the composite stays the reference picture and the hidden group does not change
+``Document.composite()``.
 """
 from __future__ import annotations
 
@@ -13,55 +32,138 @@ import numpy as np
 import OpenImageIO as oiio
 
 from ..data import PixelFormat
-from ..document import Document
+from ..document import Document, Group, Layer
 from ..errors import PosecoreError
-from ..pixels import DTYPES, from_working, to_working
+from ..pixels import DTYPES, SCALE, from_working, to_working, unpremultiply
 
-_TYPE_NAMES = {"uint8": "uint8", "uint16": "uint16", "half": "half", "float": "float"}
+PSD_LAYERS = "PSD layers"
+
+#: what each writable extension can store; the first entry is the fallback
+_WRITE_TYPES = {
+    "png": ("uint8", "uint16"),
+    "tif": ("uint8", "uint16", "float"),
+    "tiff": ("uint8", "uint16", "float"),
+    "exr": ("half", "float"),
+    "jpg": ("uint8",),
+    "jpeg": ("uint8",),
+    "bmp": ("uint8",),
+    "tga": ("uint8",),
+    "webp": ("uint8",),
+    "ppm": ("uint8", "uint16"),
+    "pgm": ("uint8", "uint16"),
+    "hdr": ("float",),
+    "dpx": ("uint8", "uint16"),
+    "sgi": ("uint8", "uint16"),
+    "jxl": ("uint8", "uint16", "float"),
+    "jp2": ("uint8", "uint16"),
+}
+_NO_ALPHA = {"jpg", "jpeg", "hdr", "ppm", "pgm"}
+_ASSOCIATED = {"exr"}  # formats whose colour is stored premultiplied by definition
+_READ_ONLY = {"psd"}
 
 
 def _dtype_name(typedesc) -> str:
     name = str(typedesc)
     if name in ("uint8", "uint16", "half", "float"):
         return name
-    if name in ("int8",):
+    if name == "int8":
         return "uint8"
     if name in ("int16", "uint32", "int32"):
         return "uint16"
     return "float"
 
 
-def read_stored(path: Path, limits) -> tuple[np.ndarray, PixelFormat]:
-    """Stored pixels (native depth, straight alpha) and their format."""
-    cfg = oiio.ImageSpec()
-    cfg.attribute("oiio:UnassociatedAlpha", 1)
-    inp = oiio.ImageInput.open(str(path), cfg)
-    if inp is None:
-        msg = oiio.geterror().strip().splitlines()
-        raise PosecoreError(f"cannot read image {path}: {msg[0] if msg else 'unknown format or corrupt file'}")
-    try:
-        spec = inp.spec()
-        limits.check_pixels(spec.width, spec.height, f"image {path}")
+def _first_line(text: str, default: str) -> str:
+    lines = (text or "").strip().splitlines()
+    return lines[0] if lines else default
+
+
+class _Input:
+    """An open OpenImageIO input asking for unassociated alpha, with posecore's errors."""
+
+    def __init__(self, path: Path, limits):
+        self.path = path
+        self.limits = limits
+        cfg = oiio.ImageSpec()
+        cfg.attribute("oiio:UnassociatedAlpha", 1)
+        self.inp = oiio.ImageInput.open(str(path), cfg)
+        if self.inp is None:
+            msg = _first_line(oiio.geterror(), "unknown format or corrupt file")
+            raise PosecoreError(f"cannot read image {path}: {msg}")
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.inp.close()
+
+    def subimages(self) -> int:
+        declared = self.inp.spec().get_int_attribute("oiio:subimages", 0)
+        if declared > 0:
+            return declared
+        n = 1
+        while n < 100_000 and self.inp.seek_subimage(n, 0):
+            n += 1
+        self.inp.geterror()  # the failed seek's message is no error of the file
+        self.inp.seek_subimage(0, 0)
+        return n
+
+    def read(self, subimage: int = 0, what: str | None = None):
+        """``(values, fmt, spec)`` of one subimage: native depth, straight alpha, 1-4 channels."""
+        what = what or f"image {self.path}"
+        if not self.inp.seek_subimage(subimage, 0):
+            raise PosecoreError(f"cannot read {what}: {_first_line(self.inp.geterror(), 'no such subimage')}")
+        spec = self.inp.spec()
+        self.limits.check_pixels(spec.width, spec.height, what)
         if spec.nchannels < 1:
-            raise PosecoreError(f"cannot read image {path}: it has no channels")
+            raise PosecoreError(f"cannot read {what}: it has no channels")
         dtype = _dtype_name(spec.format)
-        nch = min(spec.nchannels, 4)
-        alpha = spec.alpha_channel >= 0 and spec.alpha_channel < nch
-        if not alpha and nch in (2, 4):
-            alpha = True
-        values = inp.read_image(0, 0, 0, nch, _TYPE_NAMES[dtype])
-        if values is None:
-            msg = oiio.geterror().strip().splitlines()
-            raise PosecoreError(f"cannot read image {path}: {msg[0] if msg else 'corrupt pixel data'}")
-        err = inp.geterror()
-        if err:
-            raise PosecoreError(f"cannot read image {path}: {err.strip().splitlines()[0]}")
-    finally:
-        inp.close()
-    values = np.asarray(values)
-    if values.ndim == 2:
-        values = values[..., None]
-    return values, PixelFormat(dtype, nch, bool(alpha))
+        nch = spec.nchannels
+        alpha_index = spec.alpha_channel if 0 <= spec.alpha_channel < nch else -1
+        if alpha_index < 0 and nch in (2, 4):
+            alpha_index = nch - 1  # grey+alpha, RGBA without a channel name saying so
+        alpha = alpha_index >= 0
+        colour = [c for c in range(nch) if c != alpha_index][:3]
+        if len(colour) == 2:
+            colour = colour[:1]  # two colour channels make no colour model: keep the first
+        values = self.inp.read_image(subimage, 0, 0, spec.nchannels, dtype)
+        err = self.inp.geterror()
+        if values is None or err:
+            raise PosecoreError(f"cannot read {what}: {_first_line(err or oiio.geterror(), 'corrupt pixel data')}")
+        values = np.asarray(values)
+        if values.ndim == 2:
+            values = values[..., None]
+        keep = colour + ([alpha_index] if alpha else [])
+        if keep != list(range(values.shape[2])):
+            values = values[..., keep]
+        fmt = PixelFormat(dtype, len(keep), bool(alpha))
+        associated = alpha and spec.get_int_attribute("oiio:UnassociatedAlpha", 0) != 1
+        if associated:
+            values = _unassociate(values, fmt)
+        return np.ascontiguousarray(values), fmt, spec
+
+
+def _unassociate(values: np.ndarray, fmt: PixelFormat) -> np.ndarray:
+    """Premultiplied stored pixels -> straight, same type."""
+    scale = np.float32(SCALE[fmt.dtype])
+    v = values.astype(np.float32) / scale
+    a = v[..., -1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v[..., :-1] = np.where(a > 0, v[..., :-1] / np.where(a > 0, a, 1), 0)
+    if fmt.dtype in ("uint8", "uint16"):
+        return np.rint(np.clip(v, 0, 1) * scale).astype(DTYPES[fmt.dtype])
+    return v.astype(DTYPES[fmt.dtype])
+
+
+def read_stored(path: Path, limits) -> tuple[np.ndarray, PixelFormat]:
+    """Stored pixels (native depth, straight alpha, 1-4 channels) and their format.
+
+    For a multi-image file (a PSD, a multi-page TIFF) this is the first image:
+    a PSD's merged composite.
+    """
+    with _Input(Path(path), limits) as inp:
+        values, fmt, _ = inp.read(0)
+    return values, fmt
 
 
 class OIIOFormat:
@@ -74,35 +176,87 @@ class OIIOFormat:
     can_write = True
 
     def read(self, path: Path, limits) -> Document:
-        values, fmt = read_stored(path, limits)
-        return Document.single(to_working(values, fmt), fmt, name=path.stem)
+        path = Path(path)
+        with _Input(path, limits) as inp:
+            values, fmt, _ = inp.read(0)
+            composite = Layer(path.stem, to_working(values, fmt))
+            if path.suffix.lower() != ".psd":
+                return Document(composite.pixels.shape[1], composite.pixels.shape[0],
+                                Group(children=(composite,)), fmt)
+            layers = []
+            count = inp.subimages()
+            for index in range(1, count):
+                layer_values, layer_fmt, spec = inp.read(index, f"layer {index} of {path}")
+                name = spec.getattribute("oiio:subimagename") or f"layer {index}"
+                layers.append(Layer(str(name), to_working(layer_values, layer_fmt), x=spec.x, y=spec.y))
+        children = (composite,)
+        if layers:
+            children += (Group(name=PSD_LAYERS, children=tuple(reversed(layers)), visible=False),)
+        h, w = composite.pixels.shape[:2]
+        return Document(w, h, Group(children=children), fmt)
 
     def write(self, path: Path, document: Document) -> None:
         write_flat(path, document.composite(), document.pixel_format)
 
 
+def output_format(ext: str, fmt: PixelFormat) -> PixelFormat:
+    """The pixel format ``fmt`` becomes in a file with extension ``ext``."""
+    ext = ext.lower().lstrip(".")
+    types = _WRITE_TYPES.get(ext, ("uint8", "uint16", "half", "float"))
+    dtype = fmt.dtype
+    if dtype not in types:
+        # the nearest type that loses nothing: more bits, or float for anything deep
+        order = {"uint8": ("uint8", "uint16", "half", "float"),
+                 "uint16": ("uint16", "float", "half", "uint8"),
+                 "half": ("half", "float", "uint16", "uint8"),
+                 "float": ("float", "half", "uint16", "uint8")}[dtype]
+        dtype = next(t for t in order if t in types)
+    channels, alpha = fmt.channels, fmt.alpha
+    if ext in _NO_ALPHA and alpha:
+        channels, alpha = (1 if channels <= 2 else 3), False
+    if ext == "hdr":
+        channels = 3
+    return PixelFormat(dtype, channels, alpha)
+
+
 def write_flat(path: Path, pixels: np.ndarray, fmt: PixelFormat) -> None:
     """Write working pixels to a flat file in ``fmt`` (format from the extension)."""
-    ext = path.suffix.lower()
-    if ext in (".jpg", ".jpeg") and fmt.dtype != "uint8":
-        fmt = PixelFormat("uint8", fmt.channels, fmt.alpha)
-    if ext in (".jpg", ".jpeg") and fmt.alpha:
-        fmt = PixelFormat(fmt.dtype, 1 if fmt.channels <= 2 else 3, False)
-    if ext == ".png" and fmt.dtype in ("half", "float"):
-        fmt = PixelFormat("uint16", fmt.channels, fmt.alpha)
-    values = np.ascontiguousarray(from_working(pixels, fmt))
+    path = Path(path)
+    ext = path.suffix.lower().lstrip(".")
+    if ext in _READ_ONLY:
+        raise PosecoreError(f"cannot write {path}: posecore reads .{ext} files but cannot write them "
+                            f"(write .ora to keep layers, or .png/.tif)")
+    fmt = output_format(ext, fmt)
+    if ext in _ASSOCIATED and fmt.alpha:
+        values = _associated(pixels, fmt)
+    else:
+        values = from_working(pixels, fmt)
+    values = np.ascontiguousarray(values)
     h, w = values.shape[:2]
     out = oiio.ImageOutput.create(str(path))
     if out is None:
-        raise PosecoreError(f"cannot write {path}: {oiio.geterror().strip() or 'unknown format'}")
-    spec = oiio.ImageSpec(w, h, values.shape[2], _TYPE_NAMES[fmt.dtype])
+        raise PosecoreError(f"cannot write {path}: {_first_line(oiio.geterror(), 'unknown format')}")
+    spec = oiio.ImageSpec(w, h, values.shape[2], fmt.dtype)
     if fmt.alpha:
         spec.alpha_channel = values.shape[2] - 1
-        spec.attribute("oiio:UnassociatedAlpha", 1)
+        if ext not in _ASSOCIATED:
+            spec.attribute("oiio:UnassociatedAlpha", 1)
+    if ext in ("jpg", "jpeg"):
+        spec.attribute("Compression", "jpeg:95")
     if not out.open(str(path), spec):
-        raise PosecoreError(f"cannot write {path}: {out.geterror().strip()}")
+        raise PosecoreError(f"cannot write {path}: {_first_line(out.geterror(), 'cannot open for writing')}")
     try:
         if not out.write_image(values):
-            raise PosecoreError(f"cannot write {path}: {out.geterror().strip()}")
+            raise PosecoreError(f"cannot write {path}: {_first_line(out.geterror(), 'write failed')}")
     finally:
         out.close()
+
+
+def _associated(pixels: np.ndarray, fmt: PixelFormat) -> np.ndarray:
+    """Working pixels -> premultiplied stored values (float formats only: EXR)."""
+    if fmt.channels in (1, 2):
+        colour = pixels[..., :3].mean(axis=2, keepdims=True)
+    else:
+        colour = pixels[..., :3]
+    v = np.concatenate([colour, pixels[..., 3:4]], axis=2)
+    return v.astype(DTYPES[fmt.dtype])

@@ -47,6 +47,8 @@ def make_path(image, name, strokes):
 
 def scenario(sc):
     image = Gimp.file_load(Gimp.RunMode.NONINTERACTIVE, Gio.File.new_for_path(f"{WORK}/{job['image']}"))
+    if sc.get("precision") == "u16":   # 16-bit: the selection keeps posecore's coverage exactly
+        image.convert_precision(Gimp.Precision.U16_NON_LINEAR)
     layer = image.get_layers()[0]
     # the selection: posecore's coverage of the sample's lasso, carried in a PNG's alpha
     mask = Gimp.file_load_layer(Gimp.RunMode.NONINTERACTIVE, image,
@@ -83,7 +85,6 @@ def scenario(sc):
     record = {"status": status.value_nick, "error": error, "before": before, "after": after,
               "n_paths": [n_paths, len(image.get_paths())],
               "dirty": image.is_dirty(), "procedure": proc.get_name()}
-    # one undo group: undoing once gives back the picture as it was
     if sc.get("save_ora"):
         Gimp.file_save(Gimp.RunMode.NONINTERACTIVE, image, Gio.File.new_for_path(f"{WORK}/{sc['save_ora']}"),
                        None)

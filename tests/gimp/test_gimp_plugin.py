@@ -14,12 +14,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from posecore.document import place
+
 from gimp_harness import HERE, REPO, read_raw_layer, write_png16
 
 pytestmark = pytest.mark.gimp
 
 SAMPLES = REPO / "posecore" / "samples"
 TOL = 1 / 255 + 1e-6
+# An 8-bit GIMP image has an 8-bit selection: posecore's 1/16-step lasso coverage rounds to
+# 1/255 steps before the engine sees it, which can move a pixel of the result by a bit over 1/255.
+TOL_8BIT = 2 / 255 + 1e-6
 
 
 def _cli(args, cwd):
@@ -55,8 +60,10 @@ def run(gimp, sample):
     rest = [list(p) for p in part.bones]
     target = [list(p) for p in part.pose]
     job = {"image": "man_01.png", "mask": "mask.png", "scenarios": [
-        {"name": "two-paths", "rest": rest, "target": target, "mode": part.mode, "save_ora": "gimp.ora"},
-        {"name": "two-strokes", "rest": rest, "target": target, "two_strokes": True, "mode": part.mode},
+        {"name": "two-paths", "rest": rest, "target": target, "mode": part.mode, "save_ora": "gimp.ora",
+         "precision": "u16"},
+        {"name": "two-strokes", "rest": rest, "target": target, "two_strokes": True, "mode": part.mode,
+         "precision": "u16"},
         {"name": "in-place", "rest": rest, "target": target, "mode": part.mode, "output": "in-place"},
         {"name": "bad-path", "rest": rest, "target": target[:-1], "mode": part.mode},
     ]}
@@ -67,19 +74,16 @@ def run(gimp, sample):
 
 
 @pytest.fixture(scope="session")
-def cli_reference(tmp_path_factory):
-    """posecore's CLI on the sample spec: the flat composite (and the layers, if ORA is there)."""
+def cli_reference(tmp_path_factory, sample):
+    """posecore's CLI on the sample spec (flat composite), and the same spec through the
+    public API for the layers (the CLI writes layers only to layered formats)."""
     import posecore
+    spec, doc = sample
     out = tmp_path_factory.mktemp("cli")
     _cli(["pose", str(SAMPLES / "man_01.png"), "-s", str(SAMPLES / "man_01.pose.json"),
           "-o", str(out / "ref.png")], out)
     flat = posecore.read_document(out / "ref.png").composite()
-    layered = None
-    if "ora" in posecore.registry().names("image_formats"):
-        _cli(["pose", str(SAMPLES / "man_01.png"), "-s", str(SAMPLES / "man_01.pose.json"),
-              "-o", str(out / "ref.ora")], out)
-        layered = posecore.read_document(out / "ref.ora")
-    return flat, layered
+    return flat, posecore.apply_spec(doc, spec).document
 
 
 def _canvas_composite(work, entries, width, height):
@@ -117,14 +121,14 @@ def test_result_equals_cli_output(run, cli_reference, sample):
     assert diff <= TOL, f"GIMP result differs from the CLI by {diff * 255:.2f}/255"
     # the arm really moved: the result is not the input
     assert np.abs(got - doc.composite()).max() > 0.5
-    if layered is not None:  # layer by layer, when the CLI can write layers (ORA)
-        import posecore
-        for e in rec["after"][:2]:
-            ref = layered.find_layer(e["name"])
-            assert ref is not None, e["name"]
-            mine = posecore.document.place(read_raw_layer(work, e), e["x"], e["y"], doc.width, doc.height)
-            theirs = layered.canvas_pixels(ref)
-            assert np.abs(mine - theirs).max() <= TOL, e["name"]
+    # layer by layer: [posed part, filled, original], as posecore's own layered output
+    ref_layers = [layer for layer, *_ in layered.layers()]
+    assert len(ref_layers) == len(rec["after"]) == 3
+    assert ref_layers[1].name == "Background (filled)" or ref_layers[1].name.endswith(" (filled)")
+    for e, ref in zip(rec["after"], ref_layers):
+        mine = place(read_raw_layer(work, e), e["x"], e["y"], doc.width, doc.height)
+        diff = np.abs(mine - layered.canvas_pixels(ref)).max()
+        assert diff <= TOL, f"{e['name']} differs from posecore's {ref.name!r} by {diff * 255:.2f}/255"
 
 
 def test_one_path_with_two_strokes_gives_the_same_result(run):
@@ -147,7 +151,7 @@ def test_in_place_replaces_the_layer_pixels(run, cli_reference, sample):
     assert rec["after"][0]["sha1"] != rec["before"][0]["sha1"]
     got = _canvas_composite(work, rec["after"], doc.width, doc.height)
     diff = np.abs(got - flat).max()
-    assert diff <= TOL, f"in-place result differs from the CLI by {diff * 255:.2f}/255"
+    assert diff <= TOL_8BIT, f"in-place result differs from the CLI by {diff * 255:.2f}/255"
 
 
 def test_bad_path_gives_clear_error_and_leaves_image_unchanged(run):
@@ -176,7 +180,7 @@ def test_gimp_ora_reads_back_in_posecore(run, sample):
     assert got == [(e["name"], e["visible"]) for e in rec["after"]]
     for e in rec["after"]:
         layer = ora.find_layer(e["name"])
-        mine = posecore.document.place(read_raw_layer(work, e), e["x"], e["y"], doc.width, doc.height)
+        mine = place(read_raw_layer(work, e), e["x"], e["y"], doc.width, doc.height)
         assert np.abs(ora.canvas_pixels(layer) - mine).max() <= TOL, e["name"]
 
 

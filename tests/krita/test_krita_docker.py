@@ -73,6 +73,9 @@ def test_pose_both_arms_in_krita_matches_the_cli(krita, artifacts, depth, tmp_pa
     assert shot.stat().st_size > 10_000
     # FK: the dragged bone turned about its parent, carrying the chain rigidly
     assert res["fk"]["moved"] > 20 and res["fk"]["max_error"] < 1e-6, res["fk"]
+    ik = res["ik"]  # Shift-drag: 2-bone IK
+    assert ik["root"] < 1e-9 and ik["tip_error"] < 1e-6 and ik["length_error"] < 1e-6, ik
+    assert ik["elbow_moved"] > 0.5, ik
     # the fill strategies come from posecore's registry
     from posecore import plugins
     assert res["fills"] == list(plugins.registry().names("hole_fillers"))
@@ -81,6 +84,7 @@ def test_pose_both_arms_in_krita_matches_the_cli(krita, artifacts, depth, tmp_pa
     names = [(n, v) for n, v, _ in res["nodes_after"] if n != "Selection Mask"]
     assert names == [("right arm", True), ("left arm", True), ("kid (filled)", True), ("kid", False)], names
     assert res["source_same"] and not res["source_visible"]
+    assert res["progress_last"] == [1.0, "done"]  # posecore's progress reached the docker
     assert {v["depth"] for v in res["layers"].values()} == {depth}
 
     # the same spec through the CLI
@@ -126,6 +130,11 @@ def test_pose_both_arms_in_krita_matches_the_cli(krita, artifacts, depth, tmp_pa
     again = [(n, v) for n, v, _ in res["reapply"]["nodes"] if n != "Selection Mask"]
     assert again == names
     assert all(res["reapply_same"].values()), res["reapply_same"]
+    # Revert removes exactly the new layers and shows the untouched source
+    rev = res["reverted"]
+    assert [n for n in rev["nodes"] if n[0] != "Selection Mask"] == \
+        [n for n in res["nodes_before"] if n[0] != "Selection Mask"], rev
+    assert rev["source_visible"] and rev["source_same"]
     if depth == "U8":
         docs = REPO / "docs"
         if docs.is_dir():

@@ -163,6 +163,22 @@ def load_layer(image, path, name):
     return layer
 
 
+def cover(new, source):
+    """Grow ``new`` to cover at least ``source``'s area (transparent outside its pixels).
+
+    The posed part comes back as a patch; as a layer the size of the source it behaves like
+    the filled layer (and survives GIMP 3.0's OpenRaster export, which mis-places layers with
+    offsets that are not those of a canvas-sized layer).
+    """
+    _, nx, ny = new.get_offsets()
+    _, sx, sy = source.get_offsets()
+    x0, y0 = min(nx, sx), min(ny, sy)
+    x1 = max(nx + new.get_width(), sx + source.get_width())
+    y1 = max(ny + new.get_height(), sy + source.get_height())
+    if (x0, y0, x1 - x0, y1 - y0) != (nx, ny, new.get_width(), new.get_height()):
+        new.resize(x1 - x0, y1 - y0, nx - x0, ny - y0)
+
+
 def copy_pixels(source, target):
     """Replace ``target``'s pixels by ``source``'s (same size), undoably, ignoring the selection."""
     image = target.get_image()
@@ -277,6 +293,7 @@ def pose(image, layer, bones_path, pose_path, mode, fill, output):
                     new = load_layer(image, os.path.join(work, entry["file"]), entry["name"])
                     image.insert_layer(new, parent, position)
                     new.set_offsets(ox + int(entry["x"]), oy + int(entry["y"]))
+                    cover(new, layer)
                     new.set_opacity(layer.get_opacity())
                     new.set_mode(layer.get_mode())
                     new_layers.insert(0, new)

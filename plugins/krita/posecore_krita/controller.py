@@ -84,6 +84,7 @@ class Controller:
         self._preview_future: Future | None = None
         self._preview_wanted = False
         self._preview_generation = 0
+        self._remaining_cache = None
         self.progress: tuple[float, str] | None = None
         self.revision = 0  # bumped on every visible change
 
@@ -300,21 +301,33 @@ class Controller:
         self._preview_future = self._submit(self._preview_pool, work)
         return self._preview_future
 
-    #: the fill used for the live preview (cheap); Apply uses the chosen one
+    #: the live preview leaves the vacated area empty (no fill: cheap); Apply fills it
     preview_fill = "none"
 
     def _compose_preview(self, pixels, jobs, fill):
+        """The layer with the parts taken off and posed again, as posecore composes them
+        (disjoint-over, later parts on top), only over each posed patch's box."""
+        from posecore.pixels import disjoint_over
         h, w = pixels.shape[:2]
-        remaining = pixels
-        posed = []
+        key = tuple(id(rig) for rig, _pose, _mode in jobs)
+        cached = self._remaining_cache
+        if cached is not None and cached[0] == key and cached[1] is pixels:
+            remaining = cached[2]
+        else:
+            remaining = pixels
+            for rig, _pose, _mode in jobs:
+                remaining = (remaining * (1.0 - rig.selection.coverage[..., None])).astype(np.float32)
+            self._remaining_cache = (key, pixels, remaining)
+        out = remaining.copy()
         for rig, pose, mode in jobs:
-            remaining = (remaining * (1.0 - rig.selection.coverage[..., None])).astype(np.float32)
-            posed.append(self.pc.pose_part(rig, np.asarray(pose, np.float64), mode=mode, canvas=(h, w)))
-        from posecore import plugins
-        if fill not in plugins.registry().names("hole_fillers"):
-            fill = self.fill
-        composite, _under, _hole = self.pc.compose(pixels, remaining, posed, fill)
-        return composite
+            patch = self.pc.pose_part(rig, np.asarray(pose, np.float64), mode=mode, canvas=(h, w)).patch
+            ph, pw = patch.pixels.shape[:2]
+            x0, y0 = max(patch.x, 0), max(patch.y, 0)
+            x1, y1 = min(patch.x + pw, w), min(patch.y + ph, h)
+            if x1 > x0 and y1 > y0:
+                top = patch.pixels[y0 - patch.y:y1 - patch.y, x0 - patch.x:x1 - patch.x]
+                out[y0:y1, x0:x1] = disjoint_over(top, out[y0:y1, x0:x1])
+        return np.clip(out, 0.0, 1.0)
 
     # ------------------------------------------------------------------ apply
     def fill_strategies(self) -> list[str]:
@@ -344,17 +357,21 @@ class Controller:
         """Run posecore's ``apply_spec`` on the source layer: returns the Composition (blocking)."""
         if self.pixels is None:
             raise UserError("no layer to pose")
-        for p in self.parts:
-            if p.status == "building":
-                self.wait(p.future)
         spec = self.spec()
         parts = self.spec_parts()
         # posecore takes each part's pixels from what the parts below it left: a rig built
         # on the whole layer is valid only when its selection meets no earlier part's
         rigs, taken = [], np.zeros(self.pixels.shape[:2], bool)
         for p in parts:
+            rig = p.rig if p.ready else None
+            fut = p.future
+            if rig is None and fut is not None:  # still building (this may run on the worker)
+                try:
+                    rig = fut.result()
+                except Exception:
+                    rig = None  # apply_spec builds it and reports the error itself
             here = p.coverage > 0
-            rigs.append(p.rig if p.ready and not (taken & here).any() else None)
+            rigs.append(rig if not (taken & here).any() else None)
             taken |= here
         document = _single_document(self.pixels, self.layer_name)
         return self.pc.apply_spec(document, spec, rigs=rigs, progress=progress)

@@ -92,6 +92,8 @@ class PosePanel(QWidget):
         row.addWidget(self.fill_box, 1)
         self._button(row, "Reset pose", self._guard(lambda: self.controller.reset_pose()))
         self.apply_button = self._button(row, "Apply", self.apply, "Render the pose into new layers")
+        self.revert_button = self._button(row, "Revert", self._guard(self._revert),
+                                          "Remove the layers of the last Apply and show the source again")
         root.addLayout(row)
 
         self.progress = QProgressBar()
@@ -267,6 +269,19 @@ class PosePanel(QWidget):
         self.progress.setRange(0, 0)
         self.say("Applying…")
 
+    def revert(self) -> None:
+        self._guard(self._revert)()
+
+    def _revert(self):
+        c = self.controller
+        if self.document is None or self.node is None or not c.applied_ids:
+            raise UserError("nothing to revert: Apply first")
+        n = kritadoc.revert(self.document, self.node, c.applied_ids)
+        c.applied_ids = []
+        c.revision += 1
+        self._save()
+        self.say(f"Reverted: removed {n} layer(s), '{self.node.name()}' is visible again. The rig is kept.")
+
     def _finish_apply(self, fut):
         self._apply_future = None
         self.progress.setVisible(False)
@@ -339,6 +354,7 @@ class PosePanel(QWidget):
                 self.progress.setRange(0, 0)
         self.rig_button.setEnabled(bool(part and part.status in ("placing", "error") and len(part.bones) >= 2))
         self.apply_button.setEnabled(self._apply_future is None and any(p.ready for p in c.parts))
+        self.revert_button.setEnabled(self._apply_future is None and bool(c.applied_ids))
         self.info.setText(c.message or self.empty_text())
         if self.canvas:
             self.canvas.update()

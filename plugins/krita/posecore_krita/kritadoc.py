@@ -133,6 +133,20 @@ def write_result(doc, source, composition, previous_ids=()) -> list[str]:
     return list(reversed(ids))  # top first
 
 
+def revert(doc, source, ids) -> int:
+    """Undo an Apply: remove its layers (by id) and show the source again; returns how many went."""
+    removed = 0
+    for old in ids:
+        n = find_node(doc, old)
+        if n is not None and node_id(n) != node_id(source):
+            n.remove()
+            removed += 1
+    source.setVisible(True)
+    doc.refreshProjection()
+    doc.waitForDone()
+    return removed
+
+
 def _canvas(composition, layer, w, h):
     document = composition.document
     try:

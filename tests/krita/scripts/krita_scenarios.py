@@ -57,14 +57,14 @@ def click(canvas, x, y):
     _mouse(canvas, "release", p)
 
 
-def drag(canvas, start, end, steps=6):
+def drag(canvas, start, end, steps=6, modifiers=None):
     from posecore_krita.qt import QPointF
     a, b = canvas.to_screen(*start), canvas.to_screen(*end)
-    _mouse(canvas, "press", a)
+    _mouse(canvas, "press", a, modifiers)
     for i in range(1, steps + 1):
         t = i / steps
-        _mouse(canvas, "move", QPointF(a.x() + (b.x() - a.x()) * t, a.y() + (b.y() - a.y()) * t))
-    _mouse(canvas, "release", b)
+        _mouse(canvas, "move", QPointF(a.x() + (b.x() - a.x()) * t, a.y() + (b.y() - a.y()) * t), modifiers)
+    _mouse(canvas, "release", b, modifiers)
 
 
 def settle(panel):
@@ -188,7 +188,7 @@ def pose_document(payload):
     _process_events()
     canvas = panel.canvas
 
-    fk_check = None
+    fk_check = ik_check = None
     for part in spec.parts:  # spec order = bottom first: each new part goes on top
         cov = select(layer, part.selection).coverage
         _set_selection(doc, cov)
@@ -222,6 +222,20 @@ def pose_document(payload):
             fk_check = {"max_error": float(np.abs(after - expect).max()),
                         "moved": float(np.abs(after - np.array(bones)).max())}
             settle(panel)
+        elif ik_check is None and len(bones) >= 3:
+            # Shift-drag: 2-bone IK on joint 2 (root fixed, bone lengths kept, joint 2 on target)
+            from posecore_krita.qt import SHIFT
+            panel.drag_group.button(DRAG_MODES.index("fk")).click()
+            target = (bones[2][0] - 12.0, bones[2][1] + 18.0)
+            drag(canvas, bones[2], target, modifiers=SHIFT)
+            after = np.array(c.part.pose)
+            def lens(p):
+                return np.hypot(*np.diff(np.asarray(p), axis=0).T)
+            ik_check = {"root": float(np.abs(after[0] - np.array(bones[0])).max()),
+                        "tip_error": float(np.hypot(*(after[2] - np.array(target)))),
+                        "length_error": float(np.abs(lens(after) - lens(bones)).max()),
+                        "elbow_moved": float(np.hypot(*(after[1] - np.array(bones[1]))))}
+            settle(panel)
         # free: put each joint exactly where the spec wants it
         panel.drag_group.button(DRAG_MODES.index("free")).click()
         for k in range(1, len(part.pose)):
@@ -229,6 +243,7 @@ def pose_document(payload):
         settle(panel)
         result.setdefault("poses", {})[part.name] = [list(map(float, p)) for p in c.part.pose]
     result["fk"] = fk_check
+    result["ik"] = ik_check
     c = panel.controller
     result["parts_top_first"] = [p.name for p in c.parts]
     result["preview"] = c.preview() is not None
@@ -259,6 +274,7 @@ def pose_document(payload):
     ids = panel.apply(wait=True)
     assert ids, f"Apply made no layers: {c.message}"
     result["message"] = c.message
+    result["progress_last"] = list(c.progress) if c.progress else None
     result["nodes_after"] = _nodes(doc)
     result["source_visible"] = bool(source.visible())
     result["source_same"] = _digest(source, doc) == before
@@ -307,5 +323,9 @@ def pose_document(payload):
             again = kritadoc.stored_pixels(doc, node)
             result.setdefault("reapply_same", {})[node.name()] = bool(
                 (again == np.load(first["path"])).all())
+    # Revert: the document is as it was before Apply
+    dock2.panel.revert_button.click()
+    result["reverted"] = {"nodes": _nodes(doc), "source_visible": bool(source.visible()),
+                          "source_same": _digest(source, doc) == before, "message": c2.message}
     dock2.close()
     return result

@@ -1,0 +1,196 @@
+"""Atomic, loss-free writes (issue 7): the output goes to a temporary file in the target
+folder and is renamed into place; a failure injected in the middle of a write leaves any
+previous output intact and no partial or temporary file."""
+from __future__ import annotations
+
+import errno
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import posecore
+from posecore import PosecoreError, write_document
+from posecore.cli import main
+from posecore.data import PixelFormat
+from posecore.document import Document
+from posecore.formats import format_for
+
+from test_bad_input import GOOD, bar, bar_pixels, write_spec
+
+PREVIOUS = b"previous output, must survive\n"
+
+
+def document(value=0.5) -> Document:
+    px = bar_pixels().astype(np.float32) / 255 * value
+    return Document.single(px, PixelFormat("uint8", 4, True), "ink")
+
+
+def listing(d: Path) -> list[str]:
+    return sorted(p.name for p in d.iterdir())
+
+
+def failing_write(exc, seen):
+    """A format write that writes half a file to the path it is given, then fails."""
+    def write(path, doc):
+        seen.append(Path(path))
+        Path(path).write_bytes(b"\x89PNG\r\n\x1a\n half a file")
+        raise exc
+    return write
+
+
+@pytest.mark.parametrize("ext", ["png", "tif", "exr", "ora"])
+@pytest.mark.parametrize("exc, message", [
+    (OSError(errno.ENOSPC, "No space left on device"), "cannot write {out}: No space left on device"),
+    (OSError(errno.EIO, "Input/output error"), "cannot write {out}: Input/output error"),
+])
+def test_failure_mid_write_keeps_previous_output(tmp_path, monkeypatch, ext, exc, message):
+    try:
+        fmt = format_for(f"x.{ext}", "write")
+    except PosecoreError:
+        pytest.skip(f"no format registered for .{ext}")
+    out = tmp_path / f"out.{ext}"
+    out.write_bytes(PREVIOUS)
+    seen = []
+    monkeypatch.setattr(fmt, "write", failing_write(exc, seen))
+    with pytest.raises(PosecoreError) as info:
+        write_document(out, document())
+    assert str(info.value) == message.format(out=out)
+    assert out.read_bytes() == PREVIOUS
+    assert listing(tmp_path) == [out.name]
+    # the format was handed a temporary file in the target folder, never the target
+    assert len(seen) == 1 and seen[0].parent == tmp_path and seen[0] != out
+
+
+def test_format_error_names_the_target_not_the_temp_file(tmp_path, monkeypatch):
+    fmt = format_for("x.png", "write")
+    out = tmp_path / "out.png"
+
+    def write(path, doc):
+        Path(path).write_bytes(b"partial")
+        raise PosecoreError(f"cannot write {path}: the encoder gave up")
+    monkeypatch.setattr(fmt, "write", write)
+    with pytest.raises(PosecoreError) as info:
+        write_document(out, document())
+    assert str(info.value) == f"cannot write {out}: the encoder gave up"
+    assert listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt(), MemoryError(), RuntimeError("a bug")])
+def test_interrupt_or_bug_mid_write_cleans_up(tmp_path, monkeypatch, exc):
+    fmt = format_for("x.png", "write")
+    out = tmp_path / "out.png"
+    out.write_bytes(PREVIOUS)
+    monkeypatch.setattr(fmt, "write", failing_write(exc, []))
+    with pytest.raises(type(exc)):
+        write_document(out, document())
+    assert out.read_bytes() == PREVIOUS
+    assert listing(tmp_path) == ["out.png"]
+
+
+def test_failure_in_the_rename_cleans_up(tmp_path, monkeypatch):
+    out = tmp_path / "out.png"
+    out.write_bytes(PREVIOUS)
+
+    def replace(src, dst):
+        raise OSError(errno.EXDEV, "Invalid cross-device link")
+    monkeypatch.setattr(os, "replace", replace)
+    with pytest.raises(PosecoreError) as info:
+        write_document(out, document())
+    assert str(info.value) == f"cannot write {out}: Invalid cross-device link"
+    assert out.read_bytes() == PREVIOUS
+    assert listing(tmp_path) == ["out.png"]
+
+
+def test_real_write_failure_from_the_encoder(tmp_path):
+    """A document the PNG encoder cannot take (zero channels): the real OpenImageIO path fails."""
+    out = tmp_path / "out.png"
+    out.write_bytes(PREVIOUS)
+    bad = Document.single(np.zeros((4, 4, 4), np.float32), PixelFormat("uint8", 0, False), "x")
+    with pytest.raises(Exception):
+        write_document(out, bad)
+    assert out.read_bytes() == PREVIOUS
+    assert listing(tmp_path) == ["out.png"]
+
+
+def test_success_replaces_and_keeps_permissions(tmp_path):
+    out = tmp_path / "out.png"
+    out.write_bytes(PREVIOUS)
+    os.chmod(out, 0o640)
+    write_document(out, document())
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert os.stat(out).st_mode & 0o777 == 0o640
+    assert listing(tmp_path) == ["out.png"]
+
+
+def test_new_file_gets_umask_permissions(tmp_path):
+    old = os.umask(0o027)
+    try:
+        write_document(tmp_path / "new.png", document())
+    finally:
+        os.umask(old)
+    assert os.stat(tmp_path / "new.png").st_mode & 0o777 == 0o640
+
+
+def test_output_is_a_folder(tmp_path):
+    (tmp_path / "out.png").mkdir()
+    with pytest.raises(PosecoreError) as info:
+        write_document(tmp_path / "out.png", document())
+    assert str(info.value) == f"output {tmp_path / 'out.png'} is a folder, not a file"
+    assert listing(tmp_path) == ["out.png"] and listing(tmp_path / "out.png") == []
+
+
+def test_cli_failure_mid_write(tmp_path, monkeypatch, capsys):
+    """Through the command: exit 2, one line, the previous output and the input untouched."""
+    bar(tmp_path)
+    write_spec(tmp_path, GOOD)
+    out = tmp_path / "out.png"
+    out.write_bytes(PREVIOUS)
+    before_input = (tmp_path / "in.png").read_bytes()
+    fmt = format_for("x.png", "write")
+    monkeypatch.setattr(fmt, "write", failing_write(OSError(errno.ENOSPC, "No space left on device"), []))
+    monkeypatch.chdir(tmp_path)
+    code = main(["pose", "in.png", "-s", "spec.json", "-o", "out.png"])
+    err = capsys.readouterr().err
+    assert (code, err) == (2, "posecore: error: cannot write out.png: No space left on device\n")
+    assert out.read_bytes() == PREVIOUS
+    assert (tmp_path / "in.png").read_bytes() == before_input
+    assert listing(tmp_path) == ["in.png", "out.png", "spec.json"]
+
+
+def test_cli_force_over_the_input_failing_mid_write(tmp_path, monkeypatch, capsys):
+    """--force onto the input itself: a failed write must not destroy the input."""
+    bar(tmp_path)
+    write_spec(tmp_path, GOOD)
+    before = (tmp_path / "in.png").read_bytes()
+    fmt = format_for("x.png", "write")
+    monkeypatch.setattr(fmt, "write", failing_write(OSError(errno.ENOSPC, "No space left on device"), []))
+    monkeypatch.chdir(tmp_path)
+    code = main(["pose", "in.png", "-s", "spec.json", "-o", "in.png", "--force"])
+    assert code == 2
+    assert capsys.readouterr().err == "posecore: error: cannot write in.png: No space left on device\n"
+    assert (tmp_path / "in.png").read_bytes() == before
+    assert listing(tmp_path) == ["in.png", "spec.json"]
+
+
+def test_cli_writes_through_a_temp_file_in_the_target_folder(tmp_path, monkeypatch, capsys):
+    """Watch the real write: the bytes go to a hidden file next to the target, then one rename."""
+    bar(tmp_path)
+    write_spec(tmp_path, GOOD)
+    (tmp_path / "sub").mkdir()
+    renames = []
+    real_replace = os.replace
+
+    def replace(src, dst):
+        renames.append((Path(src), Path(dst)))
+        assert Path(src).is_file() and Path(src).stat().st_size > 0
+        return real_replace(src, dst)
+    monkeypatch.setattr(os, "replace", replace)
+    monkeypatch.chdir(tmp_path)
+    assert main(["pose", "in.png", "-s", "spec.json", "-o", "sub/out.png"]) == 0
+    assert len(renames) == 1
+    src, dst = renames[0]
+    assert dst == Path("sub/out.png")
+    assert src.parent.resolve() == (tmp_path / "sub").resolve() and src.name.startswith(".out.png.")
+    assert listing(tmp_path / "sub") == ["out.png"]
