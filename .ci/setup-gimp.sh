@@ -58,7 +58,8 @@ build_chroot() {
   local tmp="$root.build"
   log "building $root (trixie + GIMP 3; takes a couple of minutes)"
   if ! command -v debootstrap >/dev/null; then
-    apt-get install -y -q debootstrap >/dev/null </dev/null
+    apt-get install -y -q debootstrap >/dev/null </dev/null \
+      || { apt-get update -q >/dev/null </dev/null && apt-get install -y -q debootstrap >/dev/null </dev/null; }
   fi
   mkdir -p "$(dirname "$root")"
   if [ ! -f "$tmp/.stage-debootstrap" ]; then
@@ -99,8 +100,9 @@ sync_posecore() {
   [ -f "$root/.posecore-installed" ] && have="$(cat "$root/.posecore-installed")"
   if [ "$want" != "$have" ]; then
     log "installing posecore + dependencies into the chroot venv (Python $(in_chroot "$root" python3 -c 'import sys; print("%d.%d" % sys.version_info[:2])'))"
-    in_chroot "$root" /opt/posecore-venv/bin/pip install -q --no-build-isolation -e /opt/posecore-src </dev/null \
-      || { log "pip install of posecore in the chroot failed"; exit 1; }
+    in_chroot "$root" /opt/posecore-venv/bin/pip install -q --no-build-isolation -e /opt/posecore-src \
+      </dev/null >"$root/.posecore-pip.log" 2>&1 \
+      || { tail -20 "$root/.posecore-pip.log" >&2; log "pip install of posecore in the chroot failed"; exit 1; }
     echo "$want" > "$root/.posecore-installed"
   fi
 }

@@ -104,12 +104,15 @@ def test_failure_in_the_rename_cleans_up(tmp_path, monkeypatch):
 
 
 def test_real_write_failure_from_the_encoder(tmp_path):
-    """A document the PNG encoder cannot take (zero channels): the real OpenImageIO path fails."""
+    """A document the PNG encoder refuses (0x0): the real OpenImageIO path fails, the message
+    names the target (not the temporary file) and nothing is left behind."""
     out = tmp_path / "out.png"
     out.write_bytes(PREVIOUS)
-    bad = Document.single(np.zeros((4, 4, 4), np.float32), PixelFormat("uint8", 0, False), "x")
-    with pytest.raises(Exception):
+    bad = Document.single(np.zeros((0, 0, 4), np.float32), PixelFormat("uint8", 4, True), "x")
+    with pytest.raises(PosecoreError) as info:
         write_document(out, bad)
+    assert str(info.value).startswith(f"cannot write {out}: ")
+    assert ".out.png." not in str(info.value)
     assert out.read_bytes() == PREVIOUS
     assert listing(tmp_path) == ["out.png"]
 

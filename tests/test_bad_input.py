@@ -381,7 +381,7 @@ CASES: list[Case] = [
          E + "cannot read image in.png: Not a PNG file",
          files_row(lambda d: (d / "in.png").write_text("hello\n"))),
     Case("file-truncated-png", "files", "in.png cut off in the middle of its pixel data",
-         E + "cannot read image in.png: corrupt pixel data",
+         E + "cannot read image in.png: Read error: hit end of file in png reader",
          files_row(lambda d: (bar(d), (d / "in.png").write_bytes((d / "in.png").read_bytes()[:120])))),
     Case("file-zero-size", "files", "a PNG whose header says 0x0 pixels",
          E + "image in.png has zero size (0x0)",

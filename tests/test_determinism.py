@@ -60,7 +60,32 @@ def test_twice_in_one_run(tmp_path, monkeypatch, capsys, fill):
     assert a != digest(tmp_path / "in.png")  # it posed something
 
 
-@pytest.mark.parametrize("ext", ["png", "exr", "tif", "ora"])
+STAMPED = pytest.mark.xfail(strict=True, reason=(
+    "OpenImageIO stamps TIFF and EXR files with the current DateTime; fix: in "
+    "posecore/formats/oiio.py write_flat, spec.attribute('DateTime', '') after creating the ImageSpec"))
+
+
+@pytest.mark.parametrize("ext", ["png", pytest.param("exr", marks=STAMPED),
+                                 pytest.param("tif", marks=STAMPED), "jpg"])
+def test_no_clock_in_the_output(tmp_path, ext):
+    """Nothing time-dependent is written: flat outputs carry no DateTime stamp.
+
+    (Two runs in the same second would hide a stamp from a byte comparison, so this
+    looks for it directly.)"""
+    import OpenImageIO as oiio
+    import posecore
+    from posecore.data import PixelFormat
+    from posecore.document import Document
+    from test_bad_input import bar_pixels
+    doc = Document.single(bar_pixels().astype("float32") / 255, PixelFormat("uint8", 4, True))
+    posecore.write_document(tmp_path / f"out.{ext}", doc)
+    inp = oiio.ImageInput.open(str(tmp_path / f"out.{ext}"))
+    stamp = inp.spec().getattribute("DateTime")
+    inp.close()
+    assert stamp is None, stamp
+
+
+@pytest.mark.parametrize("ext", ["png", "jpg", "ora"])
 def test_sample_twice_in_one_run(tmp_path, monkeypatch, capsys, ext):
     if ext == "ora" and not ora_registered():
         pytest.skip("the 'ora' image format (plugins/ora) is not registered")

@@ -36,7 +36,7 @@ def premultiplied(h, w, alpha_floor=1 / 255):
 
 def sample_document(dtype="uint8") -> Document:
     ink = Layer("ink", premultiplied(12, 10), x=3, y=4, opacity=0.5, composite_op="svg:multiply",
-                attrs={"selected": "true", "krita:colorspace": "RGBA"})
+                attrs={"selected": "true", "{http://example.org/ns}tag": "kept"})
     hidden = Layer("sketch", premultiplied(5, 6), x=-2, y=1, visible=False)
     group = Group(name="figure", children=(ink, hidden), opacity=0.75, composite_op="svg:screen",
                   isolation="auto", attrs={"collapsed": "true"})
@@ -141,12 +141,12 @@ def test_sixteen_bit_layer_png_values_survive_exactly(tmp_path):
     with zipfile.ZipFile(path, "w") as zf:
         zf.writestr("mimetype", "image/openraster", compress_type=zipfile.ZIP_STORED)
         zf.writestr("stack.xml", '<?xml version="1.0"?><image version="0.0.5" w="9" h="7" xres="300" '
-                                 'yres="300"><stack><layer name="deep" src="data/deep.png" '
-                                 'my:tag="kept" /></stack></image>')
+                                 'yres="300" xmlns:my="http://example.org/my"><stack><layer name="deep" '
+                                 'src="data/deep.png" my:tag="kept" /></stack></image>')
         zf.writestr("data/deep.png", png_encode(values))
     doc = read_document(path)
     assert doc.pixel_format.dtype == "uint16"
-    assert doc.find_layer("deep").attrs == {"my:tag": "kept"}
+    assert doc.find_layer("deep").attrs == {"{http://example.org/my}tag": "kept"}
     out = tmp_path / "out.ora"
     write_document(out, doc)
     with zipfile.ZipFile(out) as zf:
@@ -154,7 +154,7 @@ def test_sixteen_bit_layer_png_values_survive_exactly(tmp_path):
         layer = image.find("stack/layer")
         got = png_decode(zf.read(layer.get("src")))
     assert (image.get("xres"), image.get("yres")) == ("300", "300")  # <image> attributes kept
-    assert layer.get("my:tag") == "kept"
+    assert layer.get("{http://example.org/my}tag") == "kept"  # same namespace, any prefix
     np.testing.assert_array_equal(got, values)
 
 

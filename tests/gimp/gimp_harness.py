@@ -66,9 +66,8 @@ class Gimp:
         self.work = work
         (work / "home").mkdir(parents=True, exist_ok=True)
         self.env = {"GIMP3_DIRECTORY": f"{WORK_IN_CHROOT}/gimp3"}
-        out = in_chroot(work, [VENV_PY, "-c",
-                               "from posecore.install_gimp import install; "
-                               f"print(install('{WORK_IN_CHROOT}/gimp3/plug-ins'))"], self.env, timeout=300)
+        out = in_chroot(work, [VENV_PY, "-m", "posecore", "install", "gimp",
+                               "--plug-ins", f"{WORK_IN_CHROOT}/gimp3/plug-ins"], self.env, timeout=300)
         assert out.returncode == 0, out.stderr
         self.plugin_file = out.stdout.strip().splitlines()[-1]
 

@@ -94,6 +94,13 @@ def scenario(sc):
 
 
 results = {}
+try:  # what the dialog offers: the choices the procedure registered
+    proc = Gimp.get_pdb().lookup_procedure("plug-in-posecore-pose")
+    results["choices"] = {arg: list(Gimp.param_spec_choice_get_choice(proc.find_argument(arg)).list_nicks())
+                          for arg in ("mode", "fill", "output")}
+    results["menu"] = list(proc.get_menu_paths()) + [proc.get_menu_label()]
+except Exception:
+    results["choices"] = {"exception": traceback.format_exc()}
 for sc in job["scenarios"]:
     try:
         results[sc["name"]] = scenario(sc)

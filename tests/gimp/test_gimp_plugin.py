@@ -69,7 +69,7 @@ def run(gimp, sample):
     ]}
     results = gimp.batch(HERE / "gimp_pose_batch.py", job)
     for name, rec in results.items():
-        assert "exception" not in rec, f"scenario {name} raised in GIMP:\n{rec['exception']}"
+        assert not isinstance(rec, dict) or "exception" not in rec, f"scenario {name} raised in GIMP:\n{rec['exception']}"
     return results, work
 
 
@@ -182,6 +182,16 @@ def test_gimp_ora_reads_back_in_posecore(run, sample):
         layer = ora.find_layer(e["name"])
         mine = place(read_raw_layer(work, e), e["x"], e["y"], doc.width, doc.height)
         assert np.abs(ora.canvas_pixels(layer) - mine).max() <= TOL, e["name"]
+
+
+def test_dialog_choices_and_menu_entry(run):
+    import posecore
+    results, _ = run
+    choices = results["choices"]
+    assert choices["fill"] == list(posecore.registry().names("hole_fillers"))
+    assert choices["mode"] == ["natural", "translate"]
+    assert choices["output"] == ["new-layers", "in-place"]
+    assert results["menu"] == ["<Image>/Filters/Distorts", "_Pose..."]
 
 
 def test_plugin_installed_by_posecore_install(gimp):

@@ -114,6 +114,8 @@ def test_pose_both_arms_in_krita_matches_the_cli(krita, artifacts, depth, tmp_pa
     compared = 0
     for name, info in res["layers"].items():
         ref = layered.find_layer(name)
+        if ref is None and name.endswith(" (filled)"):  # named after the source layer: kid vs the file's
+            ref = next((l for l, *_ in layered.layers() if l.name.endswith(" (filled)")), None)
         if ref is None:
             continue
         mine = _working(np.load(info["path"]), depth)

@@ -319,8 +319,9 @@ def run(procedure, run_mode, image, drawables, config, data):
             gi.require_version("GimpUi", "3.0")
             from gi.repository import GimpUi
             GimpUi.init(PROC_NAME)
-            paths = list(image.get_selected_paths()) + [p for p in image.get_paths()
-                                                        if p not in image.get_selected_paths()]
+            selected = list(image.get_selected_paths())
+            chosen = {p.get_id() for p in selected}
+            paths = selected + [p for p in image.get_paths() if p.get_id() not in chosen]
             if config.get_property("bones-path") is None and paths:
                 config.set_property("bones-path", paths[0])
             if config.get_property("pose-path") is None and len(paths) > 1:

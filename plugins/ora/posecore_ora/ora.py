@@ -54,6 +54,7 @@ class OraFormat:
     extensions = ("ora",)
     can_read = True
     can_write = True
+    layered = True  # the CLI writes the whole layer stack, not just the composite
 
     def read(self, path: Path, limits) -> Document:
         return read_ora(Path(path), limits)
