@@ -4,7 +4,7 @@ A spec says which parts of a picture to move and where their joints go::
 
     {"version": 1,
      "solver": "harmonic", "warper": "mesh", "fill": "auto",
-     "cage_generator": "bones", "joint_rule": "moved",
+     "cage_generator": "bones-rigid", "joint_rule": "neighbours",
      "parts": [{"name": "left arm",
                 "layer": "ink",                      # layered inputs only
                 "selection": [{"op": "add", "polygon": [[x, y], ...]}],
@@ -33,8 +33,10 @@ JOINT_RULES = ("moved", "neighbours")
 #: coordinates beyond this magnitude are refused as absurd before any geometry runs
 MAX_COORDINATE = 1e6
 
+#: defaults; the paper-faithful configuration is cage_generator "bones" with joint_rule
+#: "moved" — bones-rigid/neighbours wins the ground-truth pose benchmark (benchmarks/pose)
 DEFAULTS = {"solver": "harmonic", "warper": "mesh", "fill": "auto",
-            "cage_generator": "bones", "joint_rule": "moved"}
+            "cage_generator": "bones-rigid", "joint_rule": "neighbours"}
 TOP_KEYS = {"version", "parts", *DEFAULTS}
 PART_KEYS = {"name", "layer", "selection", "bones", "pose", "mode", "cage"}
 FAMILY_OF = {"solver": "weight_solvers", "warper": "warpers", "fill": "hole_fillers",
@@ -67,8 +69,8 @@ class Spec:
     solver: str = "harmonic"
     warper: str = "mesh"
     fill: str = "auto"
-    cage_generator: str = "bones"
-    joint_rule: str = "moved"
+    cage_generator: str = "bones-rigid"
+    joint_rule: str = "neighbours"
     version: int = SPEC_VERSION
     base_dir: Path = field(default=Path("."), compare=False)
 

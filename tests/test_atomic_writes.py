@@ -197,3 +197,30 @@ def test_cli_writes_through_a_temp_file_in_the_target_folder(tmp_path, monkeypat
     assert dst == Path("sub/out.png")
     assert src.parent.resolve() == (tmp_path / "sub").resolve() and src.name.startswith(".out.png.")
     assert listing(tmp_path / "sub") == ["out.png"]
+
+
+def test_no_room_for_the_temp_file(tmp_path, monkeypatch):
+    """Even creating the temporary file can fail (read-only folder): one clear error, nothing touched."""
+    import tempfile
+    out = tmp_path / "out.png"
+    out.write_bytes(PREVIOUS)
+
+    def mkstemp(*args, **kwargs):
+        raise OSError(errno.EROFS, "Read-only file system")
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    with pytest.raises(PosecoreError) as info:
+        write_document(out, document())
+    assert str(info.value) == f"cannot write {out}: Read-only file system"
+    assert out.read_bytes() == PREVIOUS
+    assert listing(tmp_path) == ["out.png"]
+
+
+def test_native_library_chatter_is_silenced_and_stderr_restored(capfd):
+    """libpng prints its own 'libpng error: ...' on fd 2; posecore silences it during reads and
+    writes (its failure still becomes one error line) and gives fd 2 back afterwards."""
+    from posecore.formats import quiet_native_stderr
+    capfd.readouterr()
+    with quiet_native_stderr():
+        os.write(2, b"libpng error: IDAT: CRC error\n")
+    os.write(2, b"after\n")
+    assert capfd.readouterr().err == "after\n"

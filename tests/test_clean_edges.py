@@ -96,8 +96,6 @@ def test_no_seam_where_the_part_meets_the_body(posed):
         assert res["composite"][..., 3][seam].min() >= 0.98
 
 
-@pytest.mark.xfail(strict=True, reason="the selection leaves the part's antialiased fringe "
-                   "outside a hand-drawn lasso behind; needs the fringe capture in build_rig (issue 8)")
 def test_no_outline_left_just_outside_the_selection(posed):
     """Within 2 px outside the rest footprint, away from the posed part and the body, no faint outline remains."""
     res = posed["none"]

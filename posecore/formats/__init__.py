@@ -60,7 +60,10 @@ def write_document(path: str | Path, document: Document) -> None:
         raise PosecoreError(f"output folder does not exist: {folder}")
     if path.is_dir():
         raise PosecoreError(f"output {path} is a folder, not a file")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
+    except OSError as exc:  # a read-only folder, no space for even an empty file, ...
+        raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
     os.close(fd)
     try:
         try:
@@ -143,11 +146,17 @@ def quiet_native_stderr():
         yield
         return
     try:
-        with tempfile.TemporaryFile() as sink:
-            os.dup2(sink.fileno(), 2)
-            try:
-                yield
-            finally:
-                os.dup2(saved, 2)
+        sink = os.open(os.devnull, os.O_WRONLY)
+    except OSError:
+        os.close(saved)
+        yield
+        return
+    try:
+        os.dup2(sink, 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
     finally:
+        os.close(sink)
         os.close(saved)

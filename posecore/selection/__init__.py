@@ -8,6 +8,7 @@ Entries apply in order on soft coverage: ``add`` takes the maximum,
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 from .. import plugins
 from ..data import Selection
@@ -32,3 +33,36 @@ def select(layer: np.ndarray, steps, where: str = "selection") -> Selection:
             coverage = np.minimum(coverage, cov)
     coverage[coverage < 1.0 / 1024] = 0.0
     return Selection(coverage)
+
+
+def capture_fringe(layer: np.ndarray, coverage: np.ndarray, reach: float = 4.0) -> np.ndarray:
+    """Let a part's antialiased edge travel with it.
+
+    A hand-drawn lasso often runs just inside the art's outline, between the
+    part and empty background; the outline's soft pixels there would stay
+    behind as a faint copy of the part.  Pixels with some alpha that lie within
+    ``reach`` px of the selection's core (coverage >= 0.5) *and* on the way to
+    clear background (the two distances add up to at most ``reach + 1``) are
+    taken into the selection.  Pixels toward the rest of the body are not.
+    """
+    core_full = coverage >= 0.5
+    rows = np.flatnonzero(core_full.any(axis=1))
+    if rows.size == 0:
+        return coverage
+    cols = np.flatnonzero(core_full.any(axis=0))
+    pad = int(np.ceil(2 * reach)) + 2  # everything that can matter lies this close to the core
+    h, w = coverage.shape
+    y0, y1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, h)
+    x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, w)
+    a = layer[y0:y1, x0:x1, 3]
+    cov = coverage[y0:y1, x0:x1]
+    core = core_full[y0:y1, x0:x1]
+    clear = a <= 1 / 255
+    if not clear.any():
+        return coverage
+    d_core = ndimage.distance_transform_edt(~core)
+    d_clear = ndimage.distance_transform_edt(~clear)
+    take = (cov < 1) & (a > 1 / 255) & (d_core <= reach) & (d_core + d_clear <= reach + 1)
+    out = coverage.copy()
+    out[y0:y1, x0:x1][take] = 1.0
+    return out
