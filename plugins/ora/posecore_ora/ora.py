@@ -333,7 +333,7 @@ def write_ora(path: Path, document: Document) -> None:
             _set_attrs(el, {k: v for k, v in group.attrs.items() if not k.startswith(_IMAGE_PREFIX)},
                        _STACK_KEYS)
             el.set("name", group.name)
-            if group.x or group.y or "x" in group.attrs:
+            if group.x or group.y:
                 el.set("x", str(int(group.x)))
                 el.set("y", str(int(group.y)))
             _set_common(el, group)
