@@ -218,12 +218,7 @@ def paper_grid_solver(cage: np.ndarray, rtol: float = 1e-6, columns: int | None 
 
 
 def bench_weights(quick: bool) -> list[dict]:
-    from .solvers.boundary import boundary_values
-    from .solvers.harmonic import HarmonicSolver, solve_harmonic, triangulate
-    try:
-        import igl
-    except ImportError:  # libigl is a benchmark-only dependency
-        igl = None
+    from .solvers.harmonic import HarmonicSolver
     boxes = (256,) if quick else (256, 512, 1024)
     sizes = (10,) if quick else (10, 20, 40)
     runs = 3 if quick else 5
@@ -250,6 +245,24 @@ def bench_weights(quick: bool) -> list[dict]:
             out.append(record(f"weights-{box}-{k}", "paper-grid", t_ours, t_grid, target, met,
                               mesh_vertices=len(w.points), grid_unknowns=unknowns, cg_rtol=1e-6,
                               baseline_runs=grid_runs, extrapolated=solved < k, note=note))
+    return out
+
+
+def bench_weights_igl(quick: bool) -> list[dict]:
+    """Our solve step versus ``igl.harmonic`` on the very same mesh and boundary values."""
+    from .solvers.boundary import boundary_values
+    from .solvers.harmonic import solve_harmonic, triangulate
+    try:
+        import igl
+    except ImportError:  # libigl is a benchmark-only dependency
+        igl = None
+    boxes = (256,) if quick else (256, 512, 1024)
+    sizes = (10,) if quick else (10, 20, 40)
+    runs = 5 if quick else 15
+    out = []
+    for box in boxes:
+        for k in sizes:
+            C = blob_cage(k, box)
             if igl is None:
                 out.append(record(f"weights-{box}-{k}", "libigl", None, None, "", None,
                                   note="libigl not installed (pip install posecore[bench])"))
@@ -261,7 +274,7 @@ def bench_weights(quick: bool) -> list[dict]:
             ours_solve = lambda: solve_harmonic(P, T, B, bv)  # noqa: E731
             igl_solve = lambda: igl.harmonic(P, F, b, bv, 1)  # noqa: E731
             igl_solve()
-            t_o, t_i = interleaved(ours_solve, igl_solve, 3 * runs)
+            t_o, t_i = interleaved(ours_solve, igl_solve, runs)
             diff = float(np.abs(ours_solve() - igl_solve()).max())
             ratio = t_i / t_o
             out.append(record(f"weights-{box}-{k}", "libigl", t_o, t_i, "ratio >= 1/1.2; max|diff| <= 1e-8",
@@ -547,7 +560,7 @@ def pose_table(records: list[dict]) -> str:
     return "\n".join(lines)
 
 
-SECTIONS = (("weights", bench_weights), ("render", bench_render), ("drag", bench_drag),
+SECTIONS = (("weights", bench_weights), ("weights-igl", bench_weights_igl), ("render", bench_render), ("drag", bench_drag),
             ("fill", bench_fill), ("scale", bench_scale), ("memory", bench_memory))
 
 

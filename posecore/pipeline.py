@@ -237,10 +237,14 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
             if layer is None:
                 raise PosecoreError("the image has no visible layer to pose")
         else:
-            layer = document.find_layer(part.layer)
-            if layer is None:
+            found = [(l, visible) for l, _, _, visible in document.layers() if l.name == part.layer]
+            if not found:
                 names = ", ".join(repr(l.name) for l, *_ in document.layers())
                 raise PosecoreError(f"spec parts[{i}].layer: no layer named {part.layer!r} (layers: {names})")
+            layer, visible = found[0]
+            if not visible:
+                raise PosecoreError(f"spec parts[{i}].layer: layer {part.layer!r} is hidden (or in a hidden group); "
+                                    f"posecore poses visible layers only")
         layer_of[id(layer)] = layer
         by_layer.setdefault(id(layer), []).append(i)
 

@@ -82,6 +82,8 @@ def from_working(pixels: np.ndarray, fmt: PixelFormat) -> np.ndarray:
         v = np.rint(np.clip(v, 0.0, 1.0) * scale).astype(DTYPES[fmt.dtype])
     else:
         v = v.astype(DTYPES[fmt.dtype])
+    if fmt.alpha:
+        v[..., :-1][v[..., -1] == 0] = 0  # no colour under a stored alpha of 0
     return v
 
 

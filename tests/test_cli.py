@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import OpenImageIO as oiio
 
-from conftest import SAMPLES
+from helpers import SAMPLES
 
 
 def posecore(*args, cwd=None):

@@ -16,7 +16,7 @@ from scipy import ndimage
 
 import posecore
 
-from conftest import SAMPLES
+from helpers import SAMPLES
 
 FILLERS = ["none", "diffusion", "exemplar", "auto"]
 

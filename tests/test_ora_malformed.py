@@ -13,6 +13,7 @@ import os
 import struct
 import subprocess
 import sys
+import warnings
 import zipfile
 import zlib
 from pathlib import Path
@@ -60,7 +61,8 @@ def replace_member(members, name, data=None, compress=None):
 
 
 def build(path: Path, members) -> Path:
-    with zipfile.ZipFile(path, "w") as zf:
+    with warnings.catch_warnings(), zipfile.ZipFile(path, "w") as zf:
+        warnings.simplefilter("ignore", UserWarning)  # "Duplicate name" is the point of one case
         for name, data, compress in members:
             zf.writestr(zipfile.ZipInfo(name, (2020, 1, 1, 0, 0, 0)), data, compress_type=compress)
     return path

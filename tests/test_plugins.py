@@ -11,7 +11,7 @@ import posecore
 from posecore import plugins
 from posecore.errors import PosecoreError
 
-from conftest import SAMPLES
+from helpers import SAMPLES
 
 BUILTINS = {
     "selection_sources": {"polygon", "alpha", "mask", "wand"},

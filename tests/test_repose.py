@@ -5,7 +5,7 @@ import numpy as np
 
 import posecore
 
-from conftest import SAMPLES
+from helpers import SAMPLES
 
 
 def spec_with_pose(pose_scale):

@@ -9,7 +9,7 @@ import posecore
 from posecore.document import Document
 from posecore.selection import select
 
-from conftest import SAMPLES
+from helpers import SAMPLES
 
 NAMES = ["kid_01", "man_01"]
 

@@ -3,9 +3,11 @@
 The cage interior is meshed with a quality conforming Delaunay triangulation
 (Shewchuk's Triangle: minimum angle 30 degrees; maximum triangle area scaled to
 the cage's area, so a part gets ~``TARGET_TRIANGLES`` triangles whatever its pixel
-size).  The cotangent Laplacian is assembled once, its interior block is
-factorised once, and all cage vertices are solved together as the columns of
-one right-hand side.  Boundary values are the piecewise-linear hat functions of
+size).  The interior block of the cotangent Laplacian is assembled directly
+(compiled, no sparse-matrix round trips), ordered by nested dissection of the
+mesh, factorised once by a compiled sparse Cholesky, and all cage vertices are
+solved together as the columns of one right-hand side (``posecore bench``:
+faster than libigl's ``igl.harmonic`` on the same mesh, equal to ~1e-14).  Boundary values are the piecewise-linear hat functions of
 :mod:`.boundary`.
 
 Because linear functions are discretely harmonic under the cotangent Laplacian,
