@@ -96,8 +96,9 @@ def test_sample_twice_in_one_run(tmp_path, monkeypatch, capsys, ext):
 
 
 @pytest.mark.parametrize("ext", ["png", "ora"])
-def test_across_processes(tmp_path, monkeypatch, capsys, ext):
-    """Two fresh processes with different hash seeds, and this process: one result."""
+def test_across_processes(tmp_path, ext):
+    """Fresh processes with different hash seeds, and one run from another folder with
+    absolute paths: one result."""
     if ext == "ora" and not ora_registered():
         pytest.skip("the 'ora' image format (plugins/ora) is not registered")
     src, spec = sample_case(tmp_path, fill="exemplar")
@@ -108,7 +109,12 @@ def test_across_processes(tmp_path, monkeypatch, capsys, ext):
         assert proc.returncode == 0, proc.stderr
         assert "Traceback" not in proc.stderr
         digests.append(digest(tmp_path / out))
-    digests.append(run_in_process(tmp_path, src, spec, f"here.{ext}", monkeypatch, capsys))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    proc = run_cli(["pose", str(tmp_path / src), "-s", str(tmp_path / spec), "-o",
+                    str(elsewhere / f"out.{ext}")], elsewhere)
+    assert proc.returncode == 0, proc.stderr
+    digests.append(digest(elsewhere / f"out.{ext}"))
     assert len(set(digests)) == 1, digests
 
 

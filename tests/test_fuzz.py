@@ -243,6 +243,10 @@ def lasso_chain_specs(draw):
             "warper": draw(st.sampled_from(["mesh", "forward"])), "parts": [part]}
 
 
+#: the pipeline entry point the command calls (wrapped per case to look at its result)
+REAL_APPLY = posecore.apply_spec
+
+
 def fuzz_picture() -> np.ndarray:
     return bar_pixels(FW, FH)
 
@@ -277,10 +281,9 @@ def test_random_lassos_and_chains(spec, fuzz_folder, capfd, monkeypatch):
     src = fuzz_folder / "in.png"
     before = hashlib.sha256(src.read_bytes()).hexdigest()
     results = []
-    real_apply = posecore.apply_spec
 
     def apply_and_keep(*args, **kwargs):
-        result = real_apply(*args, **kwargs)
+        result = REAL_APPLY(*args, **kwargs)
         results.append(result)
         return result
     monkeypatch.setattr(posecore, "apply_spec", apply_and_keep)
