@@ -265,6 +265,9 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
             cov = rig.selection.coverage[..., None]
             remaining = (remaining * (1.0 - cov)).astype(np.float32)
             report((i + 0.5) / n, f"{part.name}: pose")
+            if part.mode == "cage" and len(part.cage) != len(rig.cage.vertices):
+                raise PosecoreError(f"{where}.cage: mode 'cage' needs {len(rig.cage.vertices)} cage "
+                                    f"vertices (as many as the generated cage), got {len(part.cage)}")
             p = pose_part(rig, part.pose, part.mode, part.cage, spec.warper, (H, W))
             if p.folded:
                 msg = f"{where} ({part.name}): the pose folds the cage over itself; where the part overlaps itself the part nearer the chain's tip is shown"

@@ -60,13 +60,7 @@ def test_twice_in_one_run(tmp_path, monkeypatch, capsys, fill):
     assert a != digest(tmp_path / "in.png")  # it posed something
 
 
-STAMPED = pytest.mark.xfail(strict=True, reason=(
-    "OpenImageIO stamps TIFF and EXR files with the current DateTime; fix: in "
-    "posecore/formats/oiio.py write_flat, spec.attribute('DateTime', '') after creating the ImageSpec"))
-
-
-@pytest.mark.parametrize("ext", ["png", pytest.param("exr", marks=STAMPED),
-                                 pytest.param("tif", marks=STAMPED), "jpg"])
+@pytest.mark.parametrize("ext", ["png", "exr", "tif", "jpg"])
 def test_no_clock_in_the_output(tmp_path, ext):
     """Nothing time-dependent is written: flat outputs carry no DateTime stamp.
 

@@ -275,7 +275,7 @@ def run_main(argv, capfd):
     return code, lines
 
 
-@fuzz(80)
+@fuzz(250)
 @given(spec=lasso_chain_specs())
 def test_random_lassos_and_chains(spec, fuzz_folder, capfd, monkeypatch):
     src = fuzz_folder / "in.png"
@@ -311,7 +311,7 @@ def test_random_lassos_and_chains(spec, fuzz_folder, capfd, monkeypatch):
 def test_lassos_and_chains_cases_ran():
     if COUNTS["lassos and chains (CLI in-process)"]["run"] == 0:
         pytest.skip("run together with test_random_lassos_and_chains")
-    assert_both_outcomes("lassos and chains (CLI in-process)", 30)
+    assert_both_outcomes("lassos and chains (CLI in-process)", 100)
 
 
 @fuzz(6)
@@ -475,7 +475,7 @@ def ora_mutations(draw, base):
 
 
 @needs_ora
-@fuzz(400)
+@fuzz(800)
 @given(data=st.data())
 def test_mutated_ora_archives(data, ora_base, capfd):
     blob = data.draw(ora_mutations(ora_base))
@@ -512,4 +512,4 @@ def test_ora_base_archive_works(ora_base, capfd, tmp_path):
 def test_ora_cases_ran():
     if COUNTS["OpenRaster archives (mutated)"]["run"] == 0:
         pytest.skip("run together with test_mutated_ora_archives")
-    assert_both_outcomes("OpenRaster archives (mutated)", 200)
+    assert_both_outcomes("OpenRaster archives (mutated)", 400)

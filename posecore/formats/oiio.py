@@ -237,6 +237,7 @@ def write_flat(path: Path, pixels: np.ndarray, fmt: PixelFormat) -> None:
     if out is None:
         raise PosecoreError(f"cannot write {path}: {_first_line(oiio.geterror(), 'unknown format')}")
     spec = oiio.ImageSpec(w, h, values.shape[2], fmt.dtype)
+    spec.attribute("DateTime", "")  # no clock in the file: same input, same bytes
     if fmt.alpha:
         spec.alpha_channel = values.shape[2] - 1
         if ext not in _ASSOCIATED:

@@ -28,7 +28,10 @@ class MaskSource:
 
     def coverage(self, params, layer, where):
         from ..formats import read_straight
-        values, fmt = read_straight(params.path)
+        try:
+            values, fmt = read_straight(params.path)
+        except PosecoreError as exc:
+            raise PosecoreError(f"{where}: {exc}") from None
         h, w = layer.shape[:2]
         if values.shape[:2] != (h, w):
             raise PosecoreError(f"{where}: mask is {values.shape[1]}x{values.shape[0]}, the layer is {w}x{h}")

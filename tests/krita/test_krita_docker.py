@@ -101,7 +101,11 @@ def test_pose_both_arms_in_krita_matches_the_cli(krita, artifacts, depth, tmp_pa
     import posecore
     cli = posecore.read_document(cli_png).composite()
     krita_composite = _working(np.load(res["projection"]), depth)
-    assert np.abs(krita_composite - cli).max() <= 1 / 255 + 1e-6
+    # Krita flattens the stored layers itself: at 8 bits each layer was rounded (<= 0.5/255)
+    # and Krita's own 8-bit blend rounds once more, so its composite may be 1.5/255 off the
+    # CLI's float composite; the layers themselves are held to 1/255 below
+    tolerance = 1.5 / 255 if depth == "U8" else 1 / 255
+    assert np.abs(krita_composite - cli).max() <= tolerance + 1e-6
     # the result moved the arms (not an unposed copy)
     source = posecore.read_document(SAMPLE).composite()
     assert (np.abs(cli - source).max(axis=2) > 0.1).sum() > 1000
