@@ -224,11 +224,11 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
         if progress:
             progress(f, msg)
 
-    document = restore_original(document)
+    messages: list[str] = []
+    document = isolate_hidden_layers(restore_original(document), spec, messages)
     check_against_image(spec, document.width, document.height)
     W, H = document.width, document.height
     n = len(spec.parts)
-    messages = []
     by_layer: dict[int, list[int]] = {}
     layer_of: dict[int, Layer] = {}
     for i, part in enumerate(spec.parts):
@@ -241,10 +241,7 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
             if not found:
                 names = ", ".join(repr(l.name) for l, *_ in document.layers())
                 raise PosecoreError(f"spec parts[{i}].layer: no layer named {part.layer!r} (layers: {names})")
-            layer, visible = found[0]
-            if not visible:
-                raise PosecoreError(f"spec parts[{i}].layer: layer {part.layer!r} is hidden (or in a hidden group); "
-                                    f"posecore poses visible layers only")
+            layer = found[0][0]
         layer_of[id(layer)] = layer
         by_layer.setdefault(id(layer), []).append(i)
 
@@ -333,6 +330,34 @@ def rig_record(spec: Spec, rigs, per_layer) -> str:
         "layers": layers,
         "rest_cages": [r.cage.vertices.tolist() for r in rigs],
     }, indent=1)
+
+
+def isolate_hidden_layers(document: Document, spec: Spec, messages: list) -> Document:
+    """When parts name hidden layers, the document of just the named layers, shown.
+
+    A hidden layer (or one in a hidden group, e.g. a PSD's individual layers,
+    which OpenImageIO reads without their blending) cannot be composited back
+    into the file's picture faithfully, so posecore poses the named layers on
+    their own: the result holds those layers only.
+    """
+    names = [p.layer for p in spec.parts if p.layer is not None]
+    hidden = {l.name for l, _, _, visible in document.layers() if not visible and l.name in names}
+    if not hidden:
+        return document
+    if len(names) != len(spec.parts):
+        raise PosecoreError(f"spec: layer {sorted(hidden)[0]!r} is hidden in the file; when a part names a "
+                            f"hidden layer, every part must name its layer")
+    chosen, seen = [], set()
+    for layer, ox, oy, _ in document.layers():  # topmost first, as in the file
+        if layer.name in names and layer.name not in seen:
+            seen.add(layer.name)
+            chosen.append(replace(layer, x=ox, y=oy, visible=True))
+    msg = (f"posing the named layer{'s' if len(chosen) > 1 else ''} "
+           f"{', '.join(repr(l.name) for l in chosen)} on {'their' if len(chosen) > 1 else 'its'} own "
+           f"(hidden in the file: {', '.join(repr(n) for n in sorted(hidden))})")
+    messages.append(msg)
+    warnings.warn(msg, PosecoreWarning, stacklevel=3)
+    return replace(document, root=Group(children=tuple(chosen)))
 
 
 def restore_original(document: Document) -> Document:
