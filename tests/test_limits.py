@@ -118,7 +118,7 @@ def test_pixel_cap_on_a_mask(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("POSECORE_MAX_PIXELS", "1000000")
     code = main(["pose", "in.png", "-s", "spec.json", "-o", "out.png"])
     err = capsys.readouterr().err
-    assert (code, err) == (2, "posecore: error: image mask.png is 4000x4000 = 16000000 pixels, over "
+    assert (code, err) == (2, "posecore: error: spec parts[0].selection[0].mask: image mask.png is 4000x4000 = 16000000 pixels, over "
                               "the pixel cap of 1000000 (set POSECORE_MAX_PIXELS to raise it)\n")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in.png", "mask.png", "spec.json"]
 
