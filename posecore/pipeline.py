@@ -23,7 +23,7 @@ from .data import Patch, Rig, Selection
 from .document import Document, Group, Layer, place
 from .errors import PosecoreError, PosecoreWarning
 from .pixels import disjoint_over, over
-from .selection import capture_fringe, select
+from .selection import capture_fringe, capture_severed, select
 from .spec import PartSpec, Spec, check_against_image
 
 Progress = Callable[[float, str], None]
@@ -83,7 +83,7 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     """
     if selection is None:
         selection = select(layer, part.selection, f"{where}.selection")
-    selection = Selection(capture_fringe(layer, selection.coverage))
+    selection = Selection(capture_severed(layer, capture_fringe(layer, selection.coverage)))
     box = selection.bbox()
     if box is None:
         raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")

@@ -89,3 +89,16 @@ def test_magic_wand_is_contiguous_within_tolerance():
     assert cov[30, 20] == 1 and cov[30, 30] == 0
     with pytest.raises(PosecoreError, match="outside the 90x60 image"):
         select(layer, steps([{"op": "add", "wand": {"seed": [500, 12]}}]))
+
+
+def test_pieces_the_lasso_cut_off_travel_with_the_part_but_the_body_does_not():
+    from posecore.selection import capture_severed
+    layer = np.zeros((100, 200, 4), np.float32)
+    layer[20:80, 0:60] = 1.0        # the body, which the lasso cuts into at the shoulder
+    layer[45:55, 60:170] = 1.0      # the arm
+    layer[47:53, 170:180] = 1.0     # a fingertip the lasso misses
+    cov = rasterize_polygon(np.array([[50.0, 40.0], [168.0, 40.0], [168.0, 60.0], [50.0, 60.0]]), 100, 200)
+    out = capture_severed(layer, cov)
+    assert out[50, 175] == 1.0                       # the fingertip joins the part
+    assert out[30, 20] == 0.0 and out[50, 40] == 0.0  # the body stays
+    assert np.array_equal(out[cov > 0], cov[cov > 0])  # the selection itself is unchanged

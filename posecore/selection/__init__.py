@@ -66,3 +66,45 @@ def capture_fringe(layer: np.ndarray, coverage: np.ndarray, reach: float = 4.0) 
     out = coverage.copy()
     out[y0:y1, x0:x1][take] = 1.0
     return out
+
+
+def capture_severed(layer: np.ndarray, coverage: np.ndarray, fraction: float = 0.02) -> np.ndarray:
+    """Take in small pieces of the art that the lasso cut off the part.
+
+    A lasso that clips a fingertip would leave the tip behind when the hand
+    moves.  Every connected piece of non-transparent art outside the selection
+    (8-connected, alpha > 1/255) that touches the selection and is smaller than
+    ``fraction`` of the selection's area is taken into the selection; the rest
+    of the body, which the lasso also touches (at the shoulder), is far larger
+    and stays.
+    """
+    core = coverage >= 0.5
+    area = int(core.sum())
+    if area == 0:
+        return coverage
+    rows = np.flatnonzero(core.any(axis=1))
+    cols = np.flatnonzero(core.any(axis=0))
+    limit = max(int(fraction * area), 1)
+    pad = int(np.sqrt(limit)) + 2
+    h, w = coverage.shape
+    y0, y1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, h)
+    x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, w)
+    box_core = core[y0:y1, x0:x1]
+    art = (layer[y0:y1, x0:x1, 3] > 1 / 255) & ~box_core
+    labels, n = ndimage.label(art, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return coverage
+    touching = np.unique(labels[ndimage.binary_dilation(box_core, structure=np.ones((3, 3), bool))])
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    # a piece that reaches the edge of the search box may continue beyond it: not severed
+    edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    keep = np.zeros(n + 1, bool)
+    keep[touching] = True
+    keep[edge] = False
+    keep[0] = False
+    keep &= sizes <= limit
+    if not keep.any():
+        return coverage
+    out = coverage.copy()
+    out[y0:y1, x0:x1][keep[labels]] = 1.0
+    return out
