@@ -68,7 +68,7 @@ def capture_fringe(layer: np.ndarray, coverage: np.ndarray, reach: float = 4.0) 
     return out
 
 
-def capture_severed(layer: np.ndarray, coverage: np.ndarray, fraction: float = 0.02) -> np.ndarray:
+def capture_severed(layer: np.ndarray, coverage: np.ndarray, fraction: float = 0.05) -> np.ndarray:
     """Take in small pieces of the art that the lasso cut off the part.
 
     A lasso that clips a fingertip would leave the tip behind when the hand
@@ -85,7 +85,7 @@ def capture_severed(layer: np.ndarray, coverage: np.ndarray, fraction: float = 0
     rows = np.flatnonzero(core.any(axis=1))
     cols = np.flatnonzero(core.any(axis=0))
     limit = max(int(fraction * area), 1)
-    pad = int(np.sqrt(limit)) + 2
+    pad = 4 * int(np.sqrt(limit)) + 2  # room for a severed piece of up to `limit` pixels
     h, w = coverage.shape
     y0, y1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, h)
     x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, w)
