@@ -136,12 +136,10 @@ def fit_cage(name, bones, pts, owners, frames, local, extra) -> Cage:
             for e in np.unique(edge[bad]):
                 amount = float(need[bad & (edge == e)].max())
                 for i in (e, (e + 1) % len(verts)):
-                    scale = np.linalg.norm(local[i] * ([1.0, 1.0] if frames[i] == fr.JOINT else [0.0, 1.0]))
-                    direction = local[i] / max(np.linalg.norm(local[i]), 1e-12)
-                    if frames[i] == fr.BONE:
+                    if frames[i] == fr.BONE:  # out along the bone's normal, on its side
                         local[i, 1] += np.sign(local[i, 1] or 1.0) * amount
-                    else:
-                        local[i] += direction * amount if scale > 0 else 0.0
+                    else:  # further out along the vertex's own direction from its joint
+                        local[i] += local[i] / max(np.linalg.norm(local[i]), 1e-12) * amount
             continue
         if extra.sum() >= MAX_EXTRA:
             raise PosecoreError(
