@@ -3,3 +3,33 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "posecore" / "samples"
+
+
+def run_kritarunner(module: str, function: str, *, env: dict, cwd, log, out, timeout: float) -> dict:
+    """Run ``kritarunner -s MODULE -f FUNCTION`` and return the JSON result it wrote to ``out``.
+
+    kritarunner always exits 0, so success is judged by the result file: a missing file
+    (a crash), a timeout, or ``"ok": false`` fail the calling test with Krita's log.
+    """
+    import json
+    import shutil
+    import subprocess
+
+    import pytest
+
+    exe = shutil.which("kritarunner")
+    assert exe, "kritarunner is not installed (.ci/setup-krita.sh installs Debian's krita)"
+    with open(log, "wb") as fh:
+        try:
+            subprocess.run([exe, "-s", module, "-f", function], env=env, cwd=cwd,
+                           stdin=subprocess.DEVNULL, stdout=fh, stderr=subprocess.STDOUT,
+                           timeout=timeout, check=False)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"kritarunner {function} did not finish in {timeout} s; log: {log}")
+    if not Path(out).exists():
+        tail = Path(log).read_text(errors="replace")[-4000:]
+        pytest.fail(f"kritarunner {function} wrote no result (crashed?); log tail:\n{tail}")
+    result = json.loads(Path(out).read_text())
+    if not result.get("ok"):
+        pytest.fail(f"scenario {function} failed inside Krita:\n{result.get('error')}")
+    return result

@@ -19,6 +19,8 @@ import sys
 import sysconfig
 from pathlib import Path
 
+from helpers import run_kritarunner
+
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
@@ -68,20 +70,8 @@ class KritaRun:
             out.unlink()
         env = self.env({"POSECORE_TEST_IN": str(inp), "POSECORE_TEST_OUT": str(out),
                         **(extra_env or {})})
-        with open(log, "wb") as fh:
-            try:
-                subprocess.run([KRITARUNNER, "-s", module, "-f", function], env=env, cwd=work,
-                               stdin=subprocess.DEVNULL, stdout=fh, stderr=subprocess.STDOUT,
-                               timeout=TIMEOUT, check=False)
-            except subprocess.TimeoutExpired:
-                pytest.fail(f"kritarunner {function} did not finish in {TIMEOUT} s; log: {log}")
-        if not out.exists():
-            tail = log.read_text(errors="replace")[-4000:]
-            pytest.fail(f"kritarunner {function} wrote no result (crashed?); log tail:\n{tail}")
-        result = json.loads(out.read_text())
-        if not result.get("ok"):
-            pytest.fail(f"scenario {function} failed inside Krita:\n{result.get('error')}")
-        return result
+        return run_kritarunner(module, function, env=env, cwd=work, log=log, out=out,
+                               timeout=TIMEOUT)
 
 
 def posecore_cli(*args, cwd=None) -> subprocess.CompletedProcess:

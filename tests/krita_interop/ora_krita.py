@@ -13,6 +13,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from helpers import run_kritarunner
+
 import pytest
 
 HERE = Path(__file__).resolve().parent
@@ -52,17 +54,5 @@ class KritaSession:
         inp.write_text(json.dumps(payload))
         if out.exists():
             out.unlink()
-        with open(log, "wb") as fh:
-            try:
-                subprocess.run([KRITARUNNER, "-s", "ora_scenarios", "-f", function], cwd=work,
-                               env=self.env(inp, out), stdin=subprocess.DEVNULL, stdout=fh,
-                               stderr=subprocess.STDOUT, timeout=TIMEOUT, check=False)
-            except subprocess.TimeoutExpired:
-                pytest.fail(f"kritarunner {function} did not finish in {TIMEOUT} s; log: {log}")
-        if not out.exists():
-            tail = log.read_text(errors="replace")[-3000:]
-            pytest.fail(f"kritarunner {function} wrote no result (crashed?); log tail:\n{tail}")
-        result = json.loads(out.read_text())
-        if not result.get("ok"):
-            pytest.fail(f"scenario {function} failed inside Krita:\n{result.get('error')}")
-        return result
+        return run_kritarunner("ora_scenarios", function, env=self.env(inp, out), cwd=work, log=log, out=out,
+                               timeout=TIMEOUT)
