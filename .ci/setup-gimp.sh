@@ -18,8 +18,11 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 root="${POSECORE_GIMP_CHROOT:-/var/cache/posecore/gimp-trixie}"
 mirror="${POSECORE_DEBIAN_MIRROR:-http://deb.debian.org/debian}"
-layout=1   # bump when the chroot's package set changes: forces a rebuild
-packages="gimp python3-gi gir1.2-gimp-3.0 python3-numpy python3-venv ca-certificates"
+layout=2   # bump when the chroot's package set changes: forces a rebuild
+# gimp-3.0 (the GUI) runs under Xvfb for the dialog tests, driven by xdotool; the dialog draws
+# its preview with cairo (python3-gi-cairo); xprop/xwininfo (x11-utils) find its windows
+packages="gimp python3-gi python3-gi-cairo gir1.2-gimp-3.0 python3-numpy python3-venv ca-certificates
+  xvfb xdotool x11-utils"
 
 log() { echo "setup-gimp: $*" >&2; }
 

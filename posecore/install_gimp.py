@@ -2,10 +2,13 @@
 
 GIMP runs Python plug-ins with its own Python (3.13 on Debian trixie, something else on
 Windows/macOS builds), which usually cannot import posecore's compiled dependencies.  So the
-plug-in holds no engine: it runs posecore as a worker process in *this* environment.  Installing
-copies the plug-in folder ``posecore_pose/`` into GIMP's plug-ins folder and writes
-``posecore_pose/posecore.json`` recording this interpreter (``sys.executable``), which is the
-one the worker runs under.  Re-run it after moving the environment.
+plug-in holds no engine: it runs posecore's worker process (``python -m posecore.service``) in
+*this* environment.  Installing copies the plug-in folder ``posecore_pose/`` (its ``.py`` files,
+plus the service's standard-library client as ``posecore_client.py``) into GIMP's plug-ins
+folder and writes ``posecore_pose/posecore.json``: this interpreter (``sys.executable``, the one
+the worker runs under) and what the service offers (modes, hole-fillers and the default fill),
+so that GIMP can register the procedure without starting posecore.  Re-run it after moving the environment or
+installing posecore plugins, then restart GIMP.
 """
 from __future__ import annotations
 
@@ -18,8 +21,8 @@ from pathlib import Path
 from .errors import PosecoreError
 
 PLUGIN_NAME = "posecore_pose"
-#: the files of the plug-in folder; GIMP runs the one named like its folder
-PLUGIN_FILES = ("posecore_pose.py", "posecore_worker.py")
+#: GIMP runs the file named like its folder
+MAIN_FILE = "posecore_pose.py"
 
 
 def plugin_source() -> Path:
@@ -28,7 +31,7 @@ def plugin_source() -> Path:
     candidates = [here / "data" / "gimp" / PLUGIN_NAME,              # packaged copy, if any
                   here.parent / "plugins" / "gimp" / PLUGIN_NAME]    # source checkout
     for c in candidates:
-        if all((c / f).is_file() for f in PLUGIN_FILES):
+        if (c / MAIN_FILE).is_file():
             return c
     raise PosecoreError("the GIMP plug-in files are not part of this posecore installation "
                         "(install posecore from a source checkout: pip install -e .)")
@@ -48,6 +51,25 @@ def default_plugins_dir() -> Path:
     return base / "GIMP" / "3.0" / "plug-ins"
 
 
+def chain_source() -> Path:
+    """How dragging a joint moves the chain (FK / IK / free): one module, shared with the Krita
+    docker (standard library only), copied into the plug-in as ``posecore_chain.py``."""
+    here = Path(__file__).resolve().parent
+    for c in (here / "service" / "chain.py", here / "data" / "krita" / "posecore_krita" / "chain.py",
+              here.parent / "plugins" / "krita" / "posecore_krita" / "chain.py"):
+        if c.is_file():
+            return c
+    raise PosecoreError("the joint-chain module (chain.py) is not part of this posecore installation")
+
+
+def _files(src: Path):
+    """(source, name in the plug-in folder): the plug-in's files, the service's client, the chain."""
+    from .service import client_source
+    yield from ((p, p.name) for p in sorted(src.glob("*.py")))
+    yield client_source(), "posecore_client.py"
+    yield chain_source(), "posecore_chain.py"
+
+
 def install(plugins_dir: str | None = None) -> str:
     """Install the plug-in into ``plugins_dir`` (default: GIMP 3's user plug-ins folder).
 
@@ -58,18 +80,22 @@ def install(plugins_dir: str | None = None) -> str:
     dest = target_root / PLUGIN_NAME
     try:
         dest.mkdir(parents=True, exist_ok=True)
-        for name in PLUGIN_FILES:
+        for path, name in _files(src):
             tmp = dest / (name + ".tmp")
-            shutil.copyfile(src / name, tmp)
+            shutil.copyfile(path, tmp)
             os.replace(tmp, dest / name)
-        main = dest / PLUGIN_FILES[0]
+        main = dest / MAIN_FILE
         main.chmod(0o755)
-        config = {"python": sys.executable, "posecore": str(Path(__file__).resolve().parent)}
+        from .service.specs import choices
+        config = {"python": sys.executable, "posecore": str(Path(__file__).resolve().parent),
+                  "choices": choices()}
         tmp = dest / "posecore.json.tmp"
         tmp.write_text(json.dumps(config, indent=1) + "\n", encoding="utf-8")
         os.replace(tmp, dest / "posecore.json")
     except OSError as exc:
         raise PosecoreError(f"cannot install the GIMP plug-in into {dest}: {exc.strerror or exc}") from None
+    print(f"posecore: installed the GIMP plug-in in {dest}; restart GIMP, then use "
+          f"Filters > Distorts > Pose...", file=sys.stderr)
     return str(main)
 
 

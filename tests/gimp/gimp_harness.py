@@ -39,9 +39,7 @@ def chroot_ready() -> str | None:
     return None
 
 
-def in_chroot(work: Path, argv: list[str], env: dict[str, str], timeout: float = 900):
-    """Run argv inside the chroot with ``work`` at /mnt/work; returns CompletedProcess."""
-    script = r'''
+CHROOT_SCRIPT = r'''
 set -e
 r="$1"; w="$2"; shift 2
 mount -t proc proc "$r/proc"
@@ -51,12 +49,32 @@ mkdir -p "$r/mnt/work"
 mount --bind "$w" "$r/mnt/work"
 exec chroot "$r" "$@"
 '''
+
+
+def chroot_argv(work: Path, argv: list[str], env: dict[str, str]) -> list[str]:
+    """The command line running argv inside the chroot with ``work`` at /mnt/work."""
     full_env = ["/usr/bin/env", "-i", "PATH=/usr/local/bin:/usr/bin:/bin", "HOME=/mnt/work/home",
                 "LANG=C.UTF-8", "TMPDIR=/tmp"] + [f"{k}={v}" for k, v in env.items()]
-    return subprocess.run(
-        ["unshare", "--mount", "--propagation", "private", "--", "bash", "-c", script, "in_chroot",
-         str(CHROOT), str(work), *full_env, *argv],
-        capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+    return ["unshare", "--mount", "--propagation", "private", "--", "bash", "-c", CHROOT_SCRIPT,
+            "in_chroot", str(CHROOT), str(work), *full_env, *argv]
+
+
+def in_chroot(work: Path, argv: list[str], env: dict[str, str], timeout: float = 900):
+    """Run argv inside the chroot with ``work`` at /mnt/work; returns CompletedProcess."""
+    return subprocess.run(chroot_argv(work, argv, env), capture_output=True, text=True,
+                          timeout=timeout, stdin=subprocess.DEVNULL)
+
+
+def install_plugin(work: Path, env: dict[str, str]) -> str:
+    """``posecore install gimp`` by the chroot's posecore into the profile; the plug-in file."""
+    (work / "home").mkdir(parents=True, exist_ok=True)
+    out = in_chroot(work, [VENV_PY, "-m", "posecore", "install", "gimp",
+                           "--plug-ins", f"{WORK_IN_CHROOT}/gimp3/plug-ins"], env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "restart GIMP" in out.stderr, out.stderr
+    for helper in ("gimp_side.py",):
+        shutil.copy(HERE / helper, work / helper)
+    return out.stdout.strip().splitlines()[-1]
 
 
 class Gimp:
@@ -64,12 +82,8 @@ class Gimp:
 
     def __init__(self, work: Path):
         self.work = work
-        (work / "home").mkdir(parents=True, exist_ok=True)
         self.env = {"GIMP3_DIRECTORY": f"{WORK_IN_CHROOT}/gimp3"}
-        out = in_chroot(work, [VENV_PY, "-m", "posecore", "install", "gimp",
-                               "--plug-ins", f"{WORK_IN_CHROOT}/gimp3/plug-ins"], self.env, timeout=300)
-        assert out.returncode == 0, out.stderr
-        self.plugin_file = out.stdout.strip().splitlines()[-1]
+        self.plugin_file = install_plugin(work, self.env)
 
     def batch(self, script: Path, job: dict, timeout: float = 900) -> dict:
         """Run ``script`` in gimp-console with ``job`` (JSON) and return what it wrote."""

@@ -2,60 +2,22 @@
 # makes the selection and the bone paths, calls the posecore procedure non-interactively, and
 # dumps what came out (layer names, offsets, visibility, pixels as raw R'G'B'A u16) to /mnt/work.
 # JOB (set by the caller) names a JSON file: {"image", "mask", "scenarios": [...]}.
-import hashlib
 import json
+import sys
 import traceback
 
-import gi
-gi.require_version("Gimp", "3.0")
-gi.require_version("Gegl", "0.4")
-from gi.repository import Gegl, Gimp, Gio  # noqa: E402
+sys.path.insert(0, "/mnt/work")
+from gimp_side import WORK, describe, load_with_selection, make_path  # noqa: E402
 
-WORK = "/mnt/work"
+import gi  # noqa: E402
+gi.require_version("Gimp", "3.0")
+from gi.repository import Gimp, Gio  # noqa: E402
+
 job = json.load(open(JOB))  # noqa: F821 - JOB comes from the -b command
 
 
-def pixels(drawable):
-    w, h = drawable.get_width(), drawable.get_height()
-    return drawable.get_buffer().get(Gegl.Rectangle.new(0, 0, w, h), 1.0, "R'G'B'A u16",
-                                     Gegl.AbyssPolicy.NONE)
-
-
-def describe(image, tag):
-    out = []
-    for i, layer in enumerate(image.get_layers()):
-        raw = f"{tag}-{i}.raw"
-        data = pixels(layer)
-        open(f"{WORK}/{raw}", "wb").write(data)
-        _, x, y = layer.get_offsets()
-        out.append({"name": layer.get_name(), "visible": layer.get_visible(), "x": x, "y": y,
-                    "width": layer.get_width(), "height": layer.get_height(), "raw": raw,
-                    "sha1": hashlib.sha1(data).hexdigest()})
-    return out
-
-
-def make_path(image, name, strokes):
-    path = Gimp.Path.new(image, name)
-    image.insert_path(path, None, 0)
-    for joints in strokes:
-        points = []
-        for x, y in joints:          # control, anchor, control: a polyline through the joints
-            points += [x, y, x, y, x, y]
-        path.stroke_new_from_points(Gimp.PathStrokeType.BEZIER, points, False)
-    return path
-
-
 def scenario(sc):
-    image = Gimp.file_load(Gimp.RunMode.NONINTERACTIVE, Gio.File.new_for_path(f"{WORK}/{job['image']}"))
-    if sc.get("precision") == "u16":   # 16-bit: the selection keeps posecore's coverage exactly
-        image.convert_precision(Gimp.Precision.U16_NON_LINEAR)
-    layer = image.get_layers()[0]
-    # the selection: posecore's coverage of the sample's lasso, carried in a PNG's alpha
-    mask = Gimp.file_load_layer(Gimp.RunMode.NONINTERACTIVE, image,
-                                Gio.File.new_for_path(f"{WORK}/{job['mask']}"))
-    image.insert_layer(mask, None, 0)
-    image.select_item(Gimp.ChannelOps.REPLACE, mask)
-    image.remove_layer(mask)
+    image, layer = load_with_selection(job["image"], job["mask"], sc.get("precision"))
     if sc.get("two_strokes"):
         bones = make_path(image, "bones", [sc["rest"], sc["target"]])
         target = None

@@ -1,0 +1,84 @@
+# Runs INSIDE the GIMP GUI (gimp-3.0 -b, python-fu-eval) for the dialog tests: a controller that
+# sets up images the way a user would (picture, selection, bone paths drawn in a given order,
+# shown in a display) and dumps layers on request, while xdotool drives the GUI itself.
+# Commands arrive as /mnt/work/ctl/cmd-N.json; answers go to /mnt/work/ctl/res-N.json.
+import json
+import os
+import sys
+import time
+import traceback
+
+sys.path.insert(0, "/mnt/work")
+from gimp_side import WORK, describe, load_with_selection, make_path  # noqa: E402
+
+import gi  # noqa: E402
+gi.require_version("Gimp", "3.0")
+from gi.repository import Gimp  # noqa: E402
+
+images = {}
+
+
+def open_image(cmd):
+    image, layer = load_with_selection(cmd["image"], cmd["mask"], cmd.get("precision"))
+    ids = {}
+    for p in cmd["paths"]:            # in drawing order: each new path on top and selected
+        ids[p["name"]] = make_path(image, p["name"], p["strokes"]).get_id()
+    image.set_selected_layers([layer])
+    image.clean_all()
+    display = Gimp.Display.new(image)
+    Gimp.displays_flush()
+    images[cmd["tag"]] = (image, display)
+    return {"image": image.get_id(), "paths": ids,
+            "list": [p.get_name() for p in image.get_paths()],
+            "selected": [p.get_name() for p in image.get_selected_paths()]}
+
+
+def layers(cmd):
+    image = images[cmd["tag"]][0]
+    return {"layers": describe(image, cmd["dump"]), "dirty": image.is_dirty(),
+            "paths": [p.get_name() for p in image.get_paths()]}
+
+
+def close(cmd):
+    image, display = images.pop(cmd["tag"])
+    image.clean_all()
+    display.delete()
+    return {}
+
+
+OPS = {"open": open_image, "layers": layers, "close": close}
+
+
+def serve():
+    os.makedirs(f"{WORK}/ctl", exist_ok=True)
+    with open(f"{WORK}/ctl/ready", "w") as f:
+        f.write("ready")
+    n = 0
+    while True:
+        path = f"{WORK}/ctl/cmd-{n}.json"
+        if not os.path.exists(path):
+            time.sleep(0.05)
+            continue
+        with open(path) as f:
+            cmd = json.load(f)
+        if cmd["op"] == "quit":
+            break
+        try:
+            answer = {"ok": OPS[cmd["op"]](cmd)}
+        except Exception:  # reported to the test
+            answer = {"error": traceback.format_exc()}
+        with open(f"{WORK}/ctl/res-{n}.json.tmp", "w") as f:
+            json.dump(answer, f)
+        os.replace(f"{WORK}/ctl/res-{n}.json.tmp", f"{WORK}/ctl/res-{n}.json")
+        n += 1
+
+
+def quit_gimp():
+    proc = Gimp.get_pdb().lookup_procedure("gimp-quit")
+    config = proc.create_config()
+    config.set_property("force", True)
+    proc.run(config)
+
+
+serve()
+quit_gimp()
