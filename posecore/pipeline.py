@@ -205,7 +205,8 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart]
 # --------------------------------------------------------------------------- whole spec
 
 def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None,
-               progress: Progress | None = None) -> Composition:
+               progress: Progress | None = None,
+               selections: Sequence[Selection | None] | None = None) -> Composition:
     """Pose every part of ``spec`` on ``document``.
 
     Parts apply in spec order (later parts on top).  A part takes its pixels from
@@ -219,6 +220,8 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     rigs : rigs from an earlier call for the same document and spec (skips
         selection, cage and weights).
     progress : called with (fraction done, message).
+    selections : ready selections, one per part or None (e.g. from an application, each of
+        the canvas's size); a part's ready selection replaces its ``selection`` steps.
     """
     def report(f, msg):
         if progress:
@@ -257,7 +260,8 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
             where = f"spec parts[{i}]"
             if built[i] is None:
                 report(i / n, f"{part.name}: selection, cage, weights")
-                built[i] = build_rig(remaining, part, spec, where=where)
+                ready = selections[i] if selections is not None else None
+                built[i] = build_rig(remaining, part, spec, where=where, selection=ready)
             rig = built[i]
             cov = rig.selection.coverage[..., None]
             remaining = (remaining * (1.0 - cov)).astype(np.float32)
