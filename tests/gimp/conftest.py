@@ -23,3 +23,10 @@ def gimp(tmp_path_factory) -> Gimp:
     return Gimp(tmp_path_factory.mktemp("gimp"))
 
 
+
+
+def pytest_terminal_summary(terminalreporter):
+    from gimp_harness import REPO
+    shots = REPO / "artifacts" / "gimp"
+    if shots.is_dir() and any(shots.glob("*.png")):
+        terminalreporter.write_line(f"GIMP dialog screenshots: {shots}")

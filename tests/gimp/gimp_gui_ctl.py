@@ -13,7 +13,8 @@ from gimp_side import WORK, describe, load_with_selection, make_path  # noqa: E4
 
 import gi  # noqa: E402
 gi.require_version("Gimp", "3.0")
-from gi.repository import Gimp  # noqa: E402
+gi.require_version("Gegl", "0.4")
+from gi.repository import Gegl, Gimp  # noqa: E402
 
 images = {}
 
@@ -22,7 +23,9 @@ def open_image(cmd):
     image, layer = load_with_selection(cmd["image"], cmd["mask"], cmd.get("precision"))
     ids = {}
     for p in cmd["paths"]:            # in drawing order: each new path on top and selected
-        ids[p["name"]] = make_path(image, p["name"], p["strokes"]).get_id()
+        path = make_path(image, p["name"], p["strokes"])
+        path.set_visible(True)        # as the Paths tool shows it
+        ids[p["name"]] = path.get_id()
     image.set_selected_layers([layer])
     image.clean_all()
     display = Gimp.Display.new(image)
@@ -46,7 +49,18 @@ def close(cmd):
     return {}
 
 
-OPS = {"open": open_image, "layers": layers, "close": close}
+def selection(cmd):
+    """The image's selection as raw "Y u8" bytes (what the plug-in sends the worker)."""
+    image = images[cmd["tag"]][0]
+    w, h = image.get_width(), image.get_height()
+    data = image.get_selection().get_buffer().get(Gegl.Rectangle.new(0, 0, w, h), 1.0, "Y u8",
+                                                  Gegl.AbyssPolicy.NONE)
+    with open(f"{WORK}/{cmd['dump']}", "wb") as f:
+        f.write(data)
+    return {"width": w, "height": h, "raw": cmd["dump"]}
+
+
+OPS = {"open": open_image, "layers": layers, "close": close, "selection": selection}
 
 
 def serve():

@@ -32,6 +32,9 @@ def chroot_ready() -> str | None:
         return "the GIMP tests need root (chroot, mounts)"
     if not (CHROOT / "usr/bin/gimp-console-3.0").exists():
         return f"no GIMP 3 chroot at {CHROOT} (run .ci/setup-gimp.sh)"
+    for tool in ("usr/bin/gimp-3.0", "usr/bin/Xvfb", "usr/bin/xdotool"):
+        if not (CHROOT / tool).exists():
+            return f"no {Path(tool).name} in {CHROOT} (run .ci/setup-gimp.sh: its package list has it)"
     if not (CHROOT / VENV_PY.lstrip("/")).exists():
         return f"no posecore venv in {CHROOT} (run .ci/setup-gimp.sh)"
     if shutil.which("unshare") is None:

@@ -200,4 +200,7 @@ def test_plugin_installed_by_posecore_install(gimp):
     host = gimp.work / plugin.relative_to("/mnt/work")
     cfg = json.loads((host.parent / "posecore.json").read_text())
     assert cfg["python"] == "/opt/posecore-venv/bin/python"
-    assert (host.parent / "posecore_worker.py").is_file()
+    # the service's standard-library client and the shared joint-chain module travel with it
+    assert (host.parent / "posecore_client.py").is_file()
+    assert (host.parent / "posecore_chain.py").is_file()
+    assert cfg["choices"]["fills"] == cfg["choices"]["fills"] and "default_fill" in cfg["choices"]

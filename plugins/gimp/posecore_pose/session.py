@@ -148,7 +148,12 @@ class Session:
 
 
 def composite(entries, babl):
-    """The filled window with the posed parts over it (src-over, as their layers would show)."""
+    """The filled window with the posed parts over it (src-over, as their layers would show).
+
+    Blended on the stored values as they are (labelled linear, so GEGL converts no tone curve),
+    as posecore composites them.
+    """
+    babl = "RGBA " + babl.split(" ", 1)[1]
     filled = next(e for e in entries if e["role"] == "filled")
     window = filled["rect"]
     out = buffer_of(window, babl, filled["pixels"])
