@@ -85,7 +85,8 @@ class Gimp:
 
     def __init__(self, work: Path):
         self.work = work
-        self.env = {"GIMP3_DIRECTORY": f"{WORK_IN_CHROOT}/gimp3"}
+        self.env = {"GIMP3_DIRECTORY": f"{WORK_IN_CHROOT}/gimp3",
+                    "POSECORE_GIMP_TEST_STATE": f"{WORK_IN_CHROOT}/reads.json"}
         self.plugin_file = install_plugin(work, self.env)
 
     def batch(self, script: Path, job: dict, timeout: float = 900) -> dict:

@@ -25,6 +25,8 @@ TOL = 1 / 255 + 1e-6
 # An 8-bit GIMP image has an 8-bit selection: posecore's 1/16-step lasso coverage rounds to
 # 1/255 steps before the engine sees it, which can move a pixel of the result by a bit over 1/255.
 TOL_8BIT = 2 / 255 + 1e-6
+#: the sample on a 4096 x 4096 canvas (16.8 MP), the picture at this offset
+BIG_CANVAS = [4096, 4096, 1700, 1900]
 
 
 def _cli(args, cwd):
@@ -66,6 +68,12 @@ def run(gimp, sample):
          "precision": "u16"},
         {"name": "in-place", "rest": rest, "target": target, "mode": part.mode, "output": "in-place"},
         {"name": "bad-path", "rest": rest, "target": target[:-1], "mode": part.mode},
+        # the same arm on a small and a big canvas (diffusion: the exemplar fill looks at more of
+        # the canvas when the picture's edges do not clip its search window, so it may differ)
+        {"name": "small-canvas", "rest": rest, "target": target, "mode": part.mode, "precision": "u16",
+         "fill": "diffusion"},
+        {"name": "big-canvas", "rest": rest, "target": target, "mode": part.mode, "precision": "u16",
+         "fill": "diffusion", "canvas": BIG_CANVAS},
     ]}
     results = gimp.batch(HERE / "gimp_pose_batch.py", job)
     for name, rec in results.items():
@@ -204,3 +212,26 @@ def test_plugin_installed_by_posecore_install(gimp):
     assert (host.parent / "posecore_client.py").is_file()
     assert (host.parent / "posecore_chain.py").is_file()
     assert cfg["choices"]["fills"] == cfg["choices"]["fills"] and "default_fill" in cfg["choices"]
+
+
+def test_a_big_canvas_costs_what_the_picture_costs(run):
+    """Only windows travel: the same arm on a 16.8 MP canvas sends as many pixels as on 0.4 MP."""
+    results, work = run
+    small, big = results["small-canvas"], results["big-canvas"]
+    assert big["status"] == "success", big["error"]
+    area = lambda reads: sum(w * h for _, _, w, h in reads)
+    assert small["reads"] and big["reads"]
+    # on the small picture the windows are clipped by its edges; on the big canvas they are whole
+    assert area(big["reads"]) <= 1.6 * area(small["reads"]), (small["reads"], big["reads"])
+    assert area(big["reads"]) < 0.05 * BIG_CANVAS[0] * BIG_CANVAS[1]
+    print(f"\nGIMP: {area(small['reads']) / 1e6:.2f} MP sent for the 0.4 MP picture in "
+          f"{small['seconds']:.1f} s, {area(big['reads']) / 1e6:.2f} MP for the 16.8 MP canvas in "
+          f"{big['seconds']:.1f} s")
+    # and the result is the same picture
+    for a, b in zip(small["after"], big["after"]):
+        assert a["name"] == b["name"] and a["visible"] == b["visible"]
+        assert np.abs(_on_canvas(work, a) - _on_canvas(work, b)).max() <= TOL, a["name"]
+
+
+def _on_canvas(work, e, size=(585, 700)):
+    return place(read_raw_layer(work, e), e["x"], e["y"], *size)

@@ -101,6 +101,7 @@ class PoseDialog:
         self.bones, self.joints = [], []
         self.rig_ready = False
         self.frames, self.frame_times, self.drag_started = 0, [], None
+        self.timing = []        # per frame: worker s, scaling s, painting s, bytes
         self.error = ""
         self._quiet = False
         self._build()
@@ -206,6 +207,8 @@ class PoseDialog:
         return SECOND_STROKE if tid == SECOND_STROKE else int(tid)
 
     def _rest_changed(self, _combo, keep_target=False):
+        if not keep_target:
+            self.why = "the paths you chose"
         current = self.target_combo.get_active_id()
         self._target_entries()
         want = self._initial_target if keep_target else current
@@ -231,6 +234,8 @@ class PoseDialog:
     def _target_changed(self, _combo, joints=None, error=None):
         if self._quiet:
             return
+        if _combo is not None and joints is None and error is None and self.dialog.get_mapped():
+            self.why = "the paths you chose"
         self.target = self._target_choice()
         if error is None:
             try:
@@ -288,8 +293,21 @@ class PoseDialog:
     def _request_pose(self):
         if not self.rig_ready or self.error:
             return
-        args = (list(self.joints), self.mode_combo.get_active_id())
-        self.live.submit("pose", self.session.preview, args, self._posed)
+        args = (list(self.joints), self.mode_combo.get_active_id(), self.preview.canvas,
+                self.preview.scale)
+        self.live.submit("pose", self._render, args, self._posed)
+
+    def _render(self, joints, mode, canvas, scale):
+        """(background thread) the worker's frame, scaled to the preview by GEGL."""
+        t0 = time.perf_counter()
+        result = self.session.preview(joints, mode)
+        t1 = time.perf_counter()
+        patch = None
+        if result["rect"] is not None and result["pixels"] and canvas is not None:
+            patch = canvas.update(result["rect"], result["pixels"], scale)
+        result.update(patch=patch, canvas=canvas, scale=scale,
+                      timing=(t1 - t0, time.perf_counter() - t1))
+        return result
 
     def _posed(self, result, error):
         if error:
@@ -297,8 +315,11 @@ class PoseDialog:
             return False
         self.frames += 1
         self.frame_times.append(time.monotonic())
+        t0 = time.perf_counter()
         self.preview.cage = result["cage"]
-        self.preview.update(result["rect"], result["pixels"])
+        self.preview.show(result["canvas"], result["scale"], result["patch"])
+        worker, scaling = result["timing"]
+        self.timing.append((worker, scaling, time.perf_counter() - t0, len(result["pixels"])))
         if result.get("folded"):
             self.status.set_text("The pose folds the part over itself: the part nearer the tip "
                                  "shows on top.")
@@ -368,6 +389,8 @@ class PoseDialog:
             "output": self.output_combo.get_active_id(), "drag_mode": self.drag_combo.get_active_id(),
             "rig_ready": self.rig_ready, "frames": self.frames, "busy": self.live.busy,
             "last_rate": getattr(self, "last_rate", None), "error": self.error, "why": self.why,
+            "timing": self.timing[-20:], "reads": self.session.reads,
+            "mnemonics": self._mnemonics(self.dialog),
             "preview": {"origin": list(origin), "view": list(self.preview.view or ()),
                         "scale": self.preview.scale, "area": [sx, sy, sw, sh],
                         "offset": list(self.preview.origin)},
@@ -377,6 +400,17 @@ class PoseDialog:
             json.dump(state, f)
         os.replace(tmp, path)
         return False
+
+    @classmethod
+    def _mnemonics(cls, widget):
+        """Every label with a mnemonic (``_X``) in the dialog, for the tests."""
+        found = []
+        if isinstance(widget, Gtk.Label) and widget.get_use_underline() and "_" in widget.get_label():
+            found.append(widget.get_label())
+        if isinstance(widget, Gtk.Container):
+            for child in widget.get_children():
+                found += cls._mnemonics(child)
+        return found
 
     @staticmethod
     def _active_text(combo):

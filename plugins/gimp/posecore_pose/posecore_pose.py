@@ -87,8 +87,14 @@ def scripted(image, layer, config, client):
         choice = target.get_id()
     bones, joints = pathpick.chains(paths, rest.get_id() if rest else None, choice)
     session = Session(image, layer, client)
-    return apply(session, bones, joints, config.get_property("mode"), config.get_property("fill"),
-                 config.get_property("output"))
+    try:
+        return apply(session, bones, joints, config.get_property("mode"), config.get_property("fill"),
+                     config.get_property("output"))
+    finally:
+        report = os.environ.get("POSECORE_GIMP_TEST_STATE")
+        if report:   # for the tests: which windows of the layer travelled
+            with open(report, "w", encoding="utf-8") as f:
+                json.dump({"reads": session.reads}, f)
 
 
 def run(procedure, run_mode, image, drawables, config, data):

@@ -14,6 +14,7 @@ those rectangles to the preview's size, so a frame costs what the part's rectang
 from __future__ import annotations
 
 import math
+import threading
 
 import gi
 gi.require_version("Gdk", "3.0")
@@ -55,6 +56,7 @@ class Canvas:
     def __init__(self, view, layer_buf, selection_buf, offset, fmt):
         self.view = tuple(int(v) for v in view)
         self.fmt = fmt
+        self.lock = threading.Lock()     # the worker's frames are scaled off the main thread
         vx, vy, vw, vh = self.view
         whole = Gegl.Rectangle.new(0, 0, vw, vh)
         self.shown = Gegl.Buffer.new(fmt, 0, 0, vw, vh)
@@ -73,15 +75,18 @@ class Canvas:
     def surfaces(self, scale):
         """(what is shown, the selection) as cairo surfaces of the whole view at ``scale``."""
         vw, vh = self.view[2:]
-        argb, _, _, w, h = self._scaled(self.shown, "cairo-ARGB32", 0, 0, vw, vh, scale)
+        with self.lock:
+            argb, _, _, w, h = self._scaled(self.shown, "cairo-ARGB32", 0, 0, vw, vh, scale)
         a8, _, _, w8, h8 = self._scaled(self.mask, "Y u8", 0, 0, vw, vh, scale)
         return surface(argb, w, h), surface(a8, w8, h8, cairo.FORMAT_A8)
 
     def update(self, rect, data, scale):
-        """Write ``data`` (pixels of ``rect``, image pixels) into the view; the scaled patch."""
+        """Write ``data`` (pixels of ``rect``, image pixels) into the view; the patch at ``scale``
+        as (cairo surface, x, y) in the scaled view.  Safe on any thread."""
         x, y, w, h = rect[0] - self.view[0], rect[1] - self.view[1], rect[2], rect[3]
-        self.shown.set(Gegl.Rectangle.new(x, y, w, h), self.fmt, bytes(data))
-        argb, X, Y, sw, sh = self._scaled(self.shown, "cairo-ARGB32", x, y, x + w, y + h, scale)
+        with self.lock:
+            self.shown.set(Gegl.Rectangle.new(x, y, w, h), self.fmt, data)
+            argb, X, Y, sw, sh = self._scaled(self.shown, "cairo-ARGB32", x, y, x + w, y + h, scale)
         return surface(argb, sw, sh), X, Y
 
 
@@ -149,14 +154,14 @@ class Preview(Gtk.DrawingArea):
             self._cache = (self.scale, *self.canvas.surfaces(self.scale))
         return self._cache[1:]
 
-    def update(self, rect, data):
-        """The worker's pixels of ``rect`` (image pixels): write them and repaint that patch."""
+    def show(self, canvas, scale, patch):
+        """Paint ``patch`` (from :meth:`Canvas.update` of ``canvas`` at ``scale``, or None)."""
         self.posed = True
-        if rect is None or not data:
+        if patch is None or canvas is not self.canvas:
             self.queue_draw()
             return
-        patch, X, Y = self.canvas.update(rect, data, self.scale)
-        if self._cache is not None:
+        patch, X, Y = patch
+        if self._cache is not None and abs(self._cache[0] - scale) < 1e-9:
             cr = cairo.Context(self._cache[1])
             cr.rectangle(X, Y, patch.get_width(), patch.get_height())
             cr.clip()

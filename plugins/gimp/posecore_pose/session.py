@@ -59,6 +59,7 @@ class Session:
                                                                 Gegl.AbyssPolicy.NONE)
         client.open_layer(LAYER, (self.rect.w, self.rect.h), self.fmt, keep=False)
         self.rigged = None      # the bones the worker's rig was built from
+        self.reads = []         # the rectangles the worker asked for (layer pixels)
 
     # ------------------------------------------------------------------ coordinates
 
@@ -73,6 +74,8 @@ class Session:
 
     def read_layer(self, x, y, w, h):
         """The layer's pixels over a rectangle of it (what the worker asks for)."""
+        self.reads.append([x, y, w, h])
+
         def read():
             return self.layer.get_buffer().get(Gegl.Rectangle.new(x, y, w, h), 1.0, self.babl,
                                                Gegl.AbyssPolicy.NONE)
