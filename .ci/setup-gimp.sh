@@ -3,10 +3,12 @@
 #
 # GIMP 3.0 is not in Debian 12, so it runs headless in a Debian trixie chroot, cached outside
 # the repo at $POSECORE_GIMP_CHROOT (default /var/cache/posecore/gimp-trixie):
-#   - trixie minbase + gimp, python3-gi, gir1.2-gimp-3.0 (GIMP's own Python is trixie's 3.13);
+#   - trixie minbase + gimp, python3-gi, gir1.2-gimp-3.0 (GIMP's own Python is trixie's 3.13),
+#     and for the dialog tests xvfb, xdotool, x11-utils and python3-gi-cairo (the preview);
 #   - /opt/posecore-venv: a venv of that Python 3.13 with posecore's dependencies from PyPI;
 #   - /opt/posecore-src: a copy of this repo's posecore (editable-installed in that venv).
-# The plug-in calls the engine in that venv as a worker process (see plugins/gimp/README.md).
+# The plug-in calls the engine in that venv as a worker process (python -m posecore.service), with
+# pixels in shared memory: /dev (with /dev/shm) is bind-mounted into every chroot run.
 #
 # Idempotent: builds the chroot from scratch when absent (~2 min), and when present only
 # re-copies the posecore source (and re-installs when pyproject.toml changed), a few seconds.
@@ -67,8 +69,8 @@ build_chroot() {
   mkdir -p "$(dirname "$root")"
   if [ ! -f "$tmp/.stage-debootstrap" ]; then
     rm -rf "$tmp"
-    debootstrap --variant=minbase trixie "$tmp" "$mirror" >"$(dirname "$root")/debootstrap.log" 2>&1 \
-      || { tail -20 "$(dirname "$root")/debootstrap.log" >&2; exit 1; }
+    debootstrap --variant=minbase trixie "$tmp" "$mirror" >"$root.debootstrap.log" 2>&1 \
+      || { tail -20 "$root.debootstrap.log" >&2; exit 1; }
     touch "$tmp/.stage-debootstrap"
   fi
   if [ ! -f "$tmp/.stage-apt" ]; then

@@ -93,6 +93,19 @@ def open_filter(g: GimpGui) -> int:
         time.sleep(0.2)
 
 
+def open_dialog(g: GimpGui, tag: str, picture: str, paths):
+    """Load ``picture`` with its selection and ``paths`` (name, joints) drawn in this order, show
+    it in a display sized like a user's window, open the dialog; (dialog window, first state,
+    the image's layers before)."""
+    g.cmd("open", tag=tag, image=f"{picture}.png", mask=f"{picture}-mask.png",
+          paths=[{"name": name, "strokes": [joints]} for name, joints in paths])
+    main = g.wait_window("GIMP$")
+    g.x("xdotool", "windowsize", str(main), "1500", "950")
+    before = g.cmd("layers", tag=tag, dump=f"{tag}-before")
+    win = open_filter(g)
+    return win, wait_state(g.work, settled, f"the first pose ({tag})", timeout=300), before
+
+
 def joint_on_screen(st, k):
     pv = st["preview"]
     x, y = st["joints"][k]
@@ -171,14 +184,10 @@ def story(gimp, tmp_path_factory):
     g.start()
     try:
         # 1. rest drawn first, then the target; drag a joint; OK; undo
-        g.cmd("open", tag="a", image="man.png", mask="man-mask.png",
-              paths=[{"name": "Unnamed", "strokes": [rest]}, {"name": "Unnamed #1", "strokes": [target]}])
-        main = g.wait_window("GIMP$")
-        g.x("xdotool", "windowsize", str(main), "1500", "950")
-        rec["a_before"] = g.cmd("layers", tag="a", dump="a-before")
         mark = len(g.log())
-        win = open_filter(g)
-        rec["a_open"] = wait_state(work, settled, "the first pose")
+        win, rec["a_open"], rec["a_before"] = open_dialog(g, "a", "man", [("Unnamed", rest),
+                                                                          ("Unnamed #1", target)])
+        main = g.wait_window("GIMP$")
         shoot(g, win, "dialog-open.png")
         drag(g, rec["a_open"], 2, 60, 45)
         rec["a_dragged"] = wait_state(work, lambda s: s.get("last_rate") and settled(s), "the dragged pose")
@@ -195,10 +204,7 @@ def story(gimp, tmp_path_factory):
         g.cmd("close", tag="a")
 
         # 2. target drawn first: the user picks the paths in the choosers
-        g.cmd("open", tag="b", image="man.png", mask="man-mask.png",
-              paths=[{"name": "Unnamed", "strokes": [target]}, {"name": "Unnamed #1", "strokes": [rest]}])
-        win = open_filter(g)
-        rec["b_open"] = wait_state(work, settled, "the first pose")
+        win, rec["b_open"], _ = open_dialog(g, "b", "man", [("Unnamed", target), ("Unnamed #1", rest)])
         g.keys(win, "alt+r", "Down")                        # _Rest bones: the other path
         wait_state(work, lambda s: s["rest_active"].startswith("Unnamed #1") and settled(s), "the new rest")
         g.keys(win, "alt+t", "Home")                        # _Target pose: the first entry
@@ -210,20 +216,14 @@ def story(gimp, tmp_path_factory):
         g.cmd("close", tag="b")
 
         # 3. named paths, drawn target first
-        g.cmd("open", tag="c", image="man.png", mask="man-mask.png",
-              paths=[{"name": "target", "strokes": [target]}, {"name": "bones", "strokes": [rest]}])
-        win = open_filter(g)
-        rec["c_open"] = wait_state(work, settled, "the first pose")
+        win, rec["c_open"], _ = open_dialog(g, "c", "man", [("target", target), ("bones", rest)])
         g.keys(win, "Escape")                               # Cancel
         time.sleep(1.5)
         rec["c_after"] = g.cmd("layers", tag="c", dump="c-after")
         g.cmd("close", tag="c")
 
         # 4. the live preview's rate for a 1 MP part
-        g.cmd("open", tag="d", image="big.png", mask="big-mask.png",
-              paths=[{"name": "bones", "strokes": [big_rest]}])
-        win = open_filter(g)
-        rec["d_open"] = wait_state(work, settled, "the first pose of the 1 MP part", timeout=300)
+        win, rec["d_open"], _ = open_dialog(g, "d", "big", [("bones", big_rest)])
         drag(g, rec["d_open"], 2, 70, 40, seconds=4.0, steps=80)
         rec["d_dragged"] = wait_state(work, lambda s: s.get("last_rate") and settled(s),
                                       "the dragged 1 MP pose", timeout=300)

@@ -38,9 +38,6 @@ class Rect(tuple):
     def bounds(cls, x0, y0, x1, y1):
         return cls(x0, y0, x1 - x0, y1 - y0)
 
-    def grow(self, m) -> "Rect":
-        return Rect(self.x - m, self.y - m, self.w + 2 * m, self.h + 2 * m)
-
     def union(self, other) -> "Rect":
         if not other.w or not other.h:
             return self
@@ -53,9 +50,8 @@ class Rect(tuple):
         return Rect.bounds(x0, y0, max(x0, min(self.x + self.w, other.x + other.w)),
                            max(y0, min(self.y + self.h, other.y + other.h)))
 
-    def gegl(self, scale: float = 1.0):
-        return Gegl.Rectangle.new(round(self.x * scale), round(self.y * scale),
-                                  max(1, round(self.w * scale)), max(1, round(self.h * scale)))
+    def gegl(self):
+        return Gegl.Rectangle.new(self.x, self.y, self.w, self.h)
 
 
 # ------------------------------------------------------------------------ paths

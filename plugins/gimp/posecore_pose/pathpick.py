@@ -20,7 +20,7 @@ Empty and closed paths are listed (so the user sees them) but never preselected.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 REST_NAMES = re.compile(r"\b(bones?|rest|skeleton|rig)\b", re.IGNORECASE)
 TARGET_NAMES = re.compile(r"\b(pose|target)\b", re.IGNORECASE)
@@ -70,7 +70,6 @@ class Choice:
     rest: int | None
     target: object = DRAG
     why: str = ""
-    notes: tuple = field(default=())
 
 
 def preselect(paths, remembered: tuple | None = None) -> Choice:
@@ -97,7 +96,7 @@ def preselect(paths, remembered: tuple | None = None) -> Choice:
     named_target = [p for p in bones if TARGET_NAMES.search(p.name) and p not in named_rest]
     if named_rest:
         rest = named_rest[0]
-        target = _target_for(rest, named_target or bones, newer_first=True)
+        target = _target_for(rest, named_target or bones)
         return _finish(rest, target, f"{rest.name!r} is named like the rest bones")
     if named_target:
         target = named_target[-1]
@@ -121,13 +120,13 @@ def _count(p: PathInfo) -> int:
     return len(p.strokes[0])
 
 
-def _target_for(rest, candidates, newer_first: bool):
+def _target_for(rest, candidates):
+    """The newest candidate with as many anchors as ``rest``, preferring paths drawn after it."""
     same = [p for p in candidates if p is not rest and _count(p) == _count(rest)]
     if not same:
         return None
     newer = [p for p in same if p.age > rest.age]
-    pool = newer or same
-    return pool[-1] if newer_first else pool[0]
+    return (newer or same)[-1]
 
 
 def _finish(rest, target, why) -> Choice:
