@@ -39,6 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks against the paper's solver and peers")
     bench.add_argument("--quick", action="store_true")
     bench.add_argument("--json", help="write the records to this file")
+    bench.add_argument("--only", nargs="+", metavar="SECTION", help="run only these sections")
     inst = sub.add_parser("install", help="install an application adapter")
     inst.add_argument("app", choices=["krita", "gimp"])
     inst.add_argument("--resources", help="Krita resource folder (default: ~/.local/share/krita)")
@@ -85,8 +86,13 @@ def run(argv) -> int:
     if args.command == "plugins":
         return cmd_plugins()
     if args.command == "bench":
-        from .bench import run_bench
-        return run_bench(quick=args.quick, json_path=args.json)
+        try:
+            from posecore_bench import run_bench
+        except ImportError:
+            raise PosecoreError("the benchmarks are not installed: they live in a source checkout's "
+                                "benchmarks/ folder (./dev bench installs and runs them)") from None
+        return run_bench(quick=args.quick, json_path=args.json,
+                         only=tuple(args.only) if args.only else None)
     if args.command == "install":
         if args.app == "krita":
             from .install_krita import install

@@ -64,7 +64,7 @@ def test_compiled_cholesky_matches_a_direct_solve():
     import scipy.sparse as sp
     from scipy.sparse.linalg import spsolve
 
-    from posecore.bench import blob_cage
+    from posecore_bench.common import blob_cage
     from posecore.solvers.boundary import boundary_values
     from posecore.solvers.harmonic import solve_harmonic, triangulate
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from posecore import bench_pose as bp
+from posecore_bench import pose as bp
 from posecore import plugins
 from posecore.cages import bones as paper
 from posecore.cages import frames as fr

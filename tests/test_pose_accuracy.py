@@ -1,12 +1,12 @@
 """The ground-truth pose benchmark: the default configuration meets issue 8's targets.
 
 These are accuracy properties of the geometry (no timings): posed limbs against
-the same limbs drawn in the target pose (see :mod:`posecore.bench_pose`).
+the same limbs drawn in the target pose (see :mod:`posecore_bench.pose`).
 """
 import numpy as np
 import pytest
 
-from posecore import bench_pose as bp
+from posecore_bench import pose as bp
 from posecore.spec import DEFAULTS
 
 DEFAULT = f"{DEFAULTS['cage_generator']}/{DEFAULTS['joint_rule']}"

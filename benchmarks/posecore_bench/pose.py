@@ -284,9 +284,9 @@ def limb_setup(limb: str):
 
 def posecore_rig(limb: str, generator: str, joint_rule: str):
     """A posecore rig of ``limb`` built with the given cage generator and joint rule."""
-    from .data import Selection
-    from .pipeline import build_rig
-    from .spec import PartSpec, Spec
+    from posecore.data import Selection
+    from posecore.pipeline import build_rig
+    from posecore.spec import PartSpec, Spec
     joints, _, image, mask = limb_setup(limb)
     bones = tuple(map(tuple, joints))
     part = PartSpec(name=limb, selection=(), bones=bones, pose=bones)
@@ -296,8 +296,8 @@ def posecore_rig(limb: str, generator: str, joint_rule: str):
 
 def posecore_result(rig, case: Case):
     """Posed canvas alpha and the rest -> posed point map of a posecore rig."""
-    from .document import place
-    from .pipeline import pose_part
+    from posecore.document import place
+    from posecore.pipeline import pose_part
     posed = pose_part(rig, case.pose, case.mode, canvas=CANVAS)
     h, w = CANVAS
     alpha = place(posed.patch.pixels, posed.patch.x, posed.patch.y, w, h)[..., 3]
@@ -315,8 +315,8 @@ class ArapPeer:
         import igl
         import triangle as tr
         from skimage import measure
-        from .data import Patch
-        from .pipeline import draw_order
+        from posecore.data import Patch
+        from posecore.pipeline import draw_order
         self.joints, _, image, mask = limb_setup(limb)
         # outline of the selection, 1 px outside its soft edge, simplified
         padded = np.pad(mask > 0, 2)
@@ -348,8 +348,8 @@ class ArapPeer:
 
     def result(self, case: Case):
         import igl
-        from .document import place
-        from .warpers.mesh import MeshWarper
+        from posecore.document import place
+        from posecore.warpers.mesh import MeshWarper
         U = igl.arap_solve(np.asarray(case.pose, np.float64), self.data, self.V.copy())
         patch = MeshWarper().warp(self.part, self.V, U, self.F.astype(np.int32), self.order, CANVAS)
         h, w = CANVAS
@@ -400,7 +400,7 @@ def pose_records(quick: bool = False, configs=CONFIGS, arap: bool = True) -> lis
     list of dict with keys ``case``, ``config``, ``mode``, ``iou``,
     ``band_length_pct``, ``band_width_pct``, ``band_err_px``, ``tear_px``.
     """
-    from . import plugins
+    from posecore import plugins
     known = set(plugins.registry().names("cage_generators"))
     todo = cases(quick)
     records = []
@@ -436,8 +436,8 @@ def table(records: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m posecore.bench_pose [--quick] [--json FILE]``: print the table."""
-    parser = argparse.ArgumentParser(prog="python -m posecore.bench_pose", description=__doc__.split("\n")[0])
+    """``python -m posecore_bench.pose [--quick] [--json FILE]``: print the table."""
+    parser = argparse.ArgumentParser(prog="python -m posecore_bench.pose", description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="a subset of the cases")
     parser.add_argument("--json", help="also write the records to this file")
     args = parser.parse_args(argv)
@@ -451,3 +451,13 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def bench_pose(quick: bool) -> list[dict]:
+    """The pose records in the common record layout (``kind: "pose"``, no timings)."""
+    return [{"baseline": r.get("config"), "ours_s": None, "baseline_s": None, "ratio": None,
+             "kind": "pose", **r} for r in pose_records(quick)]
+
+
+#: (section name, function(quick) -> records), run in this order by `posecore bench`
+SECTIONS = (("pose", bench_pose),)

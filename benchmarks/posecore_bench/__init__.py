@@ -1,0 +1,73 @@
+"""posecore's benchmarks: posecore's stages against the paper's method and peer libraries.
+
+Not part of the runtime package: installed from a source checkout (``./dev`` installs it
+editable) as the ``posecore-bench`` distribution.  ``posecore bench`` runs it.
+
+Every timing is the median of several runs; ours and the baseline run interleaved
+(ours, baseline, ours, baseline, ...) in one process on the same inputs, so machine
+noise hits both alike.  ``--quick`` shrinks the inputs (seconds, for the tests).
+``--json FILE`` writes the records::
+
+    {"case": "weights-512-20", "baseline": "paper-grid", "ours_s": ..., "baseline_s": ...,
+     "ratio": baseline_s / ours_s, "target": "...", "met": true, ...}
+
+Each topic is one module with a ``SECTIONS`` tuple of ``(name, function(quick))``;
+:data:`MODULES` lists them in the order they run.  Records with a ``kind`` (e.g. the
+pose-accuracy records, ``kind: "pose"``) carry their own fields and print as their own table.
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+import time
+
+from .common import machine, single_thread_blas, table
+
+#: the benchmark modules, in the order they run
+MODULES = ("weights", "render", "fill", "scale", "pose")
+
+
+def sections() -> list[tuple[str, object]]:
+    """Every (name, function) of every benchmark module, in order."""
+    out = []
+    for name in MODULES:
+        out.extend(importlib.import_module(f"{__name__}.{name}").SECTIONS)
+    return out
+
+
+def kind_table(records: list[dict]) -> str:
+    """Records of one ``kind`` as a markdown table of their own fields."""
+    skip = {"baseline", "ours_s", "baseline_s", "ratio", "kind"}
+    keys: list[str] = []
+    for r in records:
+        keys += [k for k in r if k not in skip and k not in keys]
+    fmt = lambda v: f"{v:.3g}" if isinstance(v, float) else ("" if v is None else str(v))  # noqa: E731
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(fmt(r.get(k)) for k in keys) + " |" for r in records]
+    return "\n".join(lines)
+
+
+def run_bench(quick: bool, json_path: str | None, only: tuple[str, ...] | None = None) -> int:
+    """Run the benchmarks, print markdown tables, optionally write the records as JSON."""
+    import scipy.sparse.linalg  # noqa: F401 - load scipy's OpenBLAS too before limiting it
+    blas = single_thread_blas()
+    print(f"posecore bench{' --quick' if quick else ''}: {machine()}; "
+          f"OpenBLAS threads: {'1' if blas else 'default'}", flush=True)
+    records: list[dict] = []
+    for name, fn in sections():
+        if only and name not in only:
+            continue
+        t = time.perf_counter()
+        recs = fn(quick)
+        records.extend(recs)
+        print(f"  {name}: {len(recs)} records in {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
+    print(table([r for r in records if not r.get("kind")]))
+    kinds = sorted({r["kind"] for r in records if r.get("kind")})
+    for kind in kinds:
+        print()
+        print(kind_table([r for r in records if r.get("kind") == kind]))
+    if json_path:
+        with open(json_path, "w") as fh:
+            json.dump(records, fh, indent=1, default=float)
+    return 0

@@ -1,0 +1,156 @@
+"""Shared helpers of the benchmarks: interleaved timing, records, test inputs, tables."""
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+from typing import Callable
+
+import numpy as np
+
+from posecore.data import Cage
+
+
+def _timeit(fn: Callable[[], object]) -> float:
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
+
+
+def interleaved(ours: Callable, baseline: Callable | None, runs: int, baseline_runs: int | None = None,
+                warmup: bool = True) -> tuple[float, float | None]:
+    """Median seconds of ``ours`` and ``baseline``, run alternately (after one warm-up of ours)."""
+    if warmup:
+        ours()
+    baseline_runs = runs if baseline_runs is None else baseline_runs
+    a, b = [], []
+    for i in range(max(runs, baseline_runs)):
+        if i < runs:
+            a.append(_timeit(ours))
+        if baseline is not None and i < baseline_runs:
+            b.append(_timeit(baseline))
+    return float(np.median(a)), (float(np.median(b)) if b else None)
+
+
+def record(case: str, baseline: str, ours_s: float | None, baseline_s: float | None,
+           target: str = "", met: bool | None = None, **extra) -> dict:
+    ratio = baseline_s / ours_s if (ours_s and baseline_s is not None) else None
+    rec = {"case": case, "baseline": baseline, "ours_s": ours_s, "baseline_s": baseline_s,
+           "ratio": ratio, "target": target, "met": met}
+    rec.update(extra)
+    return rec
+
+
+def single_thread_blas() -> list[str]:
+    """Limit every loaded OpenBLAS to one thread (the kernels compared are single-threaded).
+
+    On a small, busy machine OpenBLAS's spinning worker threads can make the level-1
+    calls inside an iterative solver a hundred times slower; one thread keeps the
+    comparison about the algorithms.  Returns the libraries changed.
+    """
+    import ctypes
+    changed = []
+    try:
+        with open("/proc/self/maps") as fh:
+            libs = sorted({ln.split()[-1] for ln in fh if "openblas" in ln.lower() and ".so" in ln})
+    except OSError:
+        return changed
+    for path in libs:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for sym in ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
+                    "openblas_set_num_threads64_", "openblas_set_num_threads"):
+            fn = getattr(lib, sym, None)
+            if fn is not None:
+                fn(1)
+                changed.append(os.path.basename(path))
+                break
+    return changed
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    mem = ""
+    try:
+        pages = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        mem = f", {pages / 2**30:.0f} GB RAM"
+    except (ValueError, OSError, AttributeError):
+        pass
+    import scipy
+    return (f"{cpu}, {os.cpu_count()} cores{mem}; {platform.system()} {platform.release()}; "
+            f"Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}")
+
+
+def blob_cage(k: int, box: int) -> np.ndarray:
+    """A non-convex blob polygon with ``k`` vertices filling most of a ``box``-pixel square."""
+    t = np.linspace(0.0, 2.0 * np.pi, k, endpoint=False)
+    r = 0.5 * box * (0.8 + 0.15 * np.sin(3.0 * t))
+    return np.column_stack([box / 2 + r * np.cos(t), box / 2 + r * np.sin(t)])
+
+
+def as_cage(vertices: np.ndarray) -> Cage:
+    k = len(vertices)
+    return Cage(vertices=vertices, owners=np.zeros(k, int), frames=np.zeros(k, int),
+                local=np.zeros((k, 2)), extra=np.zeros(k, bool), generator="bench")
+
+
+def texture(h: int, w: int, seed: int = 0) -> np.ndarray:
+    """Smooth premultiplied RGBA test pixels (float32)."""
+    rng = np.random.default_rng(seed)
+    small = rng.random((max(h // 8, 2), max(w // 8, 2), 4)).astype(np.float32)
+    from scipy import ndimage
+    img = ndimage.zoom(small, (h / small.shape[0], w / small.shape[1], 1), order=1)[:h, :w]
+    img[..., 3] = 1.0
+    return np.ascontiguousarray(img, np.float32)
+
+
+def posed_cage(cage: np.ndarray, box: int) -> np.ndarray:
+    """Bend the cage: turn the vertices right of the centre by 20 degrees about the centre."""
+    c = np.array([box / 2, box / 2])
+    out = cage.copy()
+    right = cage[:, 0] > c[0] + 0.1 * box
+    a = math.radians(20)
+    rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    out[right] = (cage[right] - c) @ rot.T + c
+    return out
+
+
+def fit_exponent(x, y) -> float:
+    return float(np.polyfit(np.log(np.asarray(x, float)), np.log(np.asarray(y, float)), 1)[0])
+
+
+def _fmt_s(s):
+    if s is None:
+        return "-"
+    return f"{s * 1e3:.2f} ms" if s < 1 else f"{s:.2f} s"
+
+
+def table(records: list[dict]) -> str:
+    lines = ["| case | baseline | ours | baseline | ratio (baseline/ours) | target | met | notes |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        extra = []
+        for key in ("max_abs_diff", "exponent", "peak_mb", "mesh_vertices", "grid_unknowns", "output_pixels",
+                    "hole_pixels"):
+            if r.get(key) is not None:
+                v = r[key]
+                extra.append(f"{key}={v:.3g}" if isinstance(v, float) else f"{key}={v}")
+        if r.get("note"):
+            extra.append(str(r["note"]))
+        ratio = "-" if r.get("ratio") is None else f"{r['ratio']:.3g}x"
+        met = {True: "yes", False: "**no**", None: ""}[r.get("met")]
+        lines.append(f"| {r['case']} | {r['baseline']} | {_fmt_s(r.get('ours_s'))} | {_fmt_s(r.get('baseline_s'))} "
+                     f"| {ratio} | {r.get('target', '')} | {met} | {'; '.join(extra)} |")
+    return "\n".join(lines)
+
