@@ -37,10 +37,12 @@ op              request fields -> reply fields
                 ``{"rect", buffer reference}`` (one byte of coverage per pixel of ``rect``),
                 ``options`` (spec keys: cage_generator, solver, ...) -> ``cage``, ``box``
 ``pose``        ``part``, ``joints``, ``mode`` -> ``cage`` (posed), ``folded``
-``preview``     ``layer``, ``parts`` [{part, joints, mode}] bottom first, ``full`` -> ``rect``
-                + buffer reference: the layer's pixels there with the parts posed (vacated
-                area left empty), the rectangle that changed since the last preview;
-                ``cages``, ``folded``
+``preview``     ``layer``, ``parts`` [{part, joints, mode}] bottom first, ``full``, ``draft``,
+                ``split`` -> ``rect`` + buffer reference: the layer's pixels there with the
+                parts posed (vacated area left empty), the rectangle that changed since the
+                last preview; ``cages``, ``folded``, ``draft`` (half resolution while
+                dragging large parts).  ``split``: the posed parts alone over ``rect``, and
+                ``base_rect`` + ``base`` (reference): the layer with the parts taken off
 ``apply``       ``layer``, ``parts`` [{part, joints, mode, name}] bottom first, ``fill``,
                 ``name`` -> ``layers`` [{role "part"|"filled", name, rect, buffer
                 reference}] (parts top first, then the filled layer), ``window``

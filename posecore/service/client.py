@@ -299,15 +299,23 @@ class Client:
         """The posed cage (and whether it folds) for new joints of a rigged part."""
         return self.call("pose", {"part": part, "joints": [list(j) for j in joints], "mode": mode})
 
-    def preview(self, layer: str, parts, read_layer=None) -> dict:
+    def preview(self, layer: str, parts, read_layer=None, full: bool = False, draft: bool = False,
+                split: bool = False) -> dict:
         """The layer with its parts posed (vacated area unfilled) over the rectangle that changed.
 
-        ``parts``: ``[{"part", "joints", "mode"}]`` bottom first.  Returns ``rect`` (x, y, w, h),
-        ``pixels`` (bytes in the layer's format), ``cages`` and ``folded`` per part.
+        ``parts``: ``[{"part", "joints", "mode"}]`` bottom first; ``full``: the application shows
+        the layer afresh (send every pixel that differs from it); ``draft``: the user is dragging
+        (large parts may come at half resolution, ``"draft": true``).  Returns ``rect`` (x, y, w, h),
+        ``pixels`` (bytes in the layer's format), ``cages`` and ``folded`` per part.  ``split``: the
+        posed parts alone over ``rect`` (``pixels``) and, when they changed, the layer with the
+        parts taken off over ``base_rect`` (``base_pixels``), for two layers.
         """
+        payload = {"layer": layer, "parts": _parts(parts), "full": bool(full), "draft": bool(draft),
+                   "split": bool(split)}
         with self._lock:
-            reply = self._with_window(layer, "preview", {"layer": layer, "parts": _parts(parts)}, read_layer)
+            reply = self._with_window(layer, "preview", payload, read_layer)
             reply["pixels"] = self.fetch(reply) if reply.get("nbytes") else b""
+            reply["base_pixels"] = self.fetch(reply["base"]) if reply.get("base") else b""
             return reply
 
     def apply(self, layer: str, parts, fill: str | None = None, read_layer=None, on_progress=None,

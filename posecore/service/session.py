@@ -16,13 +16,14 @@ from multiprocessing import shared_memory
 
 import numpy as np
 
-from ..data import Selection
+from .. import plugins
+from ..data import Patch, Selection
 from ..document import Document
 from ..errors import PosecoreError, PosecoreWarning
 from ..limits import Limits
 from ..pipeline import apply_spec, build_rig, is_folded, pose_part
-from ..pixels import disjoint_over
 from .client import PROTOCOL
+from .frames import compose
 from .specs import choices, ready_spec
 from .windows import (DTYPES, check_format, clip, contains, coverage_box, crop, decode, encode, grow,
                       pixel_format, place, points_box, shifted, union)
@@ -31,6 +32,8 @@ from .windows import (DTYPES, check_format, clip, contains, coverage_box, crop, 
 FILL_MARGIN = 64
 #: extra pixels asked for when a window must grow, so that small drags do not ask again
 SLACK = 64
+#: a part larger than this (pixels of its box) is previewed at half resolution while dragging
+DRAFT_PIXELS = 250_000
 
 
 class Blocks:
@@ -129,6 +132,7 @@ class Session:
         self.parts: dict[str, Part] = {}
         self.limits = Limits.from_env()
         self._revision = 0
+        self._halves = {}
 
     def close(self) -> None:
         self.blocks.close()
@@ -260,7 +264,7 @@ class Session:
                 left *= (1.0 - cov)[..., None]
                 taken |= cov > 0
                 rigs.append((rig, box))
-            lay.remaining = (key, (rigs, left))
+            lay.remaining = (key, (rigs, left, encode(left, lay.fmt)))
         return lay.remaining[1]
 
     # ------------------------------------------------------------------ pose
@@ -296,39 +300,76 @@ class Session:
         work = union(*(p.need for p in parts), *(p.box for p in parts))
         if not contains(lay.rect, work):
             return {"need": list(clip(grow(work, SLACK), lay.size))}
-        rigs, remaining = self._resolve(lay, parts)
-        W, H = lay.size
-        frames, boxes = [], []
-        for (rig, _), (joints, mode) in zip(rigs, posed):
-            f = pose_part(rig, joints, mode, canvas=(H, W))
-            frames.append(f)
-            ph, pw = f.patch.pixels.shape[:2]
-            boxes.append(clip((f.patch.x, f.patch.y, pw, ph), lay.size))
+        rigs, remaining, remaining_stored = self._resolve(lay, parts)
+        draft = bool(request.get("draft"))
+        frames = [self._frame(rig, joints, mode, lay.size, draft, p.options)
+                  for (rig, _), (joints, mode), p in zip(rigs, posed, parts)]
+        boxes = [clip((f[3], f[4], f[2].shape[1] * f[5], f[2].shape[0] * f[5]), lay.size) for f in frames]
         rest = union(*(box for _, box in rigs))
         key = (lay.view, tuple((i["part"], id(p.rig)) for i, p in zip(items, parts)))
         again = key != lay.shown_key or request.get("full")
-        shown = {str(i["part"]): (json.dumps([i["joints"], i.get("mode")]), box) for i, box in zip(items, boxes)}
+        shown = {str(i["part"]): (json.dumps([i["joints"], i.get("mode"), f[5]]), box)
+                 for i, box, f in zip(items, boxes, frames)}
         moved = [box for k, (pose, box) in shown.items() if again or lay.shown.get(k, (None,))[0] != pose]
         before = [box for k, (pose, box) in lay.shown.items() if again or shown.get(k, (None,))[0] != pose]
-        changed = clip(union(*moved, *before, union(rest, lay.shown_rest) if again else None), lay.size)
-        if not contains(lay.rect, union(changed, rest)):
-            return {"need": list(clip(grow(union(changed, rest, work), SLACK), lay.size))}
-        reply = {"cages": [f.cage.tolist() for f in frames], "folded": [f.folded for f in frames],
-                 "rect": list(changed) if changed else None, "nbytes": 0}
+        base = clip(union(rest, lay.shown_rest), lay.size) if again else None
+        split = bool(request.get("split"))
+        changed = clip(union(*moved, *before, None if split else base), lay.size)
+        if not contains(lay.rect, union(changed, base, rest)):
+            return {"need": list(clip(grow(union(changed, base, rest, work), SLACK), lay.size))}
+        reply = {"cages": [f[0].tolist() for f in frames], "folded": [f[1] for f in frames],
+                 "draft": any(f[5] > 1 for f in frames), "rect": list(changed) if changed else None,
+                 "nbytes": 0, "base_rect": list(base) if split and base else None}
         lay.shown, lay.shown_rest, lay.shown_key = shown, rest, key
-        if changed is None:
-            return reply
-        out = crop(remaining, lay.rect, changed).copy()
-        for f, box in zip(frames, boxes):
-            here = _intersect(box, changed)
-            if here is None:
-                continue
-            top = crop(f.patch.pixels, (f.patch.x, f.patch.y), here)
-            sl = (slice(here[1] - changed[1], here[1] - changed[1] + here[3]),
-                  slice(here[0] - changed[0], here[0] - changed[0] + here[2]))
-            out[sl] = disjoint_over(top, out[sl])
-        reply.update(self.blocks.write([encode(np.clip(out, 0.0, 1.0), lay.fmt)])[0])
+        patches = [f[2:] for f in frames if f[2].size]
+        arrays = []
+        if changed is not None:
+            if split:  # the posed parts alone, over nothing
+                arrays.append(compose(changed, None, None, changed, patches, lay.fmt))
+            else:
+                arrays.append(compose(changed, remaining, remaining_stored, lay.rect, patches, lay.fmt))
+        if split and base is not None:  # what the parts left of the layer
+            arrays.append(np.ascontiguousarray(crop(remaining_stored, lay.rect, base)))
+        refs = self.blocks.write(arrays)
+        if changed is not None:
+            reply.update(refs.pop(0))
+        if refs:
+            reply["base"] = refs[0]
         return reply
+
+    def _frame(self, rig, joints, mode, size, draft, options) -> tuple:
+        """``(posed cage, folded, patch pixels, x, y, step)`` of a part's preview frame.
+
+        A draft of a large part (while the user drags) warps a half-resolution copy of the part
+        with the same mesh, a quarter of the pixels; the frame after the drag is full.
+        """
+        W, H = size
+        warper = options.get("warper") or "mesh"
+        if not draft or rig.part.pixels.shape[0] * rig.part.pixels.shape[1] < DRAFT_PIXELS:
+            f = pose_part(rig, joints, mode, warper=warper, canvas=(H, W))
+            return f.cage, f.folded, f.patch.pixels, f.patch.x, f.patch.y, 1
+        cage = rig.pose_cage(joints, mode)
+        points = rig.weights.deform(cage)
+        folded = is_folded(rig.weights.points, points, rig.weights.triangles)
+        patch = plugins.get("warpers", warper).warp(self._half(rig), rig.weights.points * 0.5, points * 0.5,
+                                                     rig.weights.triangles, rig.draw_order,
+                                                     ((H + 1) // 2, (W + 1) // 2))
+        return cage, folded, patch.pixels, patch.x * 2, patch.y * 2, 2
+
+    def _half(self, rig) -> Patch:
+        """The rig's part at half resolution (2 x 2 box filter of premultiplied pixels)."""
+        cached = self._halves.get(id(rig))
+        if cached is None or cached[0] is not rig:
+            px, x, y = rig.part.pixels, rig.part.x, rig.part.y
+            ex, ey = x % 2, y % 2  # start on even pixels so that the halves line up with the layer
+            h, w = px.shape[0] + ey, px.shape[1] + ex
+            padded = np.zeros((h + h % 2, w + w % 2, 4), np.float32)
+            padded[ey:ey + px.shape[0], ex:ex + px.shape[1]] = px
+            half = padded.reshape(padded.shape[0] // 2, 2, padded.shape[1] // 2, 2, 4).mean(axis=(1, 3))
+            cached = self._halves[id(rig)] = (rig, Patch(half.astype(np.float32), (x - ex) // 2, (y - ey) // 2))
+            if len(self._halves) > 16:
+                self._halves.pop(next(iter(self._halves)))
+        return cached[1]
 
     # ------------------------------------------------------------------ apply
     def op_apply(self, request, progress) -> dict:
@@ -345,7 +386,7 @@ class Session:
         window = clip(union(rest, *boxes, grow(rest, margin), *(p.need for p in parts)), lay.size)
         if not contains(lay.rect, window):
             return {"need": list(window)}
-        rigs, _ = self._resolve(lay, parts)
+        rigs = self._resolve(lay, parts)[0]
         origin = np.array(window[:2], np.float64)
         name = str(request.get("name") or "layer")
         document = Document.single(np.ascontiguousarray(crop(lay.pixels, lay.rect, window)),

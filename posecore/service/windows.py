@@ -18,6 +18,7 @@ from ..pixels import from_working, to_working
 
 DTYPES = {"uint8": np.uint8, "uint16": np.uint16, "half": np.float16, "float": np.float32}
 ORDERS = {"RGBA": [0, 1, 2, 3], "BGRA": [2, 1, 0, 3]}
+SCALES = {"uint8": 255.0, "uint16": 65535.0}
 
 
 # ------------------------------------------------------------------ rectangles
@@ -102,8 +103,24 @@ def decode(buf, rect, fmt) -> np.ndarray:
 
 
 def encode(pixels: np.ndarray, fmt) -> np.ndarray:
-    """Working pixels -> stored straight-alpha pixels in ``fmt``'s type and channel order."""
-    stored = from_working(np.asarray(pixels, np.float32), pixel_format(fmt))
+    """Working pixels -> stored straight-alpha pixels in ``fmt``'s type and channel order.
+
+    The same values as :func:`posecore.pixels.from_working`; integer types take a path with
+    fewer temporaries (the live preview encodes every frame).
+    """
+    pixels = np.asarray(pixels, np.float32)
+    if fmt["dtype"] not in SCALES:
+        stored = from_working(pixels, pixel_format(fmt))
+    else:
+        alpha = pixels[..., 3:4]
+        work = np.zeros(pixels.shape, np.float32)
+        np.divide(pixels[..., :3], alpha, out=work[..., :3], where=alpha > 0)
+        work[..., 3:4] = alpha
+        np.clip(work, 0.0, 1.0, out=work)
+        work *= np.float32(SCALES[fmt["dtype"]])
+        np.rint(work, out=work)
+        stored = work.astype(DTYPES[fmt["dtype"]])
+        stored[..., :3][stored[..., 3] == 0] = 0  # no colour under a stored alpha of 0
     return np.ascontiguousarray(stored[..., ORDERS[fmt["order"]]])
 
 

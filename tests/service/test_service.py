@@ -310,3 +310,40 @@ def test_ready_specs_refuse_bad_joints_naming_the_field():
         ready_spec([{"name": "arm", "bones": [(0, 0), (5, 5)], "pose": [(0, 0)]}])
     with pytest.raises(posecore.PosecoreError, match="spec fill: unknown fill 'sparkle'"):
         ready_spec([{"name": "arm", "bones": [(0, 0), (5, 5)], "pose": [(0, 0), (5, 6)]}], fill="sparkle")
+
+
+@pytest.mark.parametrize("dtype", ["uint8", "uint16", "half", "float"])
+def test_encoding_for_the_application_is_posecores_own_conversion(dtype):
+    from posecore.pixels import from_working
+    from posecore.service.windows import decode, encode
+    rng = np.random.default_rng(7)
+    px = rng.random((37, 53, 4), dtype=np.float32)
+    px[..., 3][px[..., 3] < 0.2] = 0.0
+    px[..., :3] *= px[..., 3:4]  # premultiplied
+    px[0, 0] = (0.3, 0.2, 0.1, 1e-4)  # colour that rounds to a stored alpha of 0
+    want = from_working(px, PixelFormat(dtype, 4, True))
+    got = encode(px, {"dtype": dtype, "order": "BGRA"})
+    assert got.dtype == want.dtype and np.array_equal(got, want[..., [2, 1, 0, 3]])
+    back = decode(got.tobytes(), (0, 0, 53, 37), {"dtype": dtype, "order": "BGRA"})
+    assert np.array_equal(encode(back, {"dtype": dtype, "order": "RGBA"}), want)
+
+
+def test_a_split_preview_is_the_parts_alone_and_what_they_left(client):
+    from posecore.pixels import over
+    fmt = {"dtype": "uint8", "order": "BGRA"}
+    app = App(kid(), fmt)
+    items = rig_kid(client, app, key="split")
+    whole = client.preview("split", items, app.read, full=True)
+    split = client.preview("split", items, app.read, full=True, split=True)
+    assert split["rect"] and split["base_rect"]
+    layer = app.working(app.stored.tobytes(), (0, 0, *app.size))
+    x, y, w, h = split["base_rect"]
+    layer[y:y + h, x:x + w] = app.working(split["base_pixels"], split["base_rect"])  # the copy, parts off
+    x, y, w, h = split["rect"]
+    parts = app.working(split["pixels"], split["rect"])
+    layer[y:y + h, x:x + w] = over(parts, layer[y:y + h, x:x + w])  # the posed parts' layer above it
+    x, y, w, h = whole["rect"]
+    diff = np.abs(layer[y:y + h, x:x + w] - app.working(whole["pixels"], whole["rect"])).max(axis=2)
+    # src-over and disjoint-over differ only where a posed part's soft edge meets the rest
+    assert (diff > 1.5 / 255).mean() < 0.01 and parts[..., 3].max() == 1.0
+    client.drop(layer="split")
