@@ -87,7 +87,9 @@ def open_filter(g: GimpGui) -> int:
         if found:
             return found[-1]
         if names and time.monotonic() - t0 > 5:
-            raise AssertionError(f"the menu opened {sorted(names.values())} instead of the Pose dialog")
+            shot = shoot(g, list(names)[-1], "unexpected-window.png")
+            raise AssertionError(f"the menu opened {sorted(names.values())} instead of the Pose "
+                                 f"dialog (screenshot: {shot})")
         if time.monotonic() - t0 > 120:
             raise TimeoutError("the Pose dialog did not open")
         time.sleep(0.2)
@@ -238,7 +240,7 @@ def story(gimp, tmp_path_factory):
     (ARTIFACTS / "preview-rate.json").write_text(json.dumps(
         {"part_box_px": big_box, "picture_px": [585 * BIG, 700 * BIG], "frames": rate[0], "seconds": rate[1],
          "updates_per_s": rate[2], "small_part_updates_per_s": rec["a_dragged"]["last_rate"][2],
-         "frame_timing_s": {"worker, scaling, painting, bytes": rec["d_dragged"]["timing"]}}))
+         "frame_timing_s": {"worker, scaling, painting, bytes, draft": rec["d_dragged"]["timing"]}}))
     return rec
 
 

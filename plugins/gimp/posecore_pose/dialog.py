@@ -41,8 +41,15 @@ class Live:
         self._order = []
         self._stop = False
         self.busy = False
+        self._undelivered = 0
         self._thread = threading.Thread(target=self._loop, name="posecore-live", daemon=True)
         self._thread.start()
+
+    @property
+    def idle(self) -> bool:
+        """No job running, none waiting (and every result delivered)."""
+        with self._cv:
+            return not self.busy and not self._order and not self._undelivered
 
     def submit(self, kind, function, args, done):
         with self._cv:
@@ -80,12 +87,16 @@ class Live:
                 result, error = None, str(exc)
             except Exception as exc:  # noqa: BLE001 - shown in the dialog, never a traceback
                 result, error = None, f"posecore: error: {type(exc).__name__}: {exc}"
-            self.busy = False
-            GLib.idle_add(lambda: self._deliver(done, result, error))
+            with self._cv:
+                self.busy = False
+                self._undelivered += 1
+            GLib.idle_add(self._deliver, done, result, error)
 
     def _deliver(self, done, result, error):
         if not self._stop:
             done(result, error)
+        with self._cv:
+            self._undelivered -= 1
         return False
 
 
@@ -96,12 +107,13 @@ class PoseDialog:
         self.image, self.layer, self.paths = image, layer, paths
         self.session, self.info = session, info
         self.settings = dict(settings)
-        self.live = Live()
+        self.live = Live()          # the worker's calls
+        self.scaler = Live()        # GEGL scaling the posed part to the preview, meanwhile
         self.rest_id, self.target = None, DRAG
         self.bones, self.joints = [], []
         self.rig_ready = False
         self.frames, self.frame_times, self.drag_started = 0, [], None
-        self.timing = []        # per frame: worker s, scaling s, painting s, bytes
+        self.timing = []        # per frame: worker s, scaling s, painting s, bytes, draft
         self.error = ""
         self._quiet = False
         self._build()
@@ -290,36 +302,52 @@ class PoseDialog:
         self._request_pose()
         return False
 
-    def _request_pose(self):
+    def _request_pose(self, draft=False):
         if not self.rig_ready or self.error:
             return
-        args = (list(self.joints), self.mode_combo.get_active_id(), self.preview.canvas,
+        args = (list(self.joints), self.mode_combo.get_active_id(), draft, self.preview.canvas,
                 self.preview.scale)
         self.live.submit("pose", self._render, args, self._posed)
 
-    def _render(self, joints, mode, canvas, scale):
-        """(background thread) the worker's frame, scaled to the preview by GEGL."""
+    def _render(self, joints, mode, draft, canvas, scale):
+        """(worker thread) the worker's frame; the layer without the part goes into the canvas."""
         t0 = time.perf_counter()
-        result = self.session.preview(joints, mode)
-        t1 = time.perf_counter()
-        patch = None
-        if result["rect"] is not None and result["pixels"] and canvas is not None:
-            patch = canvas.update(result["rect"], result["pixels"], scale)
-        result.update(patch=patch, canvas=canvas, scale=scale,
-                      timing=(t1 - t0, time.perf_counter() - t1))
+        result = self.session.preview(joints, mode, draft)
+        base = None
+        if canvas is not None and result["base_rect"] is not None and result["base_pixels"]:
+            base = canvas.update(result["base_rect"], result["base_pixels"], scale)
+        result.update(base=base, canvas=canvas, scale=scale, worker=time.perf_counter() - t0)
+        return result
+
+    def _scale_part(self, result):
+        """(scaler thread) the posed part scaled to the preview, while the worker renders on."""
+        t0 = time.perf_counter()
+        if result["canvas"] is not None and result["rect"] is not None and result["pixels"]:
+            result["part"] = result["canvas"].overlay(result["rect"], result["pixels"], result["scale"])
+        result["scaling"] = time.perf_counter() - t0
         return result
 
     def _posed(self, result, error):
         if error:
             self._set_error(error)
             return False
+        self.preview.cage = result["cage"]
+        if result["base"] is not None:
+            self.preview.show_base(result["canvas"], result["scale"], result["base"])
+        result["part"] = None
+        self.scaler.submit("part", self._scale_part, (result,), self._show_part)
+        return False
+
+    def _show_part(self, result, error):
+        if error:
+            self._set_error(error)
+            return False
         self.frames += 1
         self.frame_times.append(time.monotonic())
         t0 = time.perf_counter()
-        self.preview.cage = result["cage"]
-        self.preview.show(result["canvas"], result["scale"], result["patch"])
-        worker, scaling = result["timing"]
-        self.timing.append((worker, scaling, time.perf_counter() - t0, len(result["pixels"])))
+        self.preview.show_part(result["canvas"], result["scale"], result["part"])
+        self.timing.append((result["worker"], result["scaling"], time.perf_counter() - t0,
+                            len(result["pixels"]) + len(result["base_pixels"]), result["draft"]))
         if result.get("folded"):
             self.status.set_text("The pose folds the part over itself: the part nearer the tip "
                                  "shows on top.")
@@ -351,7 +379,7 @@ class PoseDialog:
             self.target = DRAG
         self.preview.joints = [tuple(j) for j in self.joints]
         self.preview.queue_draw()
-        self._request_pose()
+        self._request_pose(draft=True)
 
     def _released(self):
         if self.drag_started is not None:
@@ -361,6 +389,7 @@ class PoseDialog:
             self.last_rate = (self.frames - f0, seconds, rate)
             self.status.set_text(f"Preview: {rate:.1f} updates/s while dragging.")
             self.drag_started = None
+        self._request_pose()        # the full frame where the mouse let go
         self._report()
 
     def _cage_toggled(self, check):
@@ -387,7 +416,7 @@ class PoseDialog:
             "bones": self.bones, "joints": [list(j) for j in self.joints],
             "mode": self.mode_combo.get_active_id(), "fill": self.fill_combo.get_active_id(),
             "output": self.output_combo.get_active_id(), "drag_mode": self.drag_combo.get_active_id(),
-            "rig_ready": self.rig_ready, "frames": self.frames, "busy": self.live.busy,
+            "rig_ready": self.rig_ready, "frames": self.frames, "busy": not (self.live.idle and self.scaler.idle),
             "last_rate": getattr(self, "last_rate", None), "error": self.error, "why": self.why,
             "timing": self.timing[-20:], "reads": self.session.reads,
             "mnemonics": self._mnemonics(self.dialog),
@@ -438,5 +467,6 @@ class PoseDialog:
                    "drag-mode": self.drag_combo.get_active_id(),
                    "rest-name": rest.name if rest else "", "target-name": target_name}
         self.live.close()
+        self.scaler.close()
         self.dialog.destroy()
         return out

@@ -2,14 +2,16 @@
 
 Shows the layer, the selection (tinted, until the first pose arrives), the rest cage and bones
 (dashed), the posed cage and bones (solid, joints as handles) and the posed result: the layer
-with the part taken off and the posed part put back, as the worker renders it (the vacated area
-shows as transparent until OK fills it).  Joints are dragged with the mouse; the preview reports
+with the part taken off and the posed part over it, as the worker renders them (the vacated area
+shows as transparent until OK fills it; while dragging a large part the worker may send a
+half-resolution draft, and the full frame when the mouse is released).  Joints are dragged with the mouse; the preview reports
 every move to ``on_drag(k, (x, y), ik)`` in image pixels and the end of a drag to
 ``on_release()``.  Coordinates: image pixel (col, row) covers [col, col+1) x [row, row+1).
 
 :class:`Canvas` holds the framed rectangle of the layer at full resolution in GEGL buffers of
-the plug-in's own; the worker's changed rectangles are written into it and GEGL scales just
-those rectangles to the preview's size, so a frame costs what the part's rectangle costs.
+the plug-in's own.  The worker sends the posed part alone each frame (and the layer without the
+part only when that changes); GEGL scales just those rectangles to the preview's size, so a
+frame costs what the part's rectangle costs.
 """
 from __future__ import annotations
 
@@ -59,8 +61,8 @@ class Canvas:
         self.lock = threading.Lock()     # the worker's frames are scaled off the main thread
         vx, vy, vw, vh = self.view
         whole = Gegl.Rectangle.new(0, 0, vw, vh)
-        self.shown = Gegl.Buffer.new(fmt, 0, 0, vw, vh)
-        self.shown.set(whole, fmt, layer_buf.get(
+        self.base = Gegl.Buffer.new(fmt, 0, 0, vw, vh)    # the layer; later without the part
+        self.base.set(whole, fmt, layer_buf.get(
             Gegl.Rectangle.new(vx - offset[0], vy - offset[1], vw, vh), 1.0, fmt, Gegl.AbyssPolicy.NONE))
         self.mask = Gegl.Buffer.new("Y u8", 0, 0, vw, vh)
         self.mask.set(whole, "Y u8", selection_buf.get(Gegl.Rectangle.new(vx, vy, vw, vh), 1.0, "Y u8",
@@ -73,20 +75,28 @@ class Canvas:
         return buf.get(Gegl.Rectangle.new(X0, Y0, w, h), scale, fmt, Gegl.AbyssPolicy.NONE), X0, Y0, w, h
 
     def surfaces(self, scale):
-        """(what is shown, the selection) as cairo surfaces of the whole view at ``scale``."""
+        """(the layer under the part, the selection) as cairo surfaces of the view at ``scale``."""
         vw, vh = self.view[2:]
         with self.lock:
-            argb, _, _, w, h = self._scaled(self.shown, "cairo-ARGB32", 0, 0, vw, vh, scale)
+            argb, _, _, w, h = self._scaled(self.base, "cairo-ARGB32", 0, 0, vw, vh, scale)
         a8, _, _, w8, h8 = self._scaled(self.mask, "Y u8", 0, 0, vw, vh, scale)
         return surface(argb, w, h), surface(a8, w8, h8, cairo.FORMAT_A8)
 
     def update(self, rect, data, scale):
-        """Write ``data`` (pixels of ``rect``, image pixels) into the view; the patch at ``scale``
-        as (cairo surface, x, y) in the scaled view.  Safe on any thread."""
+        """Write ``data`` (the layer without the part over ``rect``, image pixels) into the base;
+        the changed patch at ``scale`` as (cairo surface, x, y) in the scaled view.  Any thread."""
         x, y, w, h = rect[0] - self.view[0], rect[1] - self.view[1], rect[2], rect[3]
         with self.lock:
-            self.shown.set(Gegl.Rectangle.new(x, y, w, h), self.fmt, data)
-            argb, X, Y, sw, sh = self._scaled(self.shown, "cairo-ARGB32", x, y, x + w, y + h, scale)
+            self.base.set(Gegl.Rectangle.new(x, y, w, h), self.fmt, data)
+            argb, X, Y, sw, sh = self._scaled(self.base, "cairo-ARGB32", x, y, x + w, y + h, scale)
+        return surface(argb, sw, sh), X, Y
+
+    def overlay(self, rect, data, scale):
+        """The posed part alone (``data`` over ``rect``) at ``scale``: (cairo surface, x, y)."""
+        x, y, w, h = rect[0] - self.view[0], rect[1] - self.view[1], rect[2], rect[3]
+        part = Gegl.Buffer.new(self.fmt, x, y, w, h)
+        part.set(Gegl.Rectangle.new(x, y, w, h), self.fmt, data)
+        argb, X, Y, sw, sh = self._scaled(part, "cairo-ARGB32", x, y, x + w, y + h, scale)
         return surface(argb, sw, sh), X, Y
 
 
@@ -111,6 +121,7 @@ class Preview(Gtk.DrawingArea):
         self.rest, self.joints = [], []
         self.rest_cage, self.cage = [], []
         self.posed = False              # a pose from the worker is shown
+        self.overlay = None             # (scale, surface, x, y): the posed part over the base
         self.show_cage = True
         self.active = None              # index of the joint being dragged
         self._check_pattern = None
@@ -121,6 +132,7 @@ class Preview(Gtk.DrawingArea):
         self.canvas, self.view = canvas, canvas.view
         self._cache = None
         self.posed = False
+        self.overlay = None
         self._layout()
 
     def _layout(self):
@@ -154,13 +166,13 @@ class Preview(Gtk.DrawingArea):
             self._cache = (self.scale, *self.canvas.surfaces(self.scale))
         return self._cache[1:]
 
-    def show(self, canvas, scale, patch):
-        """Paint ``patch`` (from :meth:`Canvas.update` of ``canvas`` at ``scale``, or None)."""
-        self.posed = True
-        if patch is None or canvas is not self.canvas:
-            self.queue_draw()
+    def show_base(self, canvas, scale, base):
+        """Paint ``base`` (a patch of the layer without the part, from :meth:`Canvas.update` of
+        ``canvas`` at ``scale``) into the cached picture."""
+        if canvas is not self.canvas:
             return
-        patch, X, Y = patch
+        self.posed = True
+        patch, X, Y = base
         if self._cache is not None and abs(self._cache[0] - scale) < 1e-9:
             cr = cairo.Context(self._cache[1])
             cr.rectangle(X, Y, patch.get_width(), patch.get_height())
@@ -168,6 +180,14 @@ class Preview(Gtk.DrawingArea):
             cr.set_operator(cairo.OPERATOR_SOURCE)
             cr.set_source_surface(patch, X, Y)
             cr.paint()
+        self.queue_draw()
+
+    def show_part(self, canvas, scale, part):
+        """Show ``part`` (the posed part, from :meth:`Canvas.overlay`; None: nothing) on top."""
+        if canvas is not self.canvas:
+            return
+        self.posed = True
+        self.overlay = (scale, *part) if part is not None else None
         self.queue_draw()
 
     # ------------------------------------------------------------------ drawing
@@ -183,6 +203,10 @@ class Preview(Gtk.DrawingArea):
         shown, mask = self._surfaces()
         cr.set_source_surface(shown, x, y)
         cr.paint()
+        if self.overlay is not None and abs(self.overlay[0] - self.scale) < 1e-9:
+            _, part, px, py = self.overlay
+            cr.set_source_surface(part, x + px, y + py)
+            cr.paint()
         if not self.posed:
             cr.set_source_rgba(*SELECTION_RGBA)
             cr.mask_surface(mask, x, y)

@@ -95,15 +95,19 @@ class Session:
         self.rigged = [list(b) for b in bones]
         return {"cage": self._to_image(reply["cage"])}
 
-    def preview(self, joints, mode):
-        """The layer with the part posed (vacated area empty) over what changed, and the cage."""
+    def preview(self, joints, mode, draft=False):
+        """A frame: the posed part alone over ``rect`` and, when it changed, the layer without the
+        part over ``base_rect`` (image pixels; vacated area empty), and the posed cage.
+        ``draft``: the user is dragging (a large part may come at half resolution)."""
         try:
             reply = self.client.preview(LAYER, [{"part": PART, "joints": self._to_layer(joints),
-                                                 "mode": mode}], self.read_layer)
+                                                 "mode": mode}], self.read_layer, draft=draft, split=True)
         except Exception as exc:
             raise _user_error(exc) from None
         rect = self._rect_to_image(reply["rect"]) if reply.get("rect") else None
-        return {"rect": rect, "pixels": reply.get("pixels", b""),
+        base = self._rect_to_image(reply["base_rect"]) if reply.get("base_rect") else None
+        return {"rect": rect, "pixels": reply.get("pixels", b""), "base_rect": base,
+                "base_pixels": reply.get("base_pixels", b""), "draft": bool(reply.get("draft")),
                 "cage": self._to_image(reply["cages"][0]), "folded": bool(reply["folded"][0])}
 
     def apply(self, bones, joints, mode, fill, output, progress=None):
