@@ -5,6 +5,7 @@
     posecore plugins
     posecore bench [--quick] [--json FILE]
     posecore install krita [--resources DIR] | gimp [--plug-ins DIR]
+    posecore animate INPUT -s SPEC.json -o OUT    posecore batch SOURCE ...  (posecore.cli_animate)
 
 Bad input exits with status 2 and one line ``posecore: error: ...`` on stderr.
 """
@@ -44,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     inst.add_argument("app", choices=["krita", "gimp"])
     inst.add_argument("--resources", help="Krita resource folder (default: ~/.local/share/krita)")
     inst.add_argument("--plug-ins", dest="plug_ins", help="GIMP plug-ins folder")
+    from .cli_animate import add_commands  # posecore animate, posecore batch
+    add_commands(sub)
     return p
 
 
@@ -76,6 +79,8 @@ def main(argv=None) -> int:
 
 def run(argv) -> int:
     args = _parser().parse_args(argv)
+    if hasattr(args, "run"):  # subcommands that carry their own function (animate, batch)
+        return args.run(args)
     if args.command == "pose":
         return cmd_pose(args)
     if args.command == "demo":

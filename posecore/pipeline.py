@@ -231,17 +231,7 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     n = len(spec.parts)
     by_layer: dict[int, list[int]] = {}
     layer_of: dict[int, Layer] = {}
-    for i, part in enumerate(spec.parts):
-        if part.layer is None:
-            layer = document.top_visible_layer()
-            if layer is None:
-                raise PosecoreError("the image has no visible layer to pose")
-        else:
-            found = [(l, visible) for l, _, _, visible in document.layers() if l.name == part.layer]
-            if not found:
-                names = ", ".join(repr(l.name) for l, *_ in document.layers())
-                raise PosecoreError(f"spec parts[{i}].layer: no layer named {part.layer!r} (layers: {names})")
-            layer = found[0][0]
+    for i, layer in enumerate(part_sources(document, spec)):
         layer_of[id(layer)] = layer
         by_layer.setdefault(id(layer), []).append(i)
 
@@ -300,6 +290,24 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     report(1.0, "done")
     return Composition(document=out_doc, composite=composite, parts=tuple(part_layers),
                        filled=tuple(filled_layers), rigs=tuple(built), warnings=tuple(messages))
+
+
+def part_sources(document: Document, spec: Spec) -> list[Layer]:
+    """The layer each part takes its pixels from: its ``layer``, or the topmost visible one."""
+    sources = []
+    for i, part in enumerate(spec.parts):
+        if part.layer is None:
+            layer = document.top_visible_layer()
+            if layer is None:
+                raise PosecoreError("the image has no visible layer to pose")
+        else:
+            found = [(l, visible) for l, _, _, visible in document.layers() if l.name == part.layer]
+            if not found:
+                names = ", ".join(repr(l.name) for l, *_ in document.layers())
+                raise PosecoreError(f"spec parts[{i}].layer: no layer named {part.layer!r} (layers: {names})")
+            layer = found[0][0]
+        sources.append(layer)
+    return sources
 
 
 def _replace_layers(group: Group, replacements: dict, offset) -> Group:

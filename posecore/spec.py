@@ -9,7 +9,9 @@ A spec says which parts of a picture to move and where their joints go::
                 "layer": "ink",                      # layered inputs only
                 "selection": [{"op": "add", "polygon": [[x, y], ...]}],
                 "bones": [[x, y], ...], "pose": [[x, y], ...],
-                "mode": "natural", "cage": [[x, y], ...]}]}
+                "mode": "natural", "cage": [[x, y], ...],
+                "keys": [{"t": 0.5, "pose": [[x, y], ...],   # keyframes (posecore animate)
+                          "mode": "natural", "ease": "ease-in-out"}]}]}
 
 Every problem raises :class:`~posecore.errors.PosecoreError` naming the
 offending field, e.g. ``spec parts[0].bones[2]: ...``.
@@ -38,7 +40,7 @@ MAX_COORDINATE = 1e6
 DEFAULTS = {"solver": "harmonic", "warper": "mesh", "fill": "auto",
             "cage_generator": "bones-rigid", "joint_rule": "neighbours"}
 TOP_KEYS = {"version", "parts", *DEFAULTS}
-PART_KEYS = {"name", "layer", "selection", "bones", "pose", "mode", "cage"}
+PART_KEYS = {"name", "layer", "selection", "bones", "pose", "mode", "cage", "keys"}
 FAMILY_OF = {"solver": "weight_solvers", "warper": "warpers", "fill": "hole_fillers",
              "cage_generator": "cage_generators"}
 
@@ -61,6 +63,7 @@ class PartSpec:
     mode: str = "natural"
     cage: tuple[tuple[float, float], ...] | None = None
     layer: str | None = None
+    keys: tuple["Key", ...] = ()
 
 
 @dataclass(frozen=True)
@@ -99,6 +102,8 @@ def _part_json(p: PartSpec) -> dict:
         out["cage"] = [list(c) for c in p.cage]
     if p.layer is not None:
         out["layer"] = p.layer
+    if p.keys:
+        out["keys"] = [_key_json(k) for k in p.keys]
     return out
 
 
@@ -199,7 +204,7 @@ def _parse_part(raw, where, base_dir, limits, reg) -> PartSpec:
     unknown = sorted(set(raw) - PART_KEYS)
     if unknown:
         raise PosecoreError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(PART_KEYS))})")
-    for key in ("selection", "bones", "pose"):
+    for key in ("selection", "bones") + (() if "keys" in raw else ("pose",)):
         if key not in raw:
             raise PosecoreError(f"{where}: missing key {key!r}")
     name = raw.get("name", "part " + str(int(where.rsplit("[", 1)[1].rstrip("]")) + 1))
@@ -214,14 +219,14 @@ def _parse_part(raw, where, base_dir, limits, reg) -> PartSpec:
     if mode not in MODES:
         raise PosecoreError(f"{where}.mode: unknown mode {mode!r} (known: {', '.join(MODES)})")
     bones = points(raw["bones"], f"{where}.bones")
-    pose = points(raw["pose"], f"{where}.pose")
+    pose = points(raw["pose"], f"{where}.pose") if "pose" in raw else None  # None: from the keys
     if len(bones) < 2:
         raise PosecoreError(f"{where}.bones: a chain needs at least 2 joints, got {len(bones)}")
     if len(bones) > limits.max_joints:
         raise PosecoreError(f"{where}.bones: {len(bones)} joints, over the cap of {limits.max_joints} (set POSECORE_MAX_JOINTS to raise it)")
-    if len(pose) != len(bones):
+    if pose is not None and len(pose) != len(bones):
         raise PosecoreError(f"{where}.pose: {len(pose)} joints, but bones has {len(bones)}")
-    for label, chain in (("bones", bones), ("pose", pose)):
+    for label, chain in (("bones", bones), ("pose", pose or ())):
         for k in range(1, len(chain)):
             if math.dist(chain[k - 1], chain[k]) < 1e-6:
                 raise PosecoreError(f"{where}.{label}[{k}]: repeats joint {k - 1} (zero-length bone)")
@@ -233,8 +238,11 @@ def _parse_part(raw, where, base_dir, limits, reg) -> PartSpec:
     elif cage is not None:
         raise PosecoreError(f"{where}.cage: only allowed with mode 'cage' (mode is {mode!r})")
     selection = _parse_selection(raw["selection"], f"{where}.selection", base_dir, reg)
+    keys = parse_keys(raw["keys"], f"{where}.keys", len(bones), mode) if "keys" in raw else ()
+    if pose is None:
+        pose = keys[0].pose  # the still pose of a keyed part: where it starts
     return PartSpec(name=name, selection=selection, bones=bones, pose=pose, mode=mode,
-                    cage=cage, layer=layer)
+                    cage=cage, layer=layer, keys=keys)
 
 
 def _parse_selection(raw, where, base_dir, reg) -> tuple[SelectionStep, ...]:
@@ -323,9 +331,90 @@ def check_against_image(spec: Spec, width: int, height: int) -> None:
                 raise PosecoreError(
                     f"spec parts[{i}].selection[{j}].polygon: the lasso lies entirely outside the "
                     f"{width}x{height} image")
-        for label in ("bones", "pose"):
-            for k, (x, y) in enumerate(getattr(part, label)):
+        chains = [("bones", part.bones), ("pose", part.pose)]
+        chains += [(f"keys[{j}].pose", key.pose) for j, key in enumerate(part.keys)]
+        for label, chain in chains:
+            for k, (x, y) in enumerate(chain):
                 if x < -width or x > 2 * width or y < -height or y > 2 * height:
                     raise PosecoreError(
                         f"spec parts[{i}].{label}[{k}]: joint ({x:g}, {y:g}) is further outside the "
                         f"{width}x{height} image than its own size")
+
+
+# --------------------------------------------------------------------------- keyframes
+# A part's "keys" animate it (``posecore animate``): at time ``t`` (seconds) its joints
+# are at ``pose``; between keys every bone's angle about its parent and its length are
+# interpolated (posecore.animate), eased by the earlier key's ``ease``.
+
+EASES = ("linear", "ease-in", "ease-out", "ease-in-out", "step")
+KEY_MODES = ("natural", "translate")
+KEY_KEYS = {"t", "pose", "mode", "ease"}
+#: keys per part, and the latest time a key may have (seconds)
+MAX_KEYS, MAX_KEY_TIME = 10_000, 3600.0
+
+
+@dataclass(frozen=True)
+class Key:
+    """One keyframe of a part: at ``t`` seconds its joints are at ``pose``.
+
+    ``mode`` poses the part from this key until the next one; ``ease`` shapes the
+    motion from this key to the next (``linear``, ``ease-in``, ``ease-out``,
+    ``ease-in-out``, or ``step``: hold this pose until the next key).
+    """
+
+    t: float
+    pose: tuple[tuple[float, float], ...]
+    mode: str = "natural"
+    ease: str = "linear"
+
+
+def _key_json(k: Key) -> dict:
+    return {"t": k.t, "pose": [list(p) for p in k.pose], "mode": k.mode, "ease": k.ease}
+
+
+def parse_keys(raw, where: str, joints: int, mode: str) -> tuple[Key, ...]:
+    """Validate a part's ``keys``: a list of ``{"t", "pose", "mode"?, "ease"?}`` in time order."""
+    if mode == "cage":
+        raise PosecoreError(f"{where}: a part in mode 'cage' cannot have keys (keys move joints: "
+                            f"use mode natural or translate)")
+    if not isinstance(raw, list):
+        raise PosecoreError(f"{where}: expected a list of keys, got {_kind(raw)}")
+    if not raw:
+        raise PosecoreError(f"{where}: the list is empty (give at least one key)")
+    if len(raw) > MAX_KEYS:
+        raise PosecoreError(f"{where}: {len(raw)} keys, over the cap of {MAX_KEYS}")
+    keys: list[Key] = []
+    for i, entry in enumerate(raw):
+        here = f"{where}[{i}]"
+        if not isinstance(entry, dict):
+            raise PosecoreError(f"{here}: expected an object {{\"t\": seconds, \"pose\": [...]}}, got {_kind(entry)}")
+        unknown = sorted(set(entry) - KEY_KEYS)
+        if unknown:
+            raise PosecoreError(f"{here}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(KEY_KEYS))})")
+        for key in ("t", "pose"):
+            if key not in entry:
+                raise PosecoreError(f"{here}: missing key {key!r}")
+        t = number(entry["t"], f"{here}.t")
+        if not 0.0 <= t <= MAX_KEY_TIME:
+            raise PosecoreError(f"{here}.t: a key's time must be in [0, {MAX_KEY_TIME:g}] seconds, got {t:g}")
+        if keys and t <= keys[-1].t:
+            raise PosecoreError(f"{here}.t: {t:g} s is not after the previous key's {keys[-1].t:g} s "
+                                f"(keys go in time order, one per time)")
+        pose = points(entry["pose"], f"{here}.pose")
+        if len(pose) != joints:
+            raise PosecoreError(f"{here}.pose: {len(pose)} joints, but bones has {joints}")
+        for k in range(1, len(pose)):
+            if math.dist(pose[k - 1], pose[k]) < 1e-6:
+                raise PosecoreError(f"{here}.pose[{k}]: repeats joint {k - 1} (zero-length bone)")
+        keys.append(Key(t=t, pose=pose, mode=_choice(entry, "mode", mode, KEY_MODES, here),
+                        ease=_choice(entry, "ease", "linear", EASES, here)))
+    return tuple(keys)
+
+
+def _choice(entry: dict, key: str, default: str, allowed: tuple, where: str) -> str:
+    value = entry.get(key, default)
+    if not isinstance(value, str):
+        raise PosecoreError(f"{where}.{key}: expected a string, got {_kind(value)}")
+    if value not in allowed:
+        raise PosecoreError(f"{where}.{key}: unknown {key} {value!r} (known: {', '.join(allowed)})")
+    return value
