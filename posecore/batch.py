@@ -381,14 +381,15 @@ def _connected(workers: int, scheduler: str | None, client=None):
     from distributed import Client, LocalCluster
     if scheduler is not None:
         try:
-            c = Client(scheduler, timeout=10)
-        except (OSError, TimeoutError) as exc:
-            raise PosecoreError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+            c = Client(scheduler, timeout=5)
+        except (OSError, TimeoutError, ValueError):
+            raise PosecoreError(f"cannot reach the Dask scheduler at {scheduler} "
+                                f"(is `dask scheduler` running there?)") from None
         with c:
             yield c
         return
     if workers < 1:
         raise PosecoreError(f"--workers must be at least 1 (0: no cluster, run here), got {workers}")
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as c:
         yield c
