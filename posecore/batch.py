@@ -25,7 +25,7 @@ import math
 import os
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
@@ -45,9 +45,10 @@ class Job:
     output: Path
     animate: AnimateOptions | None = None
     force: bool = False          # the output may be the input
+    name: str = ""               # how messages name the job (the paths as the user gave them)
 
     def label(self) -> str:
-        return f"{self.input} -> {self.output}"
+        return self.name or f"{self.input} -> {self.output}"
 
 
 @dataclass(frozen=True)
@@ -115,7 +116,13 @@ def jobs_from(source: str, spec: str | None = None, outdir: str | None = None, e
         if key in seen:
             raise PosecoreError(f"batch: {seen[key].input} and {job.input} would both write {job.output}")
         seen[key] = job
-    return jobs
+    # workers elsewhere (--scheduler) have another working folder: give them absolute paths
+    return [replace(j, input=_absolute(j.input), spec=_absolute(j.spec), output=_absolute(j.output),
+                    name=j.label()) for j in jobs]
+
+
+def _absolute(path: Path) -> Path:
+    return Path(os.path.abspath(path))
 
 
 def _is_image(path: Path) -> bool:

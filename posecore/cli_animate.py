@@ -83,7 +83,7 @@ def cmd_batch(args) -> int:
         if result.status == "failed":
             print(f"posecore: error: {result.job.label()}: {result.message}", file=sys.stderr, flush=True)
         for message in result.warnings:
-            print(f"posecore: warning: {result.job.input}: {message}", file=sys.stderr, flush=True)
+            print(f"posecore: warning: {result.job.label()}: {message}", file=sys.stderr, flush=True)
 
     try:
         summary = run_batch(jobs, workers=args.workers, scheduler=args.scheduler, force=args.force,
