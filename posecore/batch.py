@@ -143,7 +143,7 @@ def manifest_jobs(path: Path, defaults: AnimateOptions, force: bool) -> list[Job
     except (OSError, UnicodeDecodeError) as exc:
         raise PosecoreError(f"cannot read manifest {path}: {exc}") from None
     except PosecoreError as exc:
-        raise PosecoreError(f"manifest {path}: {str(exc).replace('spec ', '', 1)}") from None
+        raise PosecoreError(str(exc).replace("spec", f"manifest {path}", 1)) from None
     where = f"manifest {path.name}"
     if isinstance(data, dict) and set(data) == {"jobs"}:
         data, where = data["jobs"], f"{where} jobs"
@@ -321,7 +321,10 @@ def run_batch(jobs: Sequence[Job], workers: int = 2, scheduler: str | None = Non
     start = time.perf_counter()
     summary = Summary()
 
+    here = os.getcwd() + os.sep
+
     def report(result: Result):
+        result = replace(result, message=result.message.replace(here, ""))  # paths as the user gave them
         summary.results.append(result)
         if on_result:
             on_result(result)

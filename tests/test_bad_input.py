@@ -191,6 +191,139 @@ def far_joint(k, pt):
     return s
 
 
+# --------------------------------------------------------------------------- animate and batch (issue 17)
+
+ANIM = ["animate", "in.png", "-s", "spec.json", "-o", "out.webp"]
+
+
+def keyed(keys=None):
+    """GOOD with keys instead of a pose (a 1-second swing)."""
+    spec = copy.deepcopy(GOOD)
+    del spec["parts"][0]["pose"]
+    spec["parts"][0]["keys"] = keys if keys is not None else [
+        {"t": 0, "pose": GOOD["parts"][0]["bones"]}, {"t": 1, "pose": rotated(20)}]
+    return spec
+
+
+def key(**changes):
+    return keyed([{"t": 0, "pose": GOOD["parts"][0]["bones"], **changes}])
+
+
+def anim_row(spec=None, argv=ANIM, write=bar):
+    return files_row(write, argv, spec if spec is not None else keyed())
+
+
+def webp_frames(d: Path, name="out.webp", count=24):
+    from PIL import Image
+    with Image.open(d / name) as im:
+        assert im.n_frames == count
+        assert (im.size, im.info.get("loop")) == ((W, H), 0)
+
+
+def manifest_row(jobs, argv=("batch", "jobs.json", "--workers", "0"), text=None):
+    def make(d: Path):
+        bar(d)
+        write_spec(d, GOOD)
+        (d / "jobs.json").write_text(text if text is not None else json.dumps(jobs))
+        return list(argv)
+    return make
+
+
+JOB = {"input": "in.png", "spec": "spec.json", "output": "out.png"}
+ANIMATE_CASES = [
+    Case("anim-no-keys", "animate", "`posecore animate` with a spec whose parts have no `keys`",
+         E + "spec: no part has keys, so there is nothing to animate (give a part \"keys\": "
+             "[{\"t\": seconds, \"pose\": [[x, y], ...]}, ...])", anim_row(GOOD)),
+    Case("anim-keys-not-list", "animate", "`\"keys\": \"wave\"`",
+         E + "spec parts[0].keys: expected a list of keys, got string 'wave'", anim_row(keyed("wave"))),
+    Case("anim-keys-empty", "animate", "`\"keys\": []`",
+         E + "spec parts[0].keys: the list is empty (give at least one key)", anim_row(keyed([]))),
+    Case("anim-key-out-of-order", "animate", "a key at 0.5 s after one at 1 s",
+         E + "spec parts[0].keys[1].t: 0.5 s is not after the previous key's 1 s (keys go in time order, one per time)",
+         anim_row(keyed([{"t": 1, "pose": rotated(0)}, {"t": 0.5, "pose": rotated(20)}]))),
+    Case("anim-key-negative-time", "animate", "a key at `\"t\": -1`",
+         E + "spec parts[0].keys[0].t: a key's time must be in [0, 3600] seconds, got -1", anim_row(key(t=-1))),
+    Case("anim-key-time-string", "animate", "a key at `\"t\": \"0:01\"`",
+         E + "spec parts[0].keys[0].t: expected a number, got string '0:01'", anim_row(key(t="0:01"))),
+    Case("anim-key-missing-pose", "animate", "a key without `pose`",
+         E + "spec parts[0].keys[0]: missing key 'pose'", anim_row(keyed([{"t": 0}]))),
+    Case("anim-key-unknown-key", "animate", "a key with `\"time\"` (typo)",
+         E + "spec parts[0].keys[0]: unknown key 'time' (allowed: ease, mode, pose, t)", anim_row(key(time=0))),
+    Case("anim-key-pose-count", "animate", "a key's pose of 2 joints for 3 bones",
+         E + "spec parts[0].keys[0].pose: 2 joints, but bones has 3", anim_row(key(pose=[[62, 40], [80, 40]]))),
+    Case("anim-key-zero-bone", "animate", "a key's pose repeating a joint",
+         E + "spec parts[0].keys[0].pose[1]: repeats joint 0 (zero-length bone)",
+         anim_row(key(pose=[[62, 40], [62, 40], [98, 40]]))),
+    Case("anim-key-unknown-ease", "animate", "`\"ease\": \"bounce\"`",
+         E + "spec parts[0].keys[0].ease: unknown ease 'bounce' (known: linear, ease-in, ease-out, ease-in-out, step)",
+         anim_row(key(ease="bounce"))),
+    Case("anim-key-cage-mode", "animate", "a key with `\"mode\": \"cage\"`",
+         E + "spec parts[0].keys[0].mode: unknown mode 'cage' (known: natural, translate)", anim_row(key(mode="cage"))),
+    Case("anim-key-far-outside", "animate", "a key's joint at `[98, 300]` below the 120x80 image",
+         E + "spec parts[0].keys[1].pose[2]: joint (98, 300) is further outside the 120x80 image than its own size",
+         anim_row(keyed([{"t": 0, "pose": rotated(0)}, {"t": 1, "pose": [[62, 40], [80, 40], [98, 300]]}]))),
+    Case("anim-output-one-picture", "animate", "`-o out.tif` (a format of one picture)",
+         E + "output out.tif: a .tif file holds one picture; give a frame pattern such as out_%04d.tif, "
+             "or an animation: .webp, .png (APNG), .gif or .ora",
+         anim_row(argv=ANIM[:-1] + ["out.tif"])),
+    Case("anim-output-bad-pattern", "animate", "`-o f_%d_%d.png` (two frame numbers)",
+         E + "output f_%d_%d.png: a frame pattern holds one %d or %04d (the frame number), e.g. frame_%04d.png",
+         anim_row(argv=ANIM[:-1] + ["f_%d_%d.png"])),
+    Case("anim-output-folder-missing", "animate", "`-o nowhere/out.webp`",
+         E + "output folder does not exist: nowhere", anim_row(argv=ANIM[:-1] + ["nowhere/out.webp"])),
+    Case("anim-output-is-folder", "animate", "`-o out.webp` where out.webp is a folder",
+         E + "output out.webp is a folder, not a file", anim_row(write=lambda d: (bar(d), (d / "out.webp").mkdir()))),
+    Case("anim-bad-size", "animate", "`--size big`",
+         E + "--size: expected WxH, W, xH or N% (e.g. 640x480, 640, x480, 50%), got 'big'",
+         anim_row(argv=ANIM + ["--size", "big"])),
+    Case("anim-quality-not-webp", "animate", "`--quality 50` for a GIF",
+         E + "--quality is for animated .webp outputs only (the output is out.gif)",
+         anim_row(argv=ANIM[:-1] + ["out.gif", "--quality", "50"])),
+    Case("anim-fps-zero", "animate", "`--fps 0`",
+         E + "fps must be a number in (0, 1000], got 0.0", anim_row(argv=ANIM + ["--fps", "0"])),
+    Case("anim-works", "animate", "`posecore animate in.png -s spec.json -o out.webp` (works: 24 frames, looping)",
+         "", anim_row(), code=0, changes=("out.webp",), check=webp_frames),
+    Case("batch-manifest-not-json", "batch", "jobs.json holds `[{`",
+         E + "manifest jobs.json is not valid JSON: line 1 column 3: Expecting property name enclosed in double quotes",
+         manifest_row(None, text="[{")),
+    Case("batch-manifest-not-list", "batch", "jobs.json holds `{\"input\": \"in.png\"}`",
+         E + "manifest jobs.json: expected a list of jobs (or {\"jobs\": [...]}), got an object",
+         manifest_row({"input": "in.png"})),
+    Case("batch-manifest-unknown-key", "batch", "a job with `\"ouput\"` (typo)",
+         E + "manifest jobs.json[0]: unknown key 'ouput' (allowed: animate, input, output, spec)",
+         manifest_row([{"input": "in.png", "spec": "spec.json", "ouput": "out.png"}])),
+    Case("batch-manifest-missing-output", "batch", "a job without `output`",
+         E + "manifest jobs.json[0]: missing key 'output'",
+         manifest_row([{"input": "in.png", "spec": "spec.json"}])),
+    Case("batch-manifest-bad-animate", "batch", "a job with `\"animate\": {\"fps\": \"fast\"}`",
+         E + "manifest jobs.json[0].animate.fps: expected a number, got string 'fast'",
+         manifest_row([{**JOB, "animate": {"fps": "fast"}}])),
+    Case("batch-same-output-twice", "batch", "two jobs writing out.png",
+         E + "batch: in.png and in.png would both write out.png", manifest_row([JOB, JOB])),
+    Case("batch-one-job-fails", "batch",
+         "a 2-worker run where one job's input is missing (the other job is done; exit 2)",
+         E + "nope.png -> out2.png: input file not found: nope.png",
+         manifest_row([{**JOB, "output": "done.png"}, {**JOB, "input": "nope.png", "output": "out2.png"}],
+                      ("batch", "jobs.json")),
+         changes=("done.png",)),
+    Case("batch-no-output-folder", "batch", "`posecore batch pics/` without `-o`",
+         E + "batch: give -o OUTDIR, the folder for the outputs of a folder or a glob",
+         files_row(lambda d: ((d / "pics").mkdir(), bar(d / "pics")), ["batch", "pics"])),
+    Case("batch-empty-folder", "batch", "`posecore batch pics/ -o out` with no image in pics/",
+         E + "batch: no images in the folder pics",
+         files_row(lambda d: ((d / "pics").mkdir(), (d / "out").mkdir()), ["batch", "pics", "-o", "out"])),
+    Case("batch-glob-no-match", "batch", "`posecore batch 'pics/*.png' -o out` matching nothing",
+         E + "batch: no images match 'pics/*.png'",
+         files_row(lambda d: (d / "out").mkdir(), ["batch", "pics/*.png", "-o", "out"])),
+    Case("batch-unknown-source", "batch", "`posecore batch nothing.txt`",
+         E + "batch: nothing.txt is not a folder, a glob or a manifest (.json) file",
+         files_row(bar, ["batch", "nothing.txt"])),
+    Case("batch-no-workers", "batch", "`--workers -1`",
+         E + "--workers must be at least 1 (0: no cluster, run here), got -1",
+         manifest_row([JOB], ("batch", "jobs.json", "--workers", "-1"))),
+]
+
+
 CASES: list[Case] = [
     # ---------------------------------------------------------------- spec
     Case("spec-not-json", "spec", "spec.json holds `{\"version\": 1,` (not JSON)",
@@ -419,6 +552,7 @@ CASES: list[Case] = [
     Case("limit-bad-env", "files", "`POSECORE_MAX_PIXELS=lots`",
          E + "POSECORE_MAX_PIXELS must be a whole number, got 'lots'",
          files_row(bar), env={"POSECORE_MAX_PIXELS": "lots"}),
+    *ANIMATE_CASES,
 ]
 
 
