@@ -9,8 +9,9 @@ import sys
 import pytest
 
 FIELDS = {"case", "baseline", "ours_s", "baseline_s", "ratio"}
-CASE = re.compile(r"^(weights-\d+-\d+|render-\d+|drag-1mp|fill-[\w*-]+|scale-[\w-]+|memory-\d+)$")
-BASELINES = {"paper-grid", "libigl", "skimage", "remap", "inpaint-biharmonic", "fit", "limit-2GB"}
+CASE = re.compile(r"^(weights-\d+-\d+|render-\d+|drag-1mp|fill-[\w*-]+|scale-[\w-]+|memory-\d+|animate-1mp-\d+(-webp)?|batch-\d+(-cold)?)$")
+BASELINES = {"paper-grid", "libigl", "skimage", "remap", "inpaint-biharmonic", "fit", "limit-2GB", "pose-calls",
+             "serial"}
 
 
 @pytest.fixture(scope="module")
