@@ -312,7 +312,7 @@ def prepare(document: Document, spec: Spec, fps: float = 24.0, *, loop: bool = T
             result = plugins.get("hole_fillers", spec.fill).fill(remaining.copy(), hole.copy(), footprint.copy())
             background = remaining.copy()
             background[hole] = np.asarray(result, np.float32)[hole]
-        sources.append(Source(index, tuple(parts), None, None, background))
+        sources.append(Source(index, tuple(parts), None, None, np.clip(background, 0.0, 1.0).astype(np.float32)))
     return Animation(document=document, spec=spec, fps=float(fps), times=times, fill=fill,
                      rigs=tuple(built), sources=tuple(sources), messages=tuple(messages))
 
@@ -336,12 +336,20 @@ def parts_alpha(patches: Sequence[Patch], height: int, width: int) -> np.ndarray
 
 
 def put_back(background: np.ndarray, patches: Sequence[Patch]) -> np.ndarray:
-    """The posed parts over their filled layer (disjoint-over, as :func:`posecore.compose`)."""
+    """The posed parts over their filled layer (disjoint-over, as :func:`posecore.compose`).
+
+    ``background`` must hold values in [0, 1]; only the parts' boxes are computed (outside
+    them disjoint-over of nothing is the background itself).
+    """
     h, w = background.shape[:2]
-    out = background
+    out = background.copy()
     for p in patches:
-        out = disjoint_over(place(p.pixels, p.x, p.y, w, h), out)
-    return np.clip(out, 0.0, 1.0).astype(np.float32)
+        ph, pw = p.pixels.shape[:2]
+        x0, y0, x1, y1 = max(p.x, 0), max(p.y, 0), min(p.x + pw, w), min(p.y + ph, h)
+        if x1 > x0 and y1 > y0:
+            region = out[y0:y1, x0:x1]
+            region[...] = np.clip(disjoint_over(p.pixels[y0 - p.y:y1 - p.y, x0 - p.x:x1 - p.x], region), 0.0, 1.0)
+    return out
 
 
 def fold_messages(spec: Spec, folded_frames) -> list[str]:

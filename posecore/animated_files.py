@@ -236,15 +236,3 @@ class AnimateOptions:
     def output(self, path: str | Path) -> Output:
         return output_for(path, self.size, self.quality, self.loop)
 
-
-def write_frames(output: Output, anim, progress=None) -> list[str]:
-    """Render every frame of a prepared animation into ``output``; return the warnings."""
-    from .animate import fold_messages
-    payloads, folded = [], []
-    for frame in anim.frames():
-        payloads.append(frame_payload(output, frame.index, frame.composite, anim.document.pixel_format))
-        folded.append((frame.index, frame.folded))
-        if progress:
-            progress(0.5 + 0.45 * (frame.index + 1) / len(anim), f"frame {frame.index + 1} of {len(anim)}")
-    finish(output, payloads, anim.fps, anim.document.pixel_format, anim.durations())
-    return fold_messages(anim.spec, folded)

@@ -250,7 +250,7 @@ def prepare_job(job: Job, progress=None):
     return prepare(read_document(job.input), spec, o.fps, loop=o.loop, fill=o.fill, progress=progress)
 
 
-def frames_job(job: Job, anim, indices: Sequence[int]) -> list:
+def frames_job(job: Job, anim, indices: Sequence[int], progress=None) -> list:
     """Render some frames of a prepared animation: [(index, payload, folded), ...]."""
     from .animated_files import frame_payload
     output = check_output(job)
@@ -258,6 +258,8 @@ def frames_job(job: Job, anim, indices: Sequence[int]) -> list:
     for frame in anim.frames(indices):
         out.append((frame.index, frame_payload(output, frame.index, frame.composite, anim.document.pixel_format),
                     frame.folded))
+        if progress:
+            progress(0.5 + 0.45 * len(out) / len(indices), f"frame {len(out)} of {len(indices)}")
     return out
 
 
@@ -274,7 +276,7 @@ def finish_job(job: Job, anim, chunks: Sequence[list]) -> list[str]:
 def animate_job(job: Job, progress=None) -> list[str]:
     """An animation in this process (as ``posecore animate``).  Returns the warnings."""
     anim = prepare_job(job, progress)
-    return finish_job(job, anim, [frames_job(job, anim, range(len(anim)))])
+    return finish_job(job, anim, [frames_job(job, anim, range(len(anim)), progress)])
 
 
 def run_job(job: Job, progress=None) -> list[str]:

@@ -68,6 +68,11 @@ def from_working(pixels: np.ndarray, fmt: PixelFormat) -> np.ndarray:
     Images without an alpha channel get the straight colour; fully transparent
     pixels (a vacated area left unfilled) become black.
     """
+    if fmt.dtype in ("uint8", "uint16") and fmt.channels in (3, 4) and pixels.dtype == np.float32 \
+            and pixels.ndim == 3 and pixels.shape[2] == 4:  # the common case, compiled (same values)
+        out = np.empty(pixels.shape[:2] + (fmt.channels,), DTYPES[fmt.dtype])
+        _to_stored_integers(np.ascontiguousarray(pixels), np.float32(SCALE[fmt.dtype]), fmt.alpha, out)
+        return out
     straight = unpremultiply(pixels)
     if fmt.channels in (1, 2):
         colour = straight[..., :3].mean(axis=2, keepdims=True)
@@ -105,3 +110,29 @@ def disjoint_over(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         k = np.where(a + b > 1.0, (1.0 - a) / np.where(b > 0, b, 1.0), 1.0)
     return (top + bottom * np.clip(k, 0.0, 1.0)).astype(np.float32)
+
+
+def _compiled(fn):
+    from numba import njit
+    return njit(cache=True, nogil=True)(fn)
+
+
+@_compiled
+def _to_stored_integers(pixels, scale, alpha, out):  # pragma: no cover - compiled
+    """:func:`from_working` for 3-4 integer channels, pixel by pixel in float32 as numpy does it."""
+    zero, one = np.float32(0.0), np.float32(1.0)
+    h, w = pixels.shape[0], pixels.shape[1]
+    for y in range(h):
+        for x in range(w):
+            a = pixels[y, x, 3]
+            for c in range(3):
+                v = pixels[y, x, c] / a if a > zero else zero
+                v = min(max(v, zero), one)
+                out[y, x, c] = np.rint(v * scale)
+            if alpha:
+                q = np.rint(min(max(a, zero), one) * scale)
+                out[y, x, 3] = q
+                if q == zero:
+                    out[y, x, 0] = 0
+                    out[y, x, 1] = 0
+                    out[y, x, 2] = 0

@@ -286,3 +286,37 @@ def test_cli_animate_writes_atomically_and_refuses_bad_outputs(scene):
     assert sorted(p.name for p in scene.iterdir()) == ["in.png", "out.webp", "spec.json"]
     proc = run_cli(["animate", "in.png", "-s", "spec.json", "-o", "out.tif"], scene)
     assert proc.returncode == 2 and proc.stderr.startswith("posecore: error: output out.tif: a .tif file holds one picture")
+
+
+def test_readme_embeds_the_waving_demo_made_from_the_embedded_sample():
+    from PIL import Image
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    assert "](docs/kid_01-wave.webp)" in readme
+    assert "posecore animate posecore/samples/kid_01.png -s posecore/samples/kid_01.wave.json" in readme
+    with Image.open(root / "docs" / "kid_01-wave.webp") as im:
+        assert im.n_frames > 10 and im.info.get("loop") == 0
+    spec = load_spec(root / "posecore" / "samples" / "kid_01.wave.json")
+    assert all(p.keys for p in spec.parts) and anim.duration_of(spec) == 2.0
+
+
+def test_compiled_stored_conversion_matches_numpy():
+    """from_working's compiled path for 8/16-bit gives numpy's values exactly."""
+    from posecore import pixels as px
+    from posecore.data import PixelFormat
+    rng = np.random.default_rng(3)
+    p = rng.random((64, 96, 4)).astype(np.float32)
+    alpha = p[..., 3]
+    alpha[rng.random(alpha.shape) < 0.2] = 0.0
+    alpha[rng.random(alpha.shape) < 0.1] = 1e-6
+    alpha[rng.random(alpha.shape) < 0.1] = 1.0
+    p[..., :3] = np.minimum(p[..., :3], p[..., 3:4] * np.float32(1.02))
+    for fmt in (PixelFormat("uint8", 4, True), PixelFormat("uint8", 3, False),
+                PixelFormat("uint16", 4, True), PixelFormat("uint16", 3, False)):
+        straight = px.unpremultiply(p)
+        v = np.concatenate([straight[..., :3]] + ([straight[..., 3:4]] if fmt.alpha else []), axis=2)
+        v = np.rint(np.clip(v, 0.0, 1.0) * px.SCALE[fmt.dtype]).astype(px.DTYPES[fmt.dtype])
+        if fmt.alpha:
+            v[..., :-1][v[..., -1] == 0] = 0
+        got = px.from_working(p, fmt)
+        assert got.dtype == v.dtype and np.array_equal(got, v), fmt

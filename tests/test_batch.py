@@ -128,6 +128,8 @@ def test_a_killed_workers_jobs_are_rerun_elsewhere_with_nothing_lost(serial):
             if killed:
                 return
             busy = {w: keys for w, keys in client.processing().items() if keys}
+            if not busy:
+                return                      # try again at the next result
             victim = next(iter(busy))
             pid = client.run(os.getpid, workers=[victim])[victim]
             killed.update(address=victim, tasks=len(busy[victim]))
@@ -136,7 +138,7 @@ def test_a_killed_workers_jobs_are_rerun_elsewhere_with_nothing_lost(serial):
         deadline = time.time() + 30
         while killed["address"] in client.scheduler_info()["workers"] and time.time() < deadline:
             time.sleep(0.2)
-        assert killed["address"] not in client.scheduler_info()["workers"]   # it really died
+        assert killed and killed["address"] not in client.scheduler_info()["workers"]   # it really died
     assert killed["tasks"] >= 1
     assert summary.count("done") == 8, [r.message for r in summary.results]
     assert files(d / "killed") == expected
