@@ -141,13 +141,23 @@ def resize(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
 
 # --------------------------------------------------------------------------- frames -> files
 
+@dataclass(frozen=True)
+class FrameDocument(Document):
+    """One frame as a one-layer document: canvas-sized pixels already in [0, 1], so its
+    composite is its pixels (what :meth:`Document.composite` would compute, without the copies)."""
+
+    def composite(self) -> np.ndarray:
+        return self.root.children[0].pixels
+
+
 def frame_payload(output: Output, index: int, composite: np.ndarray, pixel_format: PixelFormat):
     """One frame on its way out: written now (sequences, returns None), or what :func:`finish`
     needs (8-bit straight RGBA for animated files, working pixels for ORA)."""
     h, w = composite.shape[:2]
     pixels = resize(composite, *target_size(output.size, w, h))
     if output.kind == "sequence":
-        write_document(output.frame_path(index), Document.single(pixels, pixel_format, name=f"frame {index}"))
+        frame = FrameDocument.single(pixels, pixel_format, name=f"frame {index}")
+        write_document(output.frame_path(index), frame)
         return None
     if output.kind == "animated":
         return from_working(pixels, RGBA8)

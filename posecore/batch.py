@@ -327,6 +327,8 @@ def run_batch(jobs: Sequence[Job], workers: int = 2, scheduler: str | None = Non
 
     def report(result: Result):
         result = replace(result, message=result.message.replace(here, ""))  # paths as the user gave them
+        if result.status == "done":
+            _sweep(result.job)
         summary.results.append(result)
         if on_result:
             on_result(result)
@@ -346,6 +348,16 @@ def run_batch(jobs: Sequence[Job], workers: int = 2, scheduler: str | None = Non
                 report(result)
     summary.seconds = time.perf_counter() - start
     return summary
+
+
+def _sweep(job: Job) -> None:
+    """Remove temporary files a killed worker left beside the job's output (its task was
+    re-run elsewhere and is done, so nothing of this run writes them any more)."""
+    name, suffix = job.output.name, globbing.escape(job.output.suffix)
+    head = "." + (name.split("%", 1)[0] if "%" in name else name + ".")  # frames: .frame_0007.png.XXXX.png
+    for stale in job.output.parent.glob(globbing.escape(head) + "*" + suffix):
+        with contextlib.suppress(OSError):
+            stale.unlink()
 
 
 def _outcome(job: Job, call) -> Result:

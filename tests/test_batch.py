@@ -176,3 +176,15 @@ def test_an_existing_scheduler_with_dask_worker_processes(serial, tmp_path):
                 p.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 p.kill()
+
+
+def test_temporary_files_of_killed_writers_are_swept_when_the_job_is_done(serial):
+    d, rows, expected = serial
+    m = manifest(d, rows[:3], "swept")
+    stale = [d / "swept" / ".b2.png.k1ll3d.png", d / "swept" / ".seq_03.png.x7y8z9.png",
+             d / "swept" / ".anim.webp.abcdef.webp"]
+    for p in stale:
+        p.write_bytes(b"partial")
+    (d / "swept" / ".keep.png").write_bytes(b"not ours")
+    assert run_batch(jobs_from(str(m)), workers=0).count("done") == 3
+    assert not any(p.exists() for p in stale) and (d / "swept" / ".keep.png").exists()
