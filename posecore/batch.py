@@ -402,7 +402,7 @@ def _connected(workers: int, scheduler: str | None, client=None):
     if client is not None:
         yield client
         return
-    from distributed import Client, LocalCluster
+    from distributed import Client
     if scheduler is not None:
         try:
             c = Client(scheduler, timeout=5)
@@ -414,6 +414,22 @@ def _connected(workers: int, scheduler: str | None, client=None):
         return
     if workers < 1:
         raise PosecoreError(f"--workers must be at least 1 (0: no cluster, run here), got {workers}")
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.CRITICAL) as cluster, Client(cluster) as c:
+    with local_cluster(workers) as cluster, Client(cluster) as c:
         yield c
+
+
+#: the nanny's environment for worker processes: Dask's default MALLOC_TRIM_THRESHOLD_
+#: turns off glibc's adaptive mmap threshold, so every large numpy temporary is a fresh
+#: mmap with its page faults (posecore's jobs ran ~40 % slower); keep one thread per process
+WORKER_ENVIRON = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+
+
+@contextlib.contextmanager
+def local_cluster(workers: int):
+    """A LocalCluster of ``workers`` single-threaded processes, quiet, set up for posecore."""
+    import dask
+    from distributed import LocalCluster
+    with dask.config.set(WORKER_ENVIRON), LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=logging.CRITICAL) as cluster:
+        yield cluster

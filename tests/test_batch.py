@@ -118,12 +118,13 @@ def test_a_failing_job_reports_one_line_and_the_others_finish_then_reruns_skip(s
 
 
 def test_a_killed_workers_jobs_are_rerun_elsewhere_with_nothing_lost(serial):
-    from distributed import Client, LocalCluster
+    from distributed import Client
+
+    from posecore.batch import local_cluster
     d, rows, expected = serial
     jobs = jobs_from(str(manifest(d, rows, "killed")))
     killed = {}
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=50) as cluster, Client(cluster) as client:
+    with local_cluster(2) as cluster, Client(cluster) as client:
         def on_result(result):
             if killed:
                 return
@@ -158,11 +159,19 @@ def test_an_existing_scheduler_with_dask_worker_processes(serial, tmp_path):
         while not sched_file.exists() and time.time() < deadline:
             time.sleep(0.2)
         address = json.loads(sched_file.read_text())["address"]
+        (tmp_path / "dask").mkdir()                    # the README's worker configuration
+        (tmp_path / "dask" / "posecore.yaml").write_text(
+            "distributed: {nanny: {pre-spawn-environ: {MALLOC_TRIM_THRESHOLD_: null}}}\n")
+        worker_env = dict(env, DASK_CONFIG=str(tmp_path / "dask"))
         procs.append(subprocess.Popen([str(bin_dir / "dask"), "worker", address, "--nworkers", "2",
                                        "--nthreads", "1", "--no-dashboard"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env))
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=worker_env))
         m = manifest(d, rows, "remote")
         proc = run_cli(["batch", m.name, "--scheduler", address], d)
+        from distributed import Client
+        with Client(address, timeout=30) as client:
+            seen = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_", "unset"))
+        assert len(seen) == 2 and set(seen.values()) == {"unset"}
         assert proc.returncode == 0, proc.stderr
         assert proc.stdout.startswith("batch: 8 done, 0 skipped, 0 failed")
         assert files(d / "remote") == expected

@@ -99,9 +99,9 @@ def bench_animate(quick: bool) -> list[dict]:
 
 
 def bench_batch(quick: bool) -> list[dict]:
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
-    from posecore.batch import jobs_from, run_batch
+    from posecore.batch import jobs_from, local_cluster, run_batch
     count, pixels = (4, 128 * 128) if quick else (20, 500_000)
     rng = np.random.default_rng(17)
     with tempfile.TemporaryDirectory() as t:
@@ -121,8 +121,7 @@ def bench_batch(quick: bool) -> list[dict]:
         (d / "jobs.json").write_text(json.dumps(rows))
         jobs = jobs_from(str(d / "jobs.json"), force=True)
         load = os.getloadavg()[0]
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                          silence_logs=50) as cluster, Client(cluster) as client:
+        with local_cluster(2) as cluster, Client(cluster) as client:
             t_o, t_s = interleaved(lambda: run_batch(jobs, client=client, force=True),
                                    lambda: run_batch(jobs, workers=0, force=True), runs=2 if quick else 3)
         t_cold, _ = interleaved(lambda: run_batch(jobs, workers=2, force=True), None, runs=1, warmup=False)
