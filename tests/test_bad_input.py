@@ -370,7 +370,7 @@ CASES: list[Case] = [
          E + "spec: unknown key 'solvr' (allowed: cage_generator, fill, joint_rule, parts, solver, version, warper)",
          spec_row(with_top(solvr="harmonic"))),
     Case("spec-unknown-part-key", "spec", "a part key `\"bone\"` (typo)",
-         E + "spec parts[0]: unknown key 'bone' (allowed: bones, cage, layer, mode, name, pose, selection)",
+         E + "spec parts[0]: unknown key 'bone' (allowed: bones, cage, keys, layer, mode, name, pose, selection)",
          spec_row(with_part(bone=[[1, 2], [3, 4]]))),
     Case("spec-parts-empty", "spec", "`\"parts\": []`",
          E + "spec parts: the list is empty (give at least one part)", spec_row(with_top(parts=[]))),
