@@ -124,13 +124,33 @@ def bench_batch(quick: bool) -> list[dict]:
         with local_cluster(2) as cluster, Client(cluster) as client:
             t_o, t_s = interleaved(lambda: run_batch(jobs, client=client, force=True),
                                    lambda: run_batch(jobs, workers=0, force=True), runs=2 if quick else 3)
+            # CPU seconds per job, here and in both workers at once: what a quiet machine would give
+            cpu_here = _cpu_per_job(jobs)
+            cpu_workers = list(client.run(_cpu_per_job, jobs).values())
+        cpu_estimate = cpu_here / (max(cpu_workers) / 2)
         t_cold, _ = interleaved(lambda: run_batch(jobs, workers=2, force=True), None, runs=1, warmup=False)
         note = (f"{count} still jobs of {pixels / 1e6:.2g} MP, 2 parts each; load average {load:.2f} "
                 f"at the start (2 cores)")
         return [record(f"batch-{count}", "serial", t_o, t_s, "ratio >= 1.7", bool(t_s / t_o >= 1.7),
-                       jobs=count, load=load, note="warm 2-worker LocalCluster; " + note),
+                       jobs=count, load=load, cpu_per_job_serial=cpu_here, cpu_per_job_workers=max(cpu_workers),
+                       cpu_estimate=cpu_estimate,
+                       note=f"warm 2-worker LocalCluster; CPU-time estimate for a quiet machine "
+                            f"{cpu_estimate:.2f}x (serial CPU s/job over half the busier worker's, both "
+                            f"workers posing at once); " + note),
                 record(f"batch-{count}-cold", "serial", t_cold, t_s, "", None, jobs=count, load=load,
                        note="LocalCluster started and stopped within the run; " + note)]
+
+
+def _cpu_per_job(jobs, runs: int = 4) -> float:
+    """CPU seconds (this process) per still job, after one warm-up."""
+    import time
+
+    from posecore.batch import pose_job
+    pose_job(jobs[0])
+    t = time.process_time()
+    for i in range(runs):
+        pose_job(jobs[i % len(jobs)])
+    return (time.process_time() - t) / runs
 
 
 #: (section name, function(quick) -> records), run in this order by `posecore bench`
