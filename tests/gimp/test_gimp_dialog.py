@@ -133,10 +133,17 @@ def press_ok(g: GimpGui, window: int, tag: str, layers_expected: int, timeout: f
     while True:
         got = g.cmd("layers", tag=tag, dump=f"{tag}-poll")
         if len(got["layers"]) == layers_expected and not g.windows("^Pose$"):
-            return got
+            break
         if time.monotonic() - t0 > timeout:
             raise TimeoutError(f"no result after OK: {[l['name'] for l in got['layers']]}")
         time.sleep(0.5)
+    time.sleep(1.0)
+    # posecore's warnings (e.g. a pose folding the part) come as GIMP messages: keep and close them
+    got["messages"] = []
+    for w in g.windows("^GIMP Message$"):
+        got["messages"].append(str(shoot(g, w, f"message-{tag}.png")))
+        g.keys(w, "Return")
+    return got
 
 
 def shoot(g: GimpGui, window: int, name: str) -> Path:

@@ -115,6 +115,7 @@ class PoseDialog:
         self.frames, self.frame_times, self.drag_started = 0, [], None
         self.timing = []        # per frame: worker s, scaling s, painting s, bytes, draft
         self.error = ""
+        self._folded = False
         self._quiet = False
         self._build()
 
@@ -351,8 +352,10 @@ class PoseDialog:
         if result.get("folded"):
             self.status.set_text("The pose folds the part over itself: the part nearer the tip "
                                  "shows on top.")
-        elif self.drag_started is None:
+            self._folded = True
+        elif self._folded:
             self.status.set_text(self.why or "")
+            self._folded = False
         return False
 
     def _set_error(self, message):

@@ -10,6 +10,7 @@ This file registers the procedure and runs it; it holds no geometry.  The dialog
 run's windows :mod:`session`; the engine is posecore's worker process (:mod:`engine`), run by
 posecore's own Python (recorded in ``posecore.json`` by ``posecore install gimp``).
 """
+import gc
 import json
 import os
 import sys
@@ -128,6 +129,9 @@ def run(procedure, run_mode, image, drawables, config, data):
     finally:
         if client is not None:
             client.close()
+        # the dialog's widgets and GEGL buffers sit in reference cycles: free them while GIMP still
+        # listens (freed at exit, they would write to a closed pipe: "gimp_flush(): Broken pipe")
+        gc.collect()
     values = procedure.new_return_values(Gimp.PDBStatusType.SUCCESS, GLib.Error())
     values.append(GObject.Value(GObject.TYPE_INT, len(new_layers)))
     return values
