@@ -2,6 +2,16 @@
 
 Layer pixels are ``float32`` ``(h, w, 4)`` premultiplied RGBA in [0, 1].  A
 group's ``children`` are listed topmost first, as in OpenRaster's stack.xml.
+
+Compositing (:meth:`Document.composite`) follows the W3C compositing model
+(:mod:`posecore.blend`): each node's ``composite_op`` (OpenRaster names; PSD blend
+modes map onto them), ``opacity``, ``mask`` and ``clipping``; groups are isolated
+(``isolation="isolate"``) or pass-through (``"auto"`` with ``svg:src-over``: the
+children composite straight onto the backdrop, and the group's opacity and mask
+fade between the backdrop and that result, as Photoshop's pass-through groups do).
+A ``clipping`` node is clipped to the nearest non-clipping node below it (its
+*base*): the clipped nodes composite source-atop on the base alone, and the
+result goes onto the backdrop with the base's operation and opacity.
 """
 from __future__ import annotations
 
@@ -10,7 +20,29 @@ from typing import Iterator, Union
 
 import numpy as np
 
+from .blend import SRC_OVER, composite_op
 from .data import PixelFormat
+
+
+@dataclass(frozen=True)
+class Mask:
+    """A layer mask: grey ``(h, w)`` float32 coverage in [0, 1] placed at ``(x, y)`` on the
+    canvas; ``outside`` is the coverage beyond it.  A disabled mask is kept, not applied."""
+
+    pixels: np.ndarray
+    x: int = 0
+    y: int = 0
+    outside: float = 1.0
+    enabled: bool = True
+
+    def canvas(self, width: int, height: int) -> np.ndarray:
+        out = np.full((height, width, 1), np.float32(self.outside), np.float32)
+        x0, y0 = max(self.x, 0), max(self.y, 0)
+        x1 = min(self.x + self.pixels.shape[1], width)
+        y1 = min(self.y + self.pixels.shape[0], height)
+        if x1 > x0 and y1 > y0:
+            out[y0:y1, x0:x1, 0] = self.pixels[y0 - self.y:y1 - self.y, x0 - self.x:x1 - self.x]
+        return out
 
 
 @dataclass(frozen=True)
@@ -21,8 +53,13 @@ class Layer:
     y: int = 0
     opacity: float = 1.0
     visible: bool = True
-    composite_op: str = "svg:src-over"
+    composite_op: str = SRC_OVER
     attrs: dict = field(default_factory=dict)  # other stack.xml attributes, kept on round trips
+    clipping: bool = False      # clipped to the node below (PSD clipping mask)
+    mask: Mask | None = None    # canvas coordinates
+    #: the format's own record of this node as read (e.g. a PSD layer to copy through
+    #: untouched); a format may use it only while ``pixels`` is the array it read
+    source: object = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -33,9 +70,16 @@ class Group:
     y: int = 0
     opacity: float = 1.0
     visible: bool = True
-    composite_op: str = "svg:src-over"
+    composite_op: str = SRC_OVER
     isolation: str = "isolate"
     attrs: dict = field(default_factory=dict)
+    clipping: bool = False
+    mask: Mask | None = None
+    source: object = field(default=None, compare=False, repr=False)
+
+    @property
+    def pass_through(self) -> bool:
+        return self.isolation == "auto" and self.composite_op == SRC_OVER
 
 
 Node = Union[Layer, Group]
@@ -58,6 +102,8 @@ class Document:
     root: Group
     pixel_format: PixelFormat = PixelFormat()
     attachments: dict = field(default_factory=dict)
+    #: the format's own record of the file as read (e.g. the PSD, for what posecore does not model)
+    source: object = field(default=None, compare=False, repr=False)
 
     @classmethod
     def single(cls, pixels: np.ndarray, pixel_format: PixelFormat = PixelFormat(),
@@ -95,23 +141,79 @@ class Document:
         raise KeyError(layer.name)
 
     def composite(self) -> np.ndarray:
-        """Flatten the visible layers (src-over; other ops approximated by src-over)."""
-        def render(group: Group, ox: int, oy: int) -> np.ndarray:
-            out = np.zeros((self.height, self.width, 4), np.float32)
-            for child in reversed(group.children):  # bottom first
-                if not child.visible:
-                    continue
-                if isinstance(child, Group):
-                    img = render(child, ox + child.x, oy + child.y)
-                else:
-                    img = place(child.pixels, ox + child.x, oy + child.y, self.width, self.height)
-                img = img * np.float32(child.opacity)
-                out = img + out * (1.0 - img[..., 3:4])
-            return out
-        return np.clip(render(self.root, self.root.x, self.root.y), 0.0, 1.0)
+        """Flatten the visible nodes (blend modes, opacity, masks, clipping, groups)."""
+        return _render(self, self.root, self.root.x, self.root.y,
+                       np.zeros((self.height, self.width, 4), np.float32))
 
     def replace_root(self, root: Group) -> "Document":
         return replace(self, root=root)
+
+
+def _render(doc: Document, group: Group, ox: int, oy: int, backdrop: np.ndarray) -> np.ndarray:
+    """``group``'s children composited on ``backdrop`` (bottom first, clipping runs together)."""
+    out = backdrop
+    runs: list[list] = []
+    for child in reversed(group.children):  # bottom first
+        if child.clipping and runs:
+            runs[-1].append(child)
+        else:
+            runs.append([child])
+    for base, *clipped in runs:
+        if not base.visible:
+            continue  # a hidden base hides what is clipped to it
+        clipped = [c for c in clipped if c.visible]
+        if not clipped:
+            out = _put(doc, base, ox, oy, out)
+            continue
+        # the base's mask shapes what is clipped to it; its opacity and operation apply to all
+        content = _put(doc, replace(base, opacity=1.0, composite_op=SRC_OVER), ox, oy, np.zeros_like(out))
+        for node in clipped:
+            content = _put(doc, node, ox, oy, content, atop=True)
+        out = _blend(doc, content, replace(base, mask=None), out)
+    return out
+
+
+def _put(doc: Document, node, ox: int, oy: int, backdrop: np.ndarray, atop: bool = False) -> np.ndarray:
+    """One node composited on ``backdrop`` with its operation, opacity and mask."""
+    x, y = ox + node.x, oy + node.y
+    if isinstance(node, Group):
+        if node.pass_through and not atop:
+            inner = _render(doc, node, x, y, backdrop)
+            fade = _fade(doc, node)
+            if fade is None:
+                return inner
+            return (backdrop + (inner - backdrop) * np.float32(fade)).astype(np.float32)
+        inner = _render(doc, node, x, y, np.zeros_like(backdrop))
+        return _blend(doc, inner, node, backdrop, atop)
+    h, w = node.pixels.shape[:2]
+    x0, y0, x1, y1 = max(x, 0), max(y, 0), min(x + w, doc.width), min(y + h, doc.height)
+    if x1 <= x0 or y1 <= y0:
+        return backdrop  # no pixels on the canvas: every operation here keeps the backdrop
+    src = node.pixels[y0 - y:y1 - y, x0 - x:x1 - x]
+    fade = _fade(doc, node)
+    if isinstance(fade, np.ndarray):
+        src = src * fade[y0:y1, x0:x1]
+    elif fade is not None:
+        src = src * np.float32(fade)
+    out = backdrop.copy()
+    out[y0:y1, x0:x1] = composite_op(src, backdrop[y0:y1, x0:x1], node.composite_op, atop)
+    return out
+
+
+def _fade(doc: Document, node) -> np.ndarray | float | None:
+    """Opacity times the enabled mask (canvas-sized), the opacity alone, or None for 1."""
+    mask = node.mask if node.mask is not None and node.mask.enabled else None
+    if mask is None:
+        return None if node.opacity >= 1.0 else float(node.opacity)
+    return mask.canvas(doc.width, doc.height) * np.float32(node.opacity)
+
+
+def _blend(doc: Document, content: np.ndarray, node, backdrop: np.ndarray, atop: bool = False) -> np.ndarray:
+    """A rendered group (or clipping run) composited on ``backdrop`` as ``node`` says."""
+    fade = _fade(doc, node)
+    if fade is not None:
+        content = content * (np.float32(fade) if isinstance(fade, float) else fade)
+    return composite_op(content, backdrop, node.composite_op, atop)
 
 
 def place(pixels: np.ndarray, x: int, y: int, width: int, height: int) -> np.ndarray:

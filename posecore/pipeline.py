@@ -225,23 +225,14 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
             progress(f, msg)
 
     messages: list[str] = []
-    document = isolate_hidden_layers(restore_original(document), spec, messages)
+    document = restore_original(document)
     check_against_image(spec, document.width, document.height)
     W, H = document.width, document.height
     n = len(spec.parts)
     by_layer: dict[int, list[int]] = {}
     layer_of: dict[int, Layer] = {}
     for i, part in enumerate(spec.parts):
-        if part.layer is None:
-            layer = document.top_visible_layer()
-            if layer is None:
-                raise PosecoreError("the image has no visible layer to pose")
-        else:
-            found = [(l, visible) for l, _, _, visible in document.layers() if l.name == part.layer]
-            if not found:
-                names = ", ".join(repr(l.name) for l, *_ in document.layers())
-                raise PosecoreError(f"spec parts[{i}].layer: no layer named {part.layer!r} (layers: {names})")
-            layer = found[0][0]
+        layer = part_layer(document, part, f"spec parts[{i}]", messages)
         layer_of[id(layer)] = layer
         by_layer.setdefault(id(layer), []).append(i)
 
@@ -250,7 +241,7 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     per_layer = {}
     for key, indices in by_layer.items():
         src = layer_of[key]
-        canvas = document.canvas_pixels(src)
+        canvas = shown_pixels(document, src)
         remaining = canvas.copy()
         for i in indices:
             part = spec.parts[i]
@@ -279,17 +270,18 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     filled_layers = []
     replacements = {}
     for key, (src, indices, composite_l, under) in per_layer.items():
-        filled = Layer(f"{src.name} (filled)", under, composite_op=src.composite_op,
-                       opacity=src.opacity)
+        filled = Layer(f"{src.name} (filled)", under, visible=src.visible)
         filled_layers.append(filled)
         new = []
         for i in reversed(indices):  # topmost first
             p = posed[i]
-            lay = Layer(spec.parts[i].name, p.patch.pixels, p.patch.x, p.patch.y,
-                        composite_op=src.composite_op, opacity=src.opacity)
+            lay = Layer(spec.parts[i].name, p.patch.pixels, p.patch.x, p.patch.y, visible=src.visible)
             part_layers[i] = lay
             new.append(lay)
         new.append(filled)
+        if needs_group(src):  # blend mode, opacity, clipping: apply to the posed layer as a whole
+            new = [Group(posed_group_name(src), tuple(new), opacity=src.opacity, visible=src.visible,
+                         composite_op=src.composite_op, clipping=src.clipping)]
         replacements[key] = (new, replace(src, visible=False))
     root = _replace_layers(document.root, replacements, offset=(0, 0))
     out_doc = replace(document, root=root, attachments={
@@ -322,8 +314,11 @@ def rig_record(spec: Spec, rigs, per_layer) -> str:
     """The private rig file stored in layered outputs (re-editable poses)."""
     layers = []
     for src, indices, *_ in per_layer.values():
-        layers.append({"source": src.name, "filled": f"{src.name} (filled)",
-                       "parts": [spec.parts[i].name for i in indices]})
+        entry = {"source": src.name, "filled": f"{src.name} (filled)",
+                 "parts": [spec.parts[i].name for i in indices]}
+        if needs_group(src):
+            entry["group"] = posed_group_name(src)
+        layers.append(entry)
     return json.dumps({
         "posecore": __version__,
         "spec": spec.to_json(),
@@ -332,32 +327,42 @@ def rig_record(spec: Spec, rigs, per_layer) -> str:
     }, indent=1)
 
 
-def isolate_hidden_layers(document: Document, spec: Spec, messages: list) -> Document:
-    """When parts name hidden layers, the document of just the named layers, shown.
+def part_layer(document: Document, part: PartSpec, where: str, messages: list) -> Layer:
+    """The layer a part is taken from: the one it names, else the topmost visible paint layer."""
+    if part.layer is None:
+        layer = document.top_visible_layer()
+        if layer is None:
+            raise PosecoreError("the image has no visible layer to pose")
+        return layer
+    found = [(l, visible) for l, _, _, visible in document.layers() if l.name == part.layer]
+    if not found:
+        names = ", ".join(repr(l.name) for l, *_ in document.layers())
+        raise PosecoreError(f"{where}.layer: no layer named {part.layer!r} (layers: {names})")
+    layer, visible = found[0]
+    if not visible:
+        msg = (f"{where}.layer: layer {part.layer!r} is hidden in the file; its posed layers are "
+               f"hidden too, so the composite does not show them")
+        if msg not in messages:
+            messages.append(msg)
+            warnings.warn(msg, PosecoreWarning, stacklevel=3)
+    return layer
 
-    A hidden layer (or one in a hidden group, e.g. a PSD's individual layers,
-    which OpenImageIO reads without their blending) cannot be composited back
-    into the file's picture faithfully, so posecore poses the named layers on
-    their own: the result holds those layers only.
-    """
-    names = [p.layer for p in spec.parts if p.layer is not None]
-    hidden = {l.name for l, _, _, visible in document.layers() if not visible and l.name in names}
-    if not hidden:
-        return document
-    if len(names) != len(spec.parts):
-        raise PosecoreError(f"spec: layer {sorted(hidden)[0]!r} is hidden in the file; when a part names a "
-                            f"hidden layer, every part must name its layer")
-    chosen, seen = [], set()
-    for layer, ox, oy, _ in document.layers():  # topmost first, as in the file
-        if layer.name in names and layer.name not in seen:
-            seen.add(layer.name)
-            chosen.append(replace(layer, x=ox, y=oy, visible=True))
-    msg = (f"posing the named layer{'s' if len(chosen) > 1 else ''} "
-           f"{', '.join(repr(l.name) for l in chosen)} on {'their' if len(chosen) > 1 else 'its'} own "
-           f"(hidden in the file: {', '.join(repr(n) for n in sorted(hidden))})")
-    messages.append(msg)
-    warnings.warn(msg, PosecoreWarning, stacklevel=3)
-    return replace(document, root=Group(children=tuple(chosen)))
+
+def shown_pixels(document: Document, layer: Layer) -> np.ndarray:
+    """The layer on the canvas as it shows: its mask (if enabled) applied."""
+    canvas = document.canvas_pixels(layer)
+    if layer.mask is not None and layer.mask.enabled:
+        canvas = (canvas * layer.mask.canvas(document.width, document.height)).astype(np.float32)
+    return canvas
+
+
+def needs_group(src: Layer) -> bool:
+    """Whether the posed layers must sit in a group that carries the source's blending."""
+    return src.composite_op != "svg:src-over" or src.opacity < 1.0 or src.clipping
+
+
+def posed_group_name(src: Layer) -> str:
+    return f"{src.name} (posed)"
 
 
 def restore_original(document: Document) -> Document:
@@ -374,10 +379,13 @@ def restore_original(document: Document) -> Document:
         record = json.loads(raw)
         made = set()
         sources = set()
+        groups = set()
         for entry in record["layers"]:
             made.add(entry["filled"])
             made.update(entry["parts"])
             sources.add(entry["source"])
+            if entry.get("group"):
+                groups.add(entry["group"])
     except (ValueError, KeyError, TypeError) as exc:
         raise PosecoreError(f"the posecore rig record inside the file is malformed: {exc}") from None
 
@@ -385,7 +393,9 @@ def restore_original(document: Document) -> Document:
         children = []
         for child in group.children:
             if isinstance(child, Group):
-                children.append(clean(child))
+                inner = clean(child)
+                if not (child.name in groups and not inner.children):
+                    children.append(inner)  # (a group posecore made is dropped once emptied)
             elif child.name in made and child.name not in sources:
                 continue
             elif child.name in sources:

@@ -19,7 +19,7 @@ import pytest
 from posecore.data import PixelFormat
 from posecore.errors import PosecoreError
 from posecore.formats import read_document, write_document
-from posecore.formats.oiio import PSD_LAYERS, OIIOFormat, read_stored
+from posecore.formats.oiio import read_stored
 from posecore.limits import Limits
 
 RNG = np.random.default_rng(1234)
@@ -126,42 +126,6 @@ def png_encode(values: np.ndarray) -> bytes:
         return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
     return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, depth, colour, 0, 0, 0))
             + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
-
-
-def psd_encode(width, height, composite, layers, depth=8) -> bytes:
-    """A minimal layered RGBA PSD (raw channel data).  ``layers``: (name, x, y, values) bottom first."""
-    dt = ">u2" if depth == 16 else "u1"
-
-    def planes(values):
-        return [values[..., c].astype(dt).tobytes() for c in range(4)]
-
-    records, channel_data = b"", b""
-    for name, x, y, values in layers:
-        h, w = values.shape[:2]
-        data = planes(values)
-        ids = (0, 1, 2, -1)
-        rec = struct.pack(">iiiiH", y, x, y + h, x + w, 4)
-        for cid, plane in zip(ids, data):
-            rec += struct.pack(">hI", cid, len(plane) + 2)
-        rec += b"8BIMnorm" + struct.pack(">BBBB", 255, 0, 0, 0)
-        pname = name.encode("latin-1")
-        pname = bytes([len(pname)]) + pname
-        pname += b"\x00" * (-len(pname) % 4)
-        extra = struct.pack(">I", 0) + struct.pack(">I", 0) + pname
-        rec += struct.pack(">I", len(extra)) + extra
-        records += rec
-        for plane in data:
-            channel_data += struct.pack(">H", 0) + plane
-    info = struct.pack(">h", -len(layers)) + records + channel_data
-    info += b"\x00" * (len(info) % 2)
-    layer_info = struct.pack(">I", len(info)) + info
-    mask_section = layer_info + struct.pack(">I", 0)
-    out = b"8BPS" + struct.pack(">H", 1) + b"\x00" * 6
-    out += struct.pack(">HIIHH", 4, height, width, depth, 3)
-    out += struct.pack(">I", 0) + struct.pack(">I", 0)
-    out += struct.pack(">I", len(mask_section)) + mask_section
-    out += struct.pack(">H", 0) + b"".join(planes(composite))
-    return out
 
 
 def exact_where_opaque_enough(got, want, channels):
@@ -278,53 +242,6 @@ def test_exr_alpha_is_associated_on_write(tmp_path):
     got, dtype, _ = oiio_read(out)
     assert dtype == "uint16" or dtype == "float"
     np.testing.assert_allclose(got[0, 0], [0.5, 0, 0, 0.5], atol=1e-4)
-
-
-def test_psd_cannot_be_written(tmp_path):
-    src = tmp_path / "in.png"
-    oiio_write(src, stored(4, 4, 4, "uint8"))
-    with pytest.raises(PosecoreError, match=r"cannot write .*\.psd.*reads \.psd files but cannot write"):
-        write_document(tmp_path / "out.psd", read_document(src))
-    assert not (tmp_path / "out.psd").exists()
-
-
-# ----------------------------------------------------------------------------- PSD
-
-@pytest.mark.parametrize("depth", [8, 16])
-def test_psd_reads_composite_and_named_layers(tmp_path, depth):
-    dt = np.uint16 if depth == 16 else np.uint8
-    top = INT_MAX["uint16" if depth == 16 else "uint8"]
-    paper = np.full((20, 30, 4), top, dt)
-    paper[..., 1] = 0                                   # magenta paper
-    ink = np.zeros((6, 8, 4), dt)
-    ink[...] = (top // 4, top // 2, top, top // 2)      # half-transparent ink, straight
-    composite = paper.copy()
-    composite[3:9, 5:13] = (top // 3, top // 3, top // 3, top)
-    src = tmp_path / "art.psd"
-    src.write_bytes(psd_encode(30, 20, composite, [("paper", 0, 0, paper), ("ink", 5, 3, ink)], depth))
-    doc = read_document(src)
-    dtype = "uint16" if depth == 16 else "uint8"
-    assert doc.pixel_format == PixelFormat(dtype, 4, True)
-    assert (doc.width, doc.height) == (30, 20)
-    names = [(layer.name, x, y, visible) for layer, x, y, visible in doc.layers()]
-    assert names == [("art", 0, 0, True), ("ink", 5, 3, False), ("paper", 0, 0, False)]
-    assert doc.top_visible_layer().name == "art"        # no layer named: the composite is posed
-    assert doc.root.children[1].name == PSD_LAYERS and not doc.root.children[1].visible
-    ink_px = doc.find_layer("ink").pixels
-    a = (top // 2) / top
-    np.testing.assert_allclose(ink_px[0, 0], [(top // 4) / top * a, (top // 2) / top * a, a, a], rtol=1e-5)
-    np.testing.assert_allclose(doc.composite()[5, 6], [1 / 3, 1 / 3, 1 / 3, 1], atol=1 / top)
-    values, fmt = read_stored(src, Limits())           # masks and the like get the composite
-    np.testing.assert_array_equal(values, composite)
-
-
-def test_psd_layer_over_the_pixel_cap_is_refused(tmp_path):
-    small = np.zeros((4, 4, 4), np.uint8)
-    big = np.zeros((40, 40, 4), np.uint8)
-    src = tmp_path / "big.psd"
-    src.write_bytes(psd_encode(4, 4, small, [("huge", 0, 0, big)]))
-    with pytest.raises(PosecoreError, match=r"layer 1 of .*big\.psd is 40x40 = 1600 pixels, over the pixel cap of 100"):
-        OIIOFormat().read(src, Limits(max_pixels=100))
 
 
 def test_unreadable_image_is_a_clear_error(tmp_path):

@@ -1,12 +1,11 @@
-"""Posing a named layer of a layered file (PSD through OpenImageIO's subimages, ORA)."""
-import warnings
+"""Posing a named layer of a layered file (PSD, ORA): the rest of the document stays."""
 
 import numpy as np
 
 import posecore
 from posecore.document import Document, Group, Layer
 
-from test_formats import psd_encode
+from psd_samples import psd_encode
 
 BONES = [[20.0, 40.0], [100.0, 40.0]]
 POSE = [[20.0, 40.0], [80.0, 80.0]]  # the bar turns down about its root
@@ -24,23 +23,25 @@ def spec(layer):
         "selection": [{"op": "add", "polygon": [[12, 30], [110, 30], [110, 50], [12, 50]]}]}]})
 
 
-def test_a_named_psd_layer_is_posed_on_its_own(tmp_path):
+def test_a_named_psd_layer_is_posed_and_the_rest_recomposited(tmp_path):
     arm = bar()
     paper = np.full((100, 140, 4), 255, np.uint8)
+    paper[..., 2] = 200                                   # a beige-ish opaque paper
     composite = paper.copy()
     composite[34:46, 15:105] = arm[34:46, 15:105]
     src = tmp_path / "art.psd"
     src.write_bytes(psd_encode(140, 100, composite, [("paper", 0, 0, paper), ("arm", 0, 0, arm)]))
     doc = posecore.read_document(src)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        result = posecore.apply_spec(doc, spec("arm"))
-    assert any("posing the named layer 'arm' on its own" in str(w.message) for w in caught)
+    result = posecore.apply_spec(doc, spec("arm"))
+    assert not result.warnings
+    names = [(l.name, v) for l, _, _, v in result.document.layers()]
+    assert names == [("bar", True), ("arm (filled)", True), ("arm", False), ("paper", True)]
     out = result.composite
-    # the arm layer alone, posed: its old place is empty, the turned bar is there, no paper
-    assert out[40, 95, 3] == 0
-    assert out[70, 70, 3] > 0.9 and out[70, 70, 0] > 0.7
-    assert out[5, 5, 3] == 0
+    beige = np.array([1, 1, 200 / 255, 1], np.float32)
+    np.testing.assert_allclose(out[40, 95], beige, atol=1e-6)   # the paper shows where the bar was
+    np.testing.assert_allclose(out[5, 5], beige, atol=1e-6)     # the backdrop is kept
+    assert out[70, 70, 0] > 0.7 and out[70, 70, 2] < 0.5        # the bar turned over the paper
+    np.testing.assert_array_equal(result.document.find_layer("paper").pixels, doc.find_layer("paper").pixels)
 
 
 def test_a_named_visible_ora_layer_poses_only_that_layer(tmp_path):

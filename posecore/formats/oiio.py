@@ -1,4 +1,4 @@
-"""Flat image files through OpenImageIO: PNG, TIFF, EXR, JPEG, PSD (read), ...
+"""Flat image files through OpenImageIO: PNG, TIFF, EXR, JPEG, ...
 
 Alpha.  posecore's stored pixels have **straight** alpha (see
 :mod:`posecore.pixels`).  OpenImageIO premultiplies unassociated alpha on read
@@ -15,14 +15,8 @@ format can store it (PNG: 8/16 bit, TIFF: 8/16 bit and float, EXR: half and
 float, JPEG: 8 bit without alpha); otherwise the nearest type that loses nothing
 is used (a 16-bit image written as EXR becomes float, a float one as PNG 16 bit).
 
-PSD.  OpenImageIO exposes a PSD's merged composite as subimage 0 and its paint
-layers as subimages 1..n (bottom first, named by ``oiio:subimagename``, placed
-at the spec's origin).  A PSD reads as a document whose top layer is the
-composite (what is posed when a part names no layer) above a *hidden* group
-``PSD_LAYERS`` holding the PSD's layers topmost first, so a part can name one.
-OpenImageIO does not report the layers' visibility, opacity or blend modes, so
-the composite stays the reference picture and the hidden group does not change
-``Document.composite()``.
+PSD is not read here: the ``psd`` plugin (``plugins/psd``, psd-tools) reads and
+writes its layers with their blending.
 """
 from __future__ import annotations
 
@@ -35,8 +29,6 @@ from ..data import PixelFormat
 from ..document import Document, Group, Layer
 from ..errors import PosecoreError
 from ..pixels import DTYPES, SCALE, from_working, to_working, unpremultiply
-
-PSD_LAYERS = "PSD layers"
 
 #: what each writable extension can store; the first entry is the fallback
 _WRITE_TYPES = {
@@ -59,7 +51,6 @@ _WRITE_TYPES = {
 }
 _NO_ALPHA = {"jpg", "jpeg", "hdr", "ppm", "pgm"}
 _ASSOCIATED = {"exr"}  # formats whose colour is stored premultiplied by definition
-_READ_ONLY = {"psd"}
 
 
 def _dtype_name(typedesc) -> str:
@@ -96,17 +87,6 @@ class _Input:
 
     def __exit__(self, *exc):
         self.inp.close()
-
-    def subimages(self) -> int:
-        declared = self.inp.spec().get_int_attribute("oiio:subimages", 0)
-        if declared > 0:
-            return declared
-        n = 1
-        while n < 100_000 and self.inp.seek_subimage(n, 0):
-            n += 1
-        self.inp.geterror()  # the failed seek's message is no error of the file
-        self.inp.seek_subimage(0, 0)
-        return n
 
     def read(self, subimage: int = 0, what: str | None = None):
         """``(values, fmt, spec)`` of one subimage: native depth, straight alpha, 1-4 channels."""
@@ -158,8 +138,7 @@ def _unassociate(values: np.ndarray, fmt: PixelFormat) -> np.ndarray:
 def read_stored(path: Path, limits) -> tuple[np.ndarray, PixelFormat]:
     """Stored pixels (native depth, straight alpha, 1-4 channels) and their format.
 
-    For a multi-image file (a PSD, a multi-page TIFF) this is the first image:
-    a PSD's merged composite.
+    For a multi-image file (a multi-page TIFF) this is the first image.
     """
     with _Input(Path(path), limits) as inp:
         values, fmt, _ = inp.read(0)
@@ -170,7 +149,7 @@ class OIIOFormat:
     """Flat images through OpenImageIO: the composite is written."""
 
     name = "oiio"
-    extensions = ("png", "tif", "tiff", "exr", "jpg", "jpeg", "psd", "bmp", "tga", "webp",
+    extensions = ("png", "tif", "tiff", "exr", "jpg", "jpeg", "bmp", "tga", "webp",
                   "ppm", "pgm", "hdr", "dpx", "sgi", "jxl", "jp2")
     can_read = True
     can_write = True
@@ -180,20 +159,8 @@ class OIIOFormat:
         with _Input(path, limits) as inp:
             values, fmt, _ = inp.read(0)
             composite = Layer(path.stem, to_working(values, fmt))
-            if path.suffix.lower() != ".psd":
-                return Document(composite.pixels.shape[1], composite.pixels.shape[0],
-                                Group(children=(composite,)), fmt)
-            layers = []
-            count = inp.subimages()
-            for index in range(1, count):
-                layer_values, layer_fmt, spec = inp.read(index, f"layer {index} of {path}")
-                name = spec.getattribute("oiio:subimagename") or f"layer {index}"
-                layers.append(Layer(str(name), to_working(layer_values, layer_fmt), x=spec.x, y=spec.y))
-        children = (composite,)
-        if layers:
-            children += (Group(name=PSD_LAYERS, children=tuple(reversed(layers)), visible=False),)
-        h, w = composite.pixels.shape[:2]
-        return Document(w, h, Group(children=children), fmt)
+        return Document(composite.pixels.shape[1], composite.pixels.shape[0],
+                        Group(children=(composite,)), fmt)
 
     def write(self, path: Path, document: Document) -> None:
         write_flat(path, document.composite(), document.pixel_format)
@@ -223,9 +190,6 @@ def write_flat(path: Path, pixels: np.ndarray, fmt: PixelFormat) -> None:
     """Write working pixels to a flat file in ``fmt`` (format from the extension)."""
     path = Path(path)
     ext = path.suffix.lower().lstrip(".")
-    if ext in _READ_ONLY:
-        raise PosecoreError(f"cannot write {path}: posecore reads .{ext} files but cannot write them "
-                            f"(write .ora to keep layers, or .png/.tif)")
     fmt = output_format(ext, fmt)
     if ext in _ASSOCIATED and fmt.alpha:
         values = _associated(pixels, fmt)

@@ -1,0 +1,46 @@
+"""Photoshop documents (.psd, .psb) for posecore: an out-of-core plugin registered
+through the ``posecore`` entry-point group (see this package's ``pyproject.toml``).
+
+Reading (:mod:`.read`) gives every layer with its name, offset, opacity,
+visibility, blend mode, clipping, mask and group; writing (:mod:`.write`) keeps
+every layer posecore did not change as the file's own record, adds the new ones,
+and stores posecore's composite as the merged image.  Sizes and caps are checked
+from the header and layer records (:mod:`.header`) before psd-tools allocates.
+posecore's rig record travels as a plug-in image resource.
+"""
+from pathlib import Path
+
+from posecore.plugins import hookimpl
+
+from .header import header_rows, read_header
+from .read import read_psd, stored_composite
+from .write import write_psd
+
+__all__ = ["PsdFormat", "read_psd", "write_psd", "read_header", "stored_composite",
+           "posecore_register_image_formats"]
+
+
+class PsdFormat:
+    """The ``psd`` image format strategy."""
+
+    name = "psd"
+    extensions = ("psd", "psb")
+    can_read = True
+    can_write = True
+    layered = True  # the CLI writes the whole layer stack, not just the composite
+
+    def read(self, path: Path, limits):
+        return read_psd(Path(path), limits)
+
+    def write(self, path: Path, document) -> None:
+        write_psd(Path(path), document)
+
+    def header(self, path: Path, limits) -> list[tuple[int, int, int, str]]:
+        """``(width, height, channels, dtype)`` of the canvas, then of every layer record,
+        from the file's header and layer records (no pixel is decoded)."""
+        return header_rows(Path(path), limits)
+
+
+@hookimpl
+def posecore_register_image_formats(register):
+    register(PsdFormat())
