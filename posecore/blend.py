@@ -216,24 +216,15 @@ def straight(pixels: np.ndarray) -> np.ndarray:
         return np.where(a > 0, pixels[..., :3] / np.where(a > 0, a, 1), 0.0)
 
 
-def composite_op(src: np.ndarray, dst: np.ndarray, op: str = SRC_OVER, atop: bool = False) -> np.ndarray:
-    """``src`` composited on ``dst`` with operation ``op`` (premultiplied (..., 4) arrays).
-
-    ``atop`` composites a blend mode source-atop instead of source-over (PSD clipping:
-    the result keeps the backdrop's alpha).
-    """
+def composite_op(src: np.ndarray, dst: np.ndarray, op: str = SRC_OVER) -> np.ndarray:
+    """``src`` composited on ``dst`` with operation ``op`` (premultiplied (..., 4) arrays)."""
     blend = BLENDS.get(op)
     a_s, a_b = src[..., 3:4], dst[..., 3:4]
     if blend is None:
-        fa, fb = PORTER_DUFF.get("svg:src-atop" if atop else op, PORTER_DUFF[SRC_OVER])
-        fa, fb = fa(a_s, a_b), fb(a_s, a_b)
-        return (src * fa + dst * fb).astype(np.float32)
+        fa, fb = PORTER_DUFF.get(op, PORTER_DUFF[SRC_OVER])
+        return (src * fa(a_s, a_b) + dst * fb(a_s, a_b)).astype(np.float32)
     mixed = blend(straight(dst), straight(src))
     out = np.empty(np.broadcast_shapes(src.shape, dst.shape), np.float32)
-    if atop:  # Fa = ab, Fb = 1 - as: blended source colour (1 - ab) Cs + ab B, weighted by as ab
-        out[..., :3] = src[..., :3] * a_b * (1 - a_b) + a_s * a_b * a_b * mixed + dst[..., :3] * (1 - a_s)
-        out[..., 3:4] = a_b
-    else:
-        out[..., :3] = src[..., :3] * (1 - a_b) + dst[..., :3] * (1 - a_s) + a_s * a_b * mixed
-        out[..., 3:4] = a_s + a_b * (1 - a_s)
+    out[..., :3] = src[..., :3] * (1 - a_b) + dst[..., :3] * (1 - a_s) + a_s * a_b * mixed
+    out[..., 3:4] = a_s + a_b * (1 - a_s)
     return out

@@ -10,8 +10,9 @@ modes map onto them), ``opacity``, ``mask`` and ``clipping``; groups are isolate
 children composite straight onto the backdrop, and the group's opacity and mask
 fade between the backdrop and that result, as Photoshop's pass-through groups do).
 A ``clipping`` node is clipped to the nearest non-clipping node below it (its
-*base*): the clipped nodes composite source-atop on the base alone, and the
-result goes onto the backdrop with the base's operation and opacity.
+*base*), as in Photoshop: the clipped nodes composite onto the base alone (its
+colour and alpha are their backdrop), the result takes the base's alpha and goes
+onto the backdrop with the base's operation, mask and opacity.
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from typing import Iterator, Union
 
 import numpy as np
 
-from .blend import SRC_OVER, composite_op
+from .blend import SRC_OVER, composite_op, straight
 from .data import PixelFormat
 
 
@@ -165,26 +166,30 @@ def _render(doc: Document, group: Group, ox: int, oy: int, backdrop: np.ndarray)
         if not clipped:
             out = _put(doc, base, ox, oy, out)
             continue
-        # the base's mask shapes what is clipped to it; its opacity and operation apply to all
-        content = _put(doc, replace(base, opacity=1.0, composite_op=SRC_OVER), ox, oy, np.zeros_like(out))
+        # the clipped nodes paint on the base alone (its colour and alpha as their backdrop);
+        # the result keeps the base's alpha and goes on with the base's operation, mask, opacity
+        base_only = _put(doc, replace(base, opacity=1.0, composite_op=SRC_OVER, mask=None), ox, oy,
+                         np.zeros_like(out))
+        content = base_only
         for node in clipped:
-            content = _put(doc, node, ox, oy, content, atop=True)
-        out = _blend(doc, content, replace(base, mask=None), out)
+            content = _put(doc, node, ox, oy, content)
+        content = np.concatenate([straight(content) * base_only[..., 3:4], base_only[..., 3:4]], axis=-1)
+        out = _blend(doc, content.astype(np.float32), base, out)
     return out
 
 
-def _put(doc: Document, node, ox: int, oy: int, backdrop: np.ndarray, atop: bool = False) -> np.ndarray:
+def _put(doc: Document, node, ox: int, oy: int, backdrop: np.ndarray) -> np.ndarray:
     """One node composited on ``backdrop`` with its operation, opacity and mask."""
     x, y = ox + node.x, oy + node.y
     if isinstance(node, Group):
-        if node.pass_through and not atop:
+        if node.pass_through:
             inner = _render(doc, node, x, y, backdrop)
             fade = _fade(doc, node)
             if fade is None:
                 return inner
             return (backdrop + (inner - backdrop) * np.float32(fade)).astype(np.float32)
         inner = _render(doc, node, x, y, np.zeros_like(backdrop))
-        return _blend(doc, inner, node, backdrop, atop)
+        return _blend(doc, inner, node, backdrop)
     h, w = node.pixels.shape[:2]
     x0, y0, x1, y1 = max(x, 0), max(y, 0), min(x + w, doc.width), min(y + h, doc.height)
     if x1 <= x0 or y1 <= y0:
@@ -196,7 +201,7 @@ def _put(doc: Document, node, ox: int, oy: int, backdrop: np.ndarray, atop: bool
     elif fade is not None:
         src = src * np.float32(fade)
     out = backdrop.copy()
-    out[y0:y1, x0:x1] = composite_op(src, backdrop[y0:y1, x0:x1], node.composite_op, atop)
+    out[y0:y1, x0:x1] = composite_op(src, backdrop[y0:y1, x0:x1], node.composite_op)
     return out
 
 
@@ -208,12 +213,12 @@ def _fade(doc: Document, node) -> np.ndarray | float | None:
     return mask.canvas(doc.width, doc.height) * np.float32(node.opacity)
 
 
-def _blend(doc: Document, content: np.ndarray, node, backdrop: np.ndarray, atop: bool = False) -> np.ndarray:
+def _blend(doc: Document, content: np.ndarray, node, backdrop: np.ndarray) -> np.ndarray:
     """A rendered group (or clipping run) composited on ``backdrop`` as ``node`` says."""
     fade = _fade(doc, node)
     if fade is not None:
         content = content * (np.float32(fade) if isinstance(fade, float) else fade)
-    return composite_op(content, backdrop, node.composite_op, atop)
+    return composite_op(content, backdrop, node.composite_op)
 
 
 def place(pixels: np.ndarray, x: int, y: int, width: int, height: int) -> np.ndarray:

@@ -8,15 +8,16 @@ import numpy as np
 
 
 def psd_encode(width, height, composite, layers, depth=8, blend=None, opacity=None, hidden=(),
-               clipping=()) -> bytes:
+               clipping=(), tagged=None) -> bytes:
     """A minimal layered RGBA PSD (raw channel data).
 
     ``layers``: (name, x, y, values) bottom first, straight RGBA at ``depth``;
     ``blend`` / ``opacity``: per-name blend mode keys (b"mul ") and opacities (0-255);
-    ``hidden`` / ``clipping``: names of hidden / clipped layers.
+    ``hidden`` / ``clipping``: names of hidden / clipped layers;
+    ``tagged``: per-name extra tagged blocks {key: data} (e.g. an adjustment's ``nvrt``).
     """
     dt = ">u2" if depth == 16 else "u1"
-    blend, opacity = blend or {}, opacity or {}
+    blend, opacity, tagged = blend or {}, opacity or {}, tagged or {}
 
     def planes(values):
         return [values[..., c].astype(dt).tobytes() for c in range(4)]
@@ -36,6 +37,9 @@ def psd_encode(width, height, composite, layers, depth=8, blend=None, opacity=No
         pname = bytes([len(pname)]) + pname
         pname += b"\x00" * (-len(pname) % 4)
         extra = struct.pack(">I", 0) + struct.pack(">I", 0) + pname
+        for key, body in tagged.get(name, {}).items():
+            body += b"\x00" * (-len(body) % 2)
+            extra += b"8BIM" + key + struct.pack(">I", len(body)) + body
         rec += struct.pack(">I", len(extra)) + extra
         records += rec
         for plane in data:

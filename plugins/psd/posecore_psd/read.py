@@ -144,7 +144,7 @@ class _Reader:
         if layer.is_group():
             return Group(children=self.children(layer), isolation="auto" if key == PASS_THROUGH else "isolate",
                          mask=mask, source=PsdNode(self.file, index, mask=mask), **common)
-        if layer.kind == "adjustment":
+        if _is_adjustment(layer):
             if visible:
                 raise self.refuse(layer, "is an adjustment layer, which posecore cannot composite; "
                                          "merge or hide it")
@@ -189,6 +189,11 @@ class _Reader:
         if depth in (8, 16):
             grey = (np.rint(grey * SCALE[depth]) / np.float32(SCALE[depth])).astype(np.float32)
         return Mask(grey, m.left, m.top, outside, enabled)
+
+
+def _is_adjustment(layer) -> bool:
+    from psd_tools.api.layers import AdjustmentLayer
+    return isinstance(layer, AdjustmentLayer)
 
 
 def _opacity(layer) -> float:
