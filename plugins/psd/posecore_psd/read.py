@@ -123,7 +123,7 @@ class _Reader:
         return tuple(self.node(layer) for layer in reversed(list(container)))  # topmost first
 
     def refuse(self, layer, why: str) -> PosecoreError:
-        return _fail(self.path, f"layer {layer.name!r} {why}")
+        return _fail(self.path, f"layer {layer_name(layer)!r} {why}")
 
     def node(self, layer):
         visible = bool(layer.is_visible())
@@ -137,7 +137,7 @@ class _Reader:
                                      "rasterize the layer style or hide the effects")
         if visible and layer.has_vector_mask() and layer.kind in ("pixel", "group"):
             raise self.refuse(layer, "has a vector mask, which posecore cannot composite; rasterize it")
-        common = dict(name=str(layer.name), visible=bool(layer.visible), composite_op=op or SRC_OVER,
+        common = dict(name=layer_name(layer), visible=bool(layer.visible), composite_op=op or SRC_OVER,
                       opacity=_opacity(layer), clipping=bool(layer.clipping))
         mask = self.mask(layer)
         index = self.index[id(layer)]
@@ -189,6 +189,11 @@ class _Reader:
         if depth in (8, 16):
             grey = (np.rint(grey * SCALE[depth]) / np.float32(SCALE[depth])).astype(np.float32)
         return Mask(grey, m.left, m.top, outside, enabled)
+
+
+def layer_name(layer) -> str:
+    """The layer's name (Krita ends its Unicode names with a NUL)."""
+    return str(layer.name).rstrip("\x00")
 
 
 def _is_adjustment(layer) -> bool:

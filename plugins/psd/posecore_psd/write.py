@@ -26,7 +26,7 @@ from posecore.errors import PosecoreError, PosecoreWarning
 from posecore.pixels import from_working
 
 from .read import (BLEND_MODES, GREYSCALE, PASS_THROUGH, RIG_RESOURCE, RIG_RESOURCE_NAME,
-                   PsdFile, PsdNode, _opacity)
+                   PsdFile, PsdNode, _opacity, layer_name)
 
 #: posecore's operation names -> Photoshop blend mode keys (the first key of each wins)
 OPS = {}
@@ -117,7 +117,7 @@ class _Writer:
     def properties(self, node, target) -> None:
         """The node's name, visibility, opacity, blend mode, clipping and mask, set where they differ."""
         from psd_tools.constants import BlendMode
-        if target.name != node.name:
+        if layer_name(target) != node.name:
             target.name = node.name
         if bool(target.visible) != node.visible:
             target.visible = node.visible
