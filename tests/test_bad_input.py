@@ -33,6 +33,8 @@ from typing import Callable
 import numpy as np
 import pytest
 
+from psd_bad_input import psd_cases
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "bad-input.md"
 BEGIN, END = "<!-- catalogue:begin -->", "<!-- catalogue:end -->"
@@ -420,6 +422,7 @@ CASES: list[Case] = [
          E + "POSECORE_MAX_PIXELS must be a whole number, got 'lots'",
          files_row(bar), env={"POSECORE_MAX_PIXELS": "lots"}),
 ]
+CASES += psd_cases(Case, E, GOOD, write_spec, output_ok)  # the PSD rows (tests/psd_bad_input.py)
 
 
 # --------------------------------------------------------------------------- running

@@ -15,6 +15,7 @@ from __future__ import annotations
 import io
 import json
 import warnings
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,6 +74,7 @@ def _fail(path, message: str) -> PosecoreError:
 
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
+    text = text.split("; channel replaced")[0]  # psd-tools' note on what it would have done
     return text.splitlines()[0] if text else type(exc).__name__
 
 
@@ -93,9 +95,11 @@ def read_psd(path: Path, limits) -> Document:
         raise _fail(path, f"its colour mode is {names.get(head.color_mode, head.color_mode)}; "
                           f"posecore reads RGB and greyscale PSDs")
     data = path.read_bytes()
+    from psd_tools.compression import PSDDecompressionWarning
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+            warnings.simplefilter("ignore")  # psd-tools' notes on what it does not read
+            warnings.simplefilter("error", PSDDecompressionWarning)  # corrupt pixels are no note
             psd = PSDImage.open(io.BytesIO(data), max_alloc_bytes=limits.max_archive_bytes,
                                 parse_limits=ParseLimits(max_total_bytes=limits.max_archive_bytes))
             reader = _Reader(path, psd, PsdFile(data, head.depth, head.color_mode))
@@ -158,7 +162,10 @@ class _Reader:
     def pixels(self, layer) -> np.ndarray:
         if layer.width == 0 or layer.height == 0:
             return np.zeros((0, 0, 4), np.float32)
-        values = layer.numpy()
+        try:
+            values = layer.numpy()
+        except PARSE_ERRORS + (zlib.error, Warning) as exc:
+            raise self.refuse(layer, f"has corrupt pixel data ({_first_line(exc)})") from None
         if values is None:
             if layer.kind == "pixel" or not layer.is_visible():
                 return np.zeros((0, 0, 4), np.float32)
@@ -181,7 +188,10 @@ class _Reader:
         if m is None:
             return None
         outside, enabled = m.background_color / 255.0, not m.disabled
-        values = layer.numpy("mask", real_mask=False) if m.width and m.height else None
+        try:
+            values = layer.numpy("mask", real_mask=False) if m.width and m.height else None
+        except PARSE_ERRORS + (zlib.error, Warning) as exc:
+            raise self.refuse(layer, f"has a corrupt mask ({_first_line(exc)})") from None
         if values is None:
             return Mask(np.zeros((0, 0), np.float32), 0, 0, outside, enabled)
         grey = values[..., 0].astype(np.float32)
