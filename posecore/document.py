@@ -16,6 +16,7 @@ onto the backdrop with the base's operation, mask and opacity.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field, replace
 from typing import Iterator, Union
 
@@ -23,6 +24,7 @@ import numpy as np
 
 from .blend import SRC_OVER, composite_op, straight
 from .data import PixelFormat
+from .errors import PosecoreError, PosecoreWarning
 
 
 @dataclass(frozen=True)
@@ -145,6 +147,60 @@ class Document:
         """Flatten the visible nodes (blend modes, opacity, masks, clipping, groups)."""
         return _render(self, self.root, self.root.x, self.root.y,
                        np.zeros((self.height, self.width, 4), np.float32))
+
+    def baked(self, target: str = "the format") -> "Document":
+        """The same picture without masks and clipping, for formats that have neither (ORA).
+
+        A layer's enabled mask is applied to its pixels; a clipping run (a base and what
+        is clipped to it) becomes one layer, the base's, holding what the run paints.
+        Each change is reported in one warning; a group's mask cannot be baked and is
+        refused.  Disabled masks are dropped (they show nothing), and said so.
+        """
+        changes: list[str] = []
+
+        def walk(group: Group, ox: int, oy: int) -> Group:
+            runs: list[list] = []  # bottom first, as _render groups them
+            for child in reversed(group.children):
+                if child.clipping and runs:
+                    runs[-1].append(child)
+                else:
+                    runs.append([child])
+            bases = [(run[0], run[:0:-1]) for run in reversed(runs)]  # topmost first; clipped topmost first
+            result = []
+            for child, above in bases:
+                x, y = ox + child.x, oy + child.y
+                if isinstance(child, Group) and child.mask is not None:
+                    raise PosecoreError(f"cannot write group {child.name!r} to {target}: the format has no "
+                                        f"layer masks (write .psd to keep it)")
+                if above:
+                    run = Group(children=tuple(above) + (replace(child, opacity=1.0, composite_op=SRC_OVER,
+                                                                         visible=True, mask=None),), x=ox, y=oy)
+                    pixels = Document(self.width, self.height, run).composite()
+                    if child.mask is not None and child.mask.enabled:
+                        pixels = pixels * child.mask.canvas(self.width, self.height)
+                    changes.append(f"{', '.join(repr(c.name) for c in above)} merged into "
+                                   f"{child.name!r} (no clipping)")
+                    child = Layer(child.name, pixels.astype(np.float32), -ox, -oy, child.opacity,
+                                  child.visible, child.composite_op, dict(child.attrs))
+                elif isinstance(child, Group):
+                    child = walk(child, x, y)
+                elif child.mask is not None:
+                    if child.mask.enabled:
+                        canvas = place(child.pixels, x, y, self.width, self.height)
+                        canvas = canvas * child.mask.canvas(self.width, self.height)
+                        child = replace(child, pixels=canvas.astype(np.float32), x=-ox, y=-oy, mask=None)
+                        changes.append(f"the mask of {child.name!r} applied to its pixels")
+                    else:
+                        child = replace(child, mask=None)
+                        changes.append(f"the disabled mask of {child.name!r} dropped")
+                result.append(child)
+            return replace(group, children=tuple(result))
+
+        root = walk(self.root, self.root.x, self.root.y)
+        if changes:
+            warnings.warn(f"{target} has no layer masks or clipping: " + "; ".join(changes),
+                          PosecoreWarning, stacklevel=2)
+        return replace(self, root=root)
 
     def replace_root(self, root: Group) -> "Document":
         return replace(self, root=root)

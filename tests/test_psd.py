@@ -344,3 +344,20 @@ def test_a_layer_claiming_30000_squared_is_refused_before_decoding(tmp_path, mon
     monkeypatch.setattr(psd_tools.PSDImage, "open", lambda *a, **k: pytest.fail("psd-tools was reached"))
     with pytest.raises(PosecoreError, match=r"layer 'huge' of .*b\.psd is 30000x30000 = 900000000 pixels, over the pixel cap"):
         read_document(tmp_path / "b.psd")
+
+
+def test_masks_and_clipping_are_baked_into_an_ora_with_one_warning(tmp_path):
+    src = rich_psd(tmp_path / "rich.psd")
+    doc = read_document(src)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        write_document(tmp_path / "rich.ora", doc)
+    msgs = [str(w.message) for w in caught if issubclass(w.category, PosecoreWarning)]
+    assert msgs == ["OpenRaster has no layer masks or clipping: 'shade' merged into 'tone' (no clipping)"]
+    ora = read_document(tmp_path / "rich.ora")
+    assert [l.name for l, *_ in ora.layers()] == ["glow", "sketch", "hair", "tone", "ink", "paper"]
+    assert np.abs(ora.composite() - doc.composite()).max() <= TOL
+    for name in ("glow", "hair", "ink", "paper"):   # untouched layers: identical pixels
+        fmt = PixelFormat("uint8", 4, True)
+        np.testing.assert_array_equal(from_working(ora.canvas_pixels(ora.find_layer(name)), fmt),
+                                      from_working(doc.canvas_pixels(doc.find_layer(name)), fmt))

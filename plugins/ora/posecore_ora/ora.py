@@ -313,6 +313,7 @@ def read_ora(path: Path, limits) -> Document:
 def write_ora(path: Path, document: Document) -> None:
     """Write ``document`` as OpenRaster 0.0.5 exactly to ``path``."""
     path = Path(path)
+    document = document.baked("OpenRaster")  # no masks or clipping in OpenRaster (PSD has them)
     depth = "uint8" if document.pixel_format.dtype == "uint8" else "uint16"
     layer_fmt = PixelFormat(depth, 4, True)
     root = document.root
