@@ -202,6 +202,25 @@ def test_float_source_is_written_16_bit_with_a_warning(tmp_path):
     assert read_document(tmp_path / "f.psd").pixel_format.dtype == "uint16"
 
 
+@pytest.mark.parametrize("mode,depth", [("LA", 8), ("L", 16), ("RGBA", 32), ("RGB", 8)])
+def test_greyscale_and_deep_psds_round_trip(tmp_path, mode, depth):
+    psd = PSDImage.new(mode, (20, 10), depth=depth)
+    channels = {"LA": 2, "L": 2, "RGBA": 4, "RGB": 4}[mode]
+    psd.create_pixel_layer_from_array(RNG.random((6, 7, channels)).astype(np.float32), name="x", top=2, left=3)
+    psd.save(tmp_path / "in.psd")
+    doc = read_document(tmp_path / "in.psd")
+    want = {8: "uint8", 16: "uint16", 32: "float"}[depth]
+    assert doc.pixel_format == PixelFormat(want, 2 if mode in ("LA", "L") else 4, True)
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        write_document(tmp_path / "out.psd", doc)
+    back = read_document(tmp_path / "out.psd")
+    assert back.pixel_format.dtype == ("uint16" if depth == 32 else want)
+    assert [(l.name, x, y) for l, x, y, _ in back.layers()] == [("x", 3, 2)]
+    assert np.abs(back.composite() - doc.composite()).max() <= (1 / 65535 if depth == 32 else 0)
+    assert (PSDImage.open(tmp_path / "out.psd").color_mode == psd.color_mode)
+
+
 def test_an_unknown_operation_is_refused_naming_the_layer(tmp_path):
     doc = Document(4, 4, Group(children=(Layer("eraser", np.ones((4, 4, 4), np.float32), composite_op="svg:dst-out"),)))
     with pytest.raises(PosecoreError, match=r"cannot write layer 'eraser' to PSD: its operation 'svg:dst-out'"):

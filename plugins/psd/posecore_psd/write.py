@@ -42,8 +42,8 @@ def write_psd(path: Path, document: Document) -> None:
     fmt = document.pixel_format
     depth = 8 if fmt.dtype == "uint8" else 16
     if fmt.dtype in ("half", "float"):
-        warnings.warn(f"{path.name}: PSD layers are written with 16 bits per channel; the {fmt.dtype} "
-                      f"source is rounded to 16 bits and clipped to [0, 1]", PosecoreWarning, stacklevel=3)
+        warnings.warn(f"the PSD is written with 16 bits per channel: the {fmt.dtype} source's values are "
+                      f"rounded to 16 bits and clipped to [0, 1]", PosecoreWarning, stacklevel=3)
     src = document.source if isinstance(document.source, PsdFile) and document.source.depth == depth else None
     grey = src.color_mode == GREYSCALE if src else fmt.channels in (1, 2)
     with warnings.catch_warnings():
