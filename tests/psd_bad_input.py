@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from psd_samples import psd_encode
+from psd_samples import drop_shadow_block, psd_encode
 
 W, H = 120, 80
 PSD_CMD = ["pose", "in.psd", "-s", "spec.json", "-o", "out.png"]
@@ -146,6 +146,10 @@ def psd_cases(Case, E, GOOD, write_spec, output_ok) -> list:
              pre + "layer 'Invert 1' is an adjustment layer, which posecore cannot composite; merge or hide it",
              row(lambda: psd_encode(W, H, bar_layers()[0], bar_layers()[1] + [("Invert 1", 0, 0, np.zeros((0, 0, 4), np.uint8))],
                                     tagged={"Invert 1": {b"nvrt": b""}}))),
+        Case("psd-layer-effects", "psd", "the Figure layer has a drop shadow (a layer style) switched on",
+             pre + "layer 'Figure' has layer effects (styles), which posecore cannot composite; rasterize the "
+                   "layer style or hide the effects",
+             row(lambda: good_psd(tagged={"Figure": {b"lfx2": drop_shadow_block()}}))),
         Case("psd-dissolve", "psd", "a layer in the blend mode dissolve",
              pre + "layer 'Figure' uses the blend mode 'dissolve', which posecore cannot composite",
              row(lambda: good_psd(blend={"Figure": b"diss"}))),

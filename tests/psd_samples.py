@@ -62,3 +62,15 @@ def straight_over(top, bottom):
     a = t[..., 3:] + b[..., 3:] * (1 - t[..., 3:])
     c = np.where(a > 0, (t[..., :3] * t[..., 3:] + b[..., :3] * b[..., 3:] * (1 - t[..., 3:])) / np.where(a > 0, a, 1), 0)
     return np.rint(np.concatenate([c, a], axis=-1) * 255).astype(np.uint8)
+
+
+def drop_shadow_block(master=True) -> bytes:
+    """An ``lfx2`` tagged block: one present, enabled drop shadow under the master fx switch."""
+    from psd_tools.psd.descriptor import Bool, Descriptor, DescriptorBlock2
+    shadow = Descriptor(classID=b"DrSh")
+    shadow[b"enab"] = Bool(True)
+    shadow[b"present"] = Bool(True)
+    fx = DescriptorBlock2(version=0, classID=b"null")
+    fx[b"masterFXSwitch"] = Bool(master)
+    fx[b"DrSh"] = shadow
+    return fx.tobytes()

@@ -26,7 +26,7 @@ from posecore.limits import Limits
 from posecore.pixels import from_working
 from posecore.plugins import registry
 
-from psd_samples import psd_encode, straight_over
+from psd_samples import drop_shadow_block, psd_encode, straight_over
 
 pytestmark = pytest.mark.skipif("psd" not in registry().families["image_formats"],
                                 reason="plugins/psd is not installed")
@@ -336,6 +336,28 @@ def test_a_hidden_adjustment_layer_is_kept_through_a_psd_write(tmp_path):
     write_document(tmp_path / "out.psd", doc)
     kinds = [(l.name, l.kind, l.visible) for l in PSDImage.open(tmp_path / "out.psd").descendants()]
     assert kinds == [("paper", "pixel", True), ("Invert 1", "invert", False)]
+
+
+def test_layer_effects_are_refused_when_they_show_and_kept_when_they_do_not(tmp_path):
+    paper = opaque(8, 8, (200, 100, 50))
+    styled = opaque(4, 4, (10, 20, 30))
+    shown = tmp_path / "fx.psd"
+    shown.write_bytes(psd_encode(8, 8, paper, [("paper", 0, 0, paper), ("styled", 2, 2, styled)],
+                                 tagged={"styled": {b"lfx2": drop_shadow_block()}}))
+    with pytest.raises(PosecoreError, match=r"layer 'styled' has layer effects \(styles\), which posecore cannot"):
+        read_document(shown)
+    for name, kw in (("hidden.psd", {"hidden": ("styled",)}), ("off.psd", {})):
+        src = tmp_path / name
+        block = drop_shadow_block(master=name != "off.psd")
+        src.write_bytes(psd_encode(8, 8, paper, [("paper", 0, 0, paper), ("styled", 2, 2, styled)],
+                                   tagged={"styled": {b"lfx2": block}}, **kw))
+        doc = read_document(src)
+        write_document(tmp_path / f"out-{name}", doc)
+        out = PSDImage.open(tmp_path / f"out-{name}")
+        layer = [l for l in out.descendants() if l.name == "styled"][0]
+        original = [l for l in PSDImage.open(src).descendants() if l.name == "styled"][0]
+        assert layer.tagged_blocks.get_data(b"lfx2").tobytes() == original.tagged_blocks.get_data(b"lfx2").tobytes()
+        np.testing.assert_array_equal(layer.numpy(), original.numpy())
 
 
 def test_dissolve_is_refused_naming_the_layer(tmp_path):
