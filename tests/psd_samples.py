@@ -74,3 +74,17 @@ def drop_shadow_block(master=True) -> bytes:
     fx[b"masterFXSwitch"] = Bool(master)
     fx[b"DrSh"] = shadow
     return fx.tobytes()
+
+
+def type_and_smart_object_blocks() -> tuple[bytes, bytes]:
+    """A ``TySh`` (type layer) and a ``SoLd`` (smart object) tagged block, minimal but valid."""
+    from psd_tools.psd.descriptor import DescriptorBlock, String
+    from psd_tools.psd.tagged_blocks import SmartObjectLayerData, TypeToolObjectSetting
+    text = DescriptorBlock(classID=b"TxLr")
+    text[b"Txt "] = String("Hello")
+    tysh = TypeToolObjectSetting(version=1, transform=(1.0, 0.0, 0.0, 1.0, 2.0, 2.0), text_version=50,
+                                 text_data=text, warp_version=1, warp=DescriptorBlock(classID=b"warp"),
+                                 left=0, top=0, right=4, bottom=4)
+    placed = DescriptorBlock(classID=b"null")
+    placed[b"Idnt"] = String("posecore-test")
+    return tysh.tobytes(), SmartObjectLayerData(data=placed).tobytes()

@@ -26,7 +26,7 @@ from posecore.limits import Limits
 from posecore.pixels import from_working
 from posecore.plugins import registry
 
-from psd_samples import drop_shadow_block, psd_encode, straight_over
+from psd_samples import drop_shadow_block, psd_encode, straight_over, type_and_smart_object_blocks
 
 pytestmark = pytest.mark.skipif("psd" not in registry().families["image_formats"],
                                 reason="plugins/psd is not installed")
@@ -336,6 +336,38 @@ def test_a_hidden_adjustment_layer_is_kept_through_a_psd_write(tmp_path):
     write_document(tmp_path / "out.psd", doc)
     kinds = [(l.name, l.kind, l.visible) for l in PSDImage.open(tmp_path / "out.psd").descendants()]
     assert kinds == [("paper", "pixel", True), ("Invert 1", "invert", False)]
+
+
+def test_type_and_smart_object_layers_are_composited_and_copied_through(tmp_path):
+    tysh, sold = type_and_smart_object_blocks()
+    paper = opaque(40, 60, (200, 100, 50))
+    title = np.zeros((12, 50, 4), np.uint8)
+    title[2:10, 3:47] = (10, 20, 30, 255)      # the text as the application rasterized it
+    placed = rgba(10, 10)
+    src = tmp_path / "art.psd"
+    src.write_bytes(psd_encode(60, 40, paper, [("paper", 0, 0, paper), ("title", 5, 14, title),
+                                               ("placed", 45, 2, placed)],
+                               tagged={"title": {b"TySh": tysh}, "placed": {b"SoLd": sold}}))
+    doc = read_document(src)
+    assert [l.name for l, *_ in doc.layers()] == ["placed", "title", "paper"]
+    assert np.abs(doc.composite() - psd_tools_composite(src)).max() <= TOL
+    spec = posecore.load_spec({"version": 1, "fill": "diffusion", "parts": [{
+        "name": "tail", "layer": "title", "bones": [[30, 20], [42, 20], [52, 20]],
+        "pose": [[30, 20], [41, 24], [49, 30]],
+        "selection": [{"op": "add", "polygon": [[28, 14], [55, 14], [55, 26], [28, 26]]}]}]})
+    result = posecore.apply_spec(doc, spec)
+    write_document(tmp_path / "posed.psd", result.document)
+    out = PSDImage.open(tmp_path / "posed.psd")
+    kinds = [(l.name, l.kind, l.visible) for l in out.descendants()]
+    assert kinds == [("paper", "pixel", True), ("title", "type", False), ("title (filled)", "pixel", True),
+                     ("tail", "pixel", True), ("placed", "smartobject", True)]
+    original = {l.name: l for l in PSDImage.open(src).descendants()}
+    for layer in out.descendants():
+        if layer.name in ("title", "placed"):
+            key = b"TySh" if layer.name == "title" else b"SoLd"
+            assert layer.tagged_blocks.get_data(key).tobytes() == original[layer.name].tagged_blocks.get_data(key).tobytes()
+            np.testing.assert_array_equal(layer.numpy(), original[layer.name].numpy())
+    assert np.abs(stored(tmp_path / "posed.psd") - result.composite).max() <= TOL
 
 
 def test_layer_effects_are_refused_when_they_show_and_kept_when_they_do_not(tmp_path):
