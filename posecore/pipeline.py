@@ -279,14 +279,14 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
             part_layers[i] = lay
             new.append(lay)
         new.append(filled)
-        if needs_group(src):  # blend mode, opacity, clipping: apply to the posed layer as a whole
+        if needs_group(src, document.root):  # blending, opacity, clipping: for the posed layer as a whole
             new = [Group(posed_group_name(src), tuple(new), opacity=src.opacity, visible=src.visible,
                          composite_op=src.composite_op, clipping=src.clipping)]
         replacements[key] = (new, replace(src, visible=False))
     root = _replace_layers(document.root, replacements, offset=(0, 0))
     out_doc = replace(document, root=root, attachments={
         **document.attachments,
-        RIG_ATTACHMENT: rig_record(spec, built, per_layer).encode("utf-8")})
+        RIG_ATTACHMENT: rig_record(spec, built, per_layer, document.root).encode("utf-8")})
     composite = out_doc.composite() if len(per_layer) > 1 or len(list(document.layers())) > 1 else \
         next(iter(per_layer.values()))[2]
     report(1.0, "done")
@@ -310,13 +310,13 @@ def _replace_layers(group: Group, replacements: dict, offset) -> Group:
     return replace(group, children=tuple(children))
 
 
-def rig_record(spec: Spec, rigs, per_layer) -> str:
+def rig_record(spec: Spec, rigs, per_layer, root: Group | None = None) -> str:
     """The private rig file stored in layered outputs (re-editable poses)."""
     layers = []
     for src, indices, *_ in per_layer.values():
         entry = {"source": src.name, "filled": f"{src.name} (filled)",
                  "parts": [spec.parts[i].name for i in indices]}
-        if needs_group(src):
+        if needs_group(src, root):
             entry["group"] = posed_group_name(src)
         layers.append(entry)
     return json.dumps({
@@ -356,9 +356,21 @@ def shown_pixels(document: Document, layer: Layer) -> np.ndarray:
     return canvas
 
 
-def needs_group(src: Layer) -> bool:
-    """Whether the posed layers must sit in a group that carries the source's blending."""
-    return src.composite_op != "svg:src-over" or src.opacity < 1.0 or src.clipping
+def needs_group(src: Layer, root: Group | None = None) -> bool:
+    """Whether the posed layers must sit in a group that carries the source's blending: a blend
+    mode, an opacity, clipping, or layers clipped to the source (they must clip to all of it)."""
+    if src.composite_op != "svg:src-over" or src.opacity < 1.0 or src.clipping:
+        return True
+    return root is not None and _is_clip_base(root, src)
+
+
+def _is_clip_base(group: Group, layer: Layer) -> bool:
+    for i, child in enumerate(group.children):  # topmost first: what is above comes before
+        if child is layer:
+            return i > 0 and group.children[i - 1].clipping
+        if isinstance(child, Group) and _is_clip_base(child, layer):
+            return True
+    return False
 
 
 def posed_group_name(src: Layer) -> str:

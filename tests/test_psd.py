@@ -434,3 +434,21 @@ def test_masks_and_clipping_are_baked_into_an_ora_with_one_warning(tmp_path):
         fmt = PixelFormat("uint8", 4, True)
         np.testing.assert_array_equal(from_working(ora.canvas_pixels(ora.find_layer(name)), fmt),
                                       from_working(doc.canvas_pixels(doc.find_layer(name)), fmt))
+
+
+def test_posing_a_clipping_base_keeps_what_is_clipped_to_it(tmp_path):
+    src = bar_art(tmp_path)
+    doc = read_document(src)
+    shade = Layer("shade", np.tile(np.array([0.0, 0.0, 0.5, 0.5], np.float32), (100, 140, 1)), clipping=True,
+                  composite_op="svg:multiply")
+    doc = Document(doc.width, doc.height, Group(children=(doc.root.children[0], shade) + doc.root.children[1:]),
+                   doc.pixel_format)
+    spec = json.loads((tmp_path / "pose.json").read_text())
+    still = posecore.apply_spec(doc, posecore.load_spec({**spec, "parts": [{**spec["parts"][0], "pose": BONES}]}))
+    assert np.abs(still.composite - doc.composite()).max() <= 1e-5   # unmoved: the same picture
+    result = posecore.apply_spec(doc, posecore.load_spec(spec))
+    names = [c.name for c in result.document.root.children]
+    assert names == ["note", "shade", "Figure (posed)", "Figure", "Backdrop"]
+    out = result.composite
+    assert out[70, 70, 2] < out[70, 70, 0] * 0.75     # the shade darkens the arm where it went
+    np.testing.assert_allclose(out[5, 5], doc.composite()[5, 5], atol=1e-6)   # not the backdrop
