@@ -147,8 +147,9 @@ def test_header_contract(tmp_path):
     rows = psd_format().header(src, Limits())
     assert rows[0] == (48, 36, 4, "uint8")
     psd = PSDImage.open(src)
-    sizes = [(r.right - r.left, r.bottom - r.top) for r in psd._record.layer_and_mask_information.layer_info.layer_records]
+    sizes = [l.size for l in psd.descendants() if not l.is_group()]   # paint layers, bottom first
     assert [(w, h) for w, h, _, _ in rows[1:]] == sizes
+    assert len(rows) - 1 == len(list(read_document(src).layers()))
     assert (22, 20, 4, "uint8") in rows[1:]
 
 

@@ -31,6 +31,7 @@ class LayerRecord:
     width: int
     height: int
     channels: int          # colour + transparency channels (masks not counted)
+    group: bool = False    # a group's record or the end-of-group marker (no paint layer)
 
 
 @dataclass(frozen=True)
@@ -163,6 +164,8 @@ def _layer_info(r: _Reader, end: int, long: bool, depth: int, path: Path, limits
         r.take(r.length(False, where), where)  # blending ranges
         (name_len,) = r.unpack("B", where)
         name = r.take(name_len, where).decode("mac_roman", "replace")
+        r.pos += -(name_len + 1) % 4
+        group = _is_section(r, extra_end, long)
         r.pos = extra_end
         label = f"layer {name!r} of {path}"
         width, height = right - left, bottom - top
@@ -182,16 +185,30 @@ def _layer_info(r: _Reader, end: int, long: bool, depth: int, path: Path, limits
             if mw and mh:
                 limits.check_pixels(mw, mh, f"the mask of {label}")
             budget.append(mw * mh * bytes_per * sum(1 for c in ids if c < -1))
-        records.append(LayerRecord(name, left, top, width, height, planes))
+        records.append(LayerRecord(name, left, top, width, height, planes, group))
     if r.pos + claimed > end:
         raise r.fail(f"it is truncated (the layers' channel data claims {claimed} bytes, "
                      f"{end - r.pos} are there)")
     return records
 
 
+def _is_section(r: _Reader, end: int, long: bool) -> bool:
+    """Whether the record's tagged blocks mark a group (``lsct``/``lsdk`` type 1, 2 or 3)."""
+    while r.pos + 12 <= end:
+        sig, key = r.unpack("4s4s", "the layer records")
+        if sig not in (b"8BIM", b"8B64"):
+            return False
+        size = r.length(long and key in _LONG_KEYS, "the layer records")
+        if key in (b"lsct", b"lsdk") and size >= 4 and r.pos + 4 <= end:
+            return struct.unpack(">I", r.data[r.pos:r.pos + 4])[0] in (1, 2, 3)
+        r.pos += size
+    return False
+
+
 def header_rows(path: Path, limits) -> list[tuple[int, int, int, str]]:
-    """``(width, height, channels, dtype)`` of the canvas, then of every layer record."""
+    """``(width, height, channels, dtype)`` of the canvas, then of every layer (paint layers,
+    in file order: bottom first; a group's records are no layer and are left out)."""
     head = read_header(path, limits)
     rows = [(head.width, head.height, head.channels, head.dtype)]
-    rows += [(l.width, l.height, l.channels, head.dtype) for l in head.layers]
+    rows += [(l.width, l.height, l.channels, head.dtype) for l in head.layers if not l.group]
     return rows
