@@ -11,6 +11,7 @@ size claim is refused instead of being allocated.
 from __future__ import annotations
 
 import json
+import os
 import struct
 import tempfile
 from pathlib import Path
@@ -28,7 +29,7 @@ from posecore.plugins import registry
 from psd_samples import psd_encode
 from test_fuzz import COUNTS, assert_both_outcomes, count, fuzz, fuzz_report, run_main  # noqa: F401
 
-pytestmark = pytest.mark.skipif("psd" not in registry().families["image_formats"],
+pytestmark = pytest.mark.skipif("psd" not in registry().families["image_formats"] and not os.environ.get("CI"),
                                 reason="the 'psd' image format (plugins/psd) is not registered")
 FW, FH = 64, 48
 NAME = "PSD files (mutated)"

@@ -7,6 +7,7 @@ and against psd-tools' compositor (a second, independent implementation).
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import warnings
@@ -28,7 +29,7 @@ from posecore.plugins import registry
 
 from psd_samples import drop_shadow_block, psd_encode, straight_over, type_and_smart_object_blocks
 
-pytestmark = pytest.mark.skipif("psd" not in registry().families["image_formats"],
+pytestmark = pytest.mark.skipif("psd" not in registry().families["image_formats"] and not os.environ.get("CI"),
                                 reason="plugins/psd is not installed")
 RNG = np.random.default_rng(15)
 TOL = 1 / 255 + 1e-6

@@ -31,7 +31,7 @@ from posecore.plugins import registry
 from gimp_harness import HERE, WORK_IN_CHROOT, chroot_ready, in_chroot
 
 pytestmark = [pytest.mark.gimp,
-              pytest.mark.skipif("psd" not in registry().families["image_formats"],
+              pytest.mark.skipif("psd" not in registry().families["image_formats"] and not os.environ.get("CI"),
                                  reason="plugins/psd is not installed")]
 W, H = 120, 80
 TOL = 1 / 255 + 1e-6

@@ -29,7 +29,7 @@ from helpers import run_kritarunner
 
 pytestmark = [
     pytest.mark.krita,
-    pytest.mark.skipif("psd" not in registry().families["image_formats"], reason="plugins/psd is not installed"),
+    pytest.mark.skipif("psd" not in registry().families["image_formats"] and not os.environ.get("CI"), reason="plugins/psd is not installed"),
     # in CI a missing Krita must fail loudly (.ci/setup-krita.sh installs it)
     pytest.mark.skipif(not KRITARUNNER and not os.environ.get("CI"),
                        reason="kritarunner not installed (run .ci/setup-krita.sh as root)"),
