@@ -8,13 +8,14 @@ import numpy as np
 
 
 def psd_encode(width, height, composite, layers, depth=8, blend=None, opacity=None, hidden=(),
-               clipping=(), tagged=None) -> bytes:
+               clipping=(), tagged=None, lr16=False) -> bytes:
     """A minimal layered RGBA PSD (raw channel data).
 
     ``layers``: (name, x, y, values) bottom first, straight RGBA at ``depth``;
     ``blend`` / ``opacity``: per-name blend mode keys (b"mul ") and opacities (0-255);
     ``hidden`` / ``clipping``: names of hidden / clipped layers;
-    ``tagged``: per-name extra tagged blocks {key: data} (e.g. an adjustment's ``nvrt``).
+    ``tagged``: per-name extra tagged blocks {key: data} (e.g. an adjustment's ``nvrt``);
+    ``lr16``: keep the layers in an ``Lr16`` tagged block, as Photoshop does for 16-bit files.
     """
     dt = ">u2" if depth == 16 else "u1"
     blend, opacity, tagged = blend or {}, opacity or {}, tagged or {}
@@ -46,8 +47,11 @@ def psd_encode(width, height, composite, layers, depth=8, blend=None, opacity=No
             channel_data += struct.pack(">H", 0) + plane
     info = struct.pack(">h", -len(layers)) + records + channel_data
     info += b"\x00" * (len(info) % 2)
-    layer_info = struct.pack(">I", len(info)) + info
-    mask_section = layer_info + struct.pack(">I", 0)
+    if lr16:
+        info += b"\x00" * (-len(info) % 4)
+        mask_section = struct.pack(">II", 0, 0) + b"8BIMLr16" + struct.pack(">I", len(info)) + info
+    else:
+        mask_section = struct.pack(">I", len(info)) + info + struct.pack(">I", 0)
     out = b"8BPS" + struct.pack(">H", 1) + b"\x00" * 6
     out += struct.pack(">HIIHH", 4, height, width, depth, 3)
     out += struct.pack(">I", 0) + struct.pack(">I", 0)

@@ -154,6 +154,36 @@ def test_header_contract(tmp_path):
     assert (22, 20, 4, "uint8") in rows[1:]
 
 
+def test_photoshops_16_bit_layout_lr16_is_read_and_checked(tmp_path, monkeypatch):
+    top = 65535
+    paper = np.full((20, 30, 4), top, np.uint16)
+    ink = np.zeros((6, 8, 4), np.uint16)
+    ink[...] = (top // 4, top // 2, top, top // 2)
+    src = tmp_path / "lr16.psd"
+    src.write_bytes(psd_encode(30, 20, paper, [("paper", 0, 0, paper), ("ink", 5, 3, ink)], 16, lr16=True))
+    doc = read_document(src)
+    assert [(l.name, x, y) for l, x, y, _ in doc.layers()] == [("ink", 5, 3), ("paper", 0, 0)]
+    np.testing.assert_array_equal(from_working(doc.find_layer("ink").pixels, PixelFormat("uint16", 4, True)), ink)
+    assert psd_format().header(src, Limits()) == [(30, 20, 4, "uint16"), (30, 20, 4, "uint16"), (8, 6, 4, "uint16")]
+    import re
+    import struct
+    import psd_tools
+    data = bytearray(src.read_bytes())
+    sig = [m.start() for m in re.finditer(b"8BIMnorm", bytes(data))][1]   # the ink layer's record
+    data[sig - 42:sig - 26] = struct.pack(">iiii", 0, 0, 1000, 1000)
+    src.write_bytes(bytes(data))
+    monkeypatch.setattr(psd_tools.PSDImage, "open", lambda *a, **k: pytest.fail("psd-tools was reached"))
+    with pytest.raises(PosecoreError, match=r"layer 'ink' of .*lr16\.psd is 1000x1000 = 1000000 pixels, over the pixel cap of 100000"):
+        read_document(src, Limits(max_pixels=100_000))
+
+
+def test_psb_is_read_but_not_written(tmp_path):
+    doc = Document.single(np.ones((4, 4, 4), np.float32), PixelFormat("uint8", 4, True))
+    with pytest.raises(PosecoreError, match=r"cannot write it"):
+        write_document(tmp_path / "out.psb", doc)
+    assert registry().families["image_formats"]["psb"].strategy.can_read
+
+
 # ----------------------------------------------------------------------------- write
 
 def test_psd_round_trip_keeps_every_layer_record(tmp_path):

@@ -16,7 +16,7 @@ from .header import header_rows, read_header
 from .read import read_psd, stored_composite
 from .write import write_psd
 
-__all__ = ["PsdFormat", "read_psd", "write_psd", "read_header", "stored_composite",
+__all__ = ["PsdFormat", "PsbFormat", "read_psd", "write_psd", "read_header", "stored_composite",
            "posecore_register_image_formats"]
 
 
@@ -24,7 +24,7 @@ class PsdFormat:
     """The ``psd`` image format strategy."""
 
     name = "psd"
-    extensions = ("psd", "psb")
+    extensions = ("psd",)
     can_read = True
     can_write = True
     layered = True  # the CLI writes the whole layer stack, not just the composite
@@ -41,6 +41,15 @@ class PsdFormat:
         return header_rows(Path(path), limits)
 
 
+class PsbFormat(PsdFormat):
+    """Photoshop's large documents (``.psb``): read like a PSD; posecore writes PSD only."""
+
+    name = "psb"
+    extensions = ("psb",)
+    can_write = False
+
+
 @hookimpl
 def posecore_register_image_formats(register):
     register(PsdFormat())
+    register(PsbFormat())
