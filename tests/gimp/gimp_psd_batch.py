@@ -21,7 +21,8 @@ def tree(items):
         entry = {"name": layer.get_name(), "visible": layer.get_visible(), "x": x, "y": y,
                  "width": layer.get_width(), "height": layer.get_height(),
                  "opacity": layer.get_opacity(), "mode": layer.get_mode().value_nick,
-                 "group": layer.is_group(), "composite_space": layer.get_composite_space().value_nick,
+                 "group": layer.is_group(), "mask": layer.get_mask() is not None,
+                 "composite_space": layer.get_composite_space().value_nick,
                  "blend_space": layer.get_blend_space().value_nick}
         if layer.is_group():
             entry["children"] = tree(layer.get_children())
@@ -66,6 +67,13 @@ def export(sc):
             layer.update(0, 0, w, h)
         if spec.get("hidden"):
             layer.set_visible(False)
+        if "mask" in spec:  # a layer mask: grey values over the layer
+            mask = layer.create_mask(Gimp.AddMaskType.WHITE)
+            layer.add_mask(mask)
+            mbuf = mask.get_buffer()
+            mbuf.set(Gegl.Rectangle.new(0, 0, w, h), "Y u8", bytes(spec["mask"]))  # coverage: linear
+            mbuf.flush()
+            mask.update(0, 0, w, h)
         if sc.get("perceptual"):  # composite as Photoshop does (GIMP's default is linear light)
             layer.set_composite_space(Gimp.LayerColorSpace.RGB_PERCEPTUAL)
             layer.set_blend_space(Gimp.LayerColorSpace.RGB_PERCEPTUAL)

@@ -1,6 +1,6 @@
 """PSD interop with the real GIMP 3 (trixie chroot): GIMP's own PSD export and import.
 
-* GIMP builds a layered picture (groups, offsets, opacity, a hidden layer, a legacy
+* GIMP builds a layered picture (groups, offsets, opacity, a hidden layer, a layer mask, a legacy
   multiply layer, a figure with antialiased edges on transparency) and exports it as
   PSD; posecore reads the same layers and composites them to GIMP's projection and
   to the PSD's stored composite within 1/255, and poses the figure through the real
@@ -108,6 +108,8 @@ GIMP_LAYERS = [  # bottom first
     {"name": "Sketch", "rect": [4, 4, 20, 10], "rgba": [0, 0, 255, 255], "parent": "Characters", "hidden": True},
     {"name": "Shade", "rect": [40, 10, 50, 60], "rgba": [60, 80, 160, 255], "mode": "multiply-legacy",
      "opacity": 50.0},
+    {"name": "Glow", "rect": [70, 40, 40, 30], "rgba": [250, 220, 60, 255],
+     "mask": np.tile(np.linspace(0, 255, 40).astype(np.uint8), (30, 1)).ravel().tolist()},
 ]
 
 
@@ -147,8 +149,11 @@ def test_gimp_psd_interop(tmp_path, gimp_console):
     doc = read_document(gimp_psd)
     exported = list(flat(results["export"]["tree"]))
     assert [(l.name, v) for l, _, _, v in doc.layers()] == [
-        ("Shade", True), ("Sketch", False), ("Figure", True), ("Backdrop", True)]
-    assert [c.name for c in doc.root.children] == ["Shade", "Characters", "Backdrop"]
+        ("Glow", True), ("Shade", True), ("Sketch", False), ("Figure", True), ("Backdrop", True)]
+    assert [c.name for c in doc.root.children] == ["Glow", "Shade", "Characters", "Backdrop"]
+    glow = doc.find_layer("Glow")
+    assert glow.mask is not None and (glow.mask.x, glow.mask.y, glow.mask.pixels.shape) == (70, 40, (30, 40))
+    np.testing.assert_allclose(glow.mask.pixels[0], np.linspace(0, 255, 40).astype(np.uint8) / 255, atol=TOL)  # GIMP rounds
     offsets = {name: rect[:2] for name, _, rect, _, _ in exported}
     for layer, x, y, _ in doc.layers():
         assert (x, y) == offsets[layer.name], layer.name
@@ -163,7 +168,7 @@ def test_gimp_psd_interop(tmp_path, gimp_console):
     # GIMP's defaults composite Normal layers in linear light; its PSDs hold the same layers,
     # and GIMP itself opens them (as Photoshop does) in perceptual space: posecore's composite
     # is what GIMP shows on opening the file, and differs from GIMP's view before the export
-    # only on the figure's soft edges
+    # only where something is partly transparent: the figure's soft edges, the Glow's mask
     linear = read_document(work / "gimp-linear.psd")
     for (a, *_), (b, *_) in zip(linear.layers(), doc.layers()):
         np.testing.assert_array_equal(a.pixels, b.pixels)
@@ -172,6 +177,7 @@ def test_gimp_psd_interop(tmp_path, gimp_console):
     soft = np.zeros((H, W), bool)
     alpha = figure_pixels()[..., 3]
     soft[28:52, 18:102] = (alpha > 0) & (alpha < 255)
+    soft[40:70, 71:109] = True   # Glow, under its mask's ramp (0 and 255 at the ends)
     edge = np.abs(from_working(linear.composite(), U8).astype(int)
                   - from_working(before_export, U8).astype(int)).max(axis=-1)
     assert edge[~soft].max() <= 1
@@ -200,15 +206,16 @@ def test_gimp_psd_interop(tmp_path, gimp_console):
     np.testing.assert_allclose(flat_png[5, 110], [240 / 255, 228 / 255, 200 / 255, 1], atol=1e-6)  # backdrop kept
     posed = read_document(work / "posed.psd")
     assert [(l.name, v) for l, _, _, v in posed.layers()] == [
-        ("Shade", True), ("Sketch", False), ("arm", True), ("Figure (filled)", True), ("Figure", False),
-        ("Backdrop", True)]
-    for name in ("Shade", "Sketch", "Figure", "Backdrop"):
+        ("Glow", True), ("Shade", True), ("Sketch", False), ("arm", True), ("Figure (filled)", True),
+        ("Figure", False), ("Backdrop", True)]
+    for name in ("Glow", "Shade", "Sketch", "Figure", "Backdrop"):
         np.testing.assert_array_equal(posed.find_layer(name).pixels, doc.find_layer(name).pixels)
     assert diff(posed.composite(), flat_png) <= TOL
 
     again = gimp_console.batch({"scenarios": [
         {"name": "posed", "kind": "open", "path": "posed.psd", "projection": "posed.raw"}]})
+    assert again["posed"]["tree"][0]["mask"]   # GIMP opens the Glow layer with its mask
     assert [(n, v) for n, v, *_ in flat(again["posed"]["tree"])] == [
-        ("Shade", True), ("Characters", True), ("Sketch", False), ("arm", True), ("Figure (filled)", True),
+        ("Glow", True), ("Shade", True), ("Characters", True), ("Sketch", False), ("arm", True), ("Figure (filled)", True),
         ("Figure", False), ("Backdrop", True)]
     assert diff(posed.composite(), projection(work / "posed.raw")) <= TOL
