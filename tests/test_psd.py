@@ -484,3 +484,22 @@ def test_posing_a_clipping_base_keeps_what_is_clipped_to_it(tmp_path):
     out = result.composite
     assert out[70, 70, 2] < out[70, 70, 0] * 0.75     # the shade darkens the arm where it went
     np.testing.assert_allclose(out[5, 5], doc.composite()[5, 5], atol=1e-6)   # not the backdrop
+
+
+def test_a_new_mask_is_written_as_a_layer_mask(tmp_path):
+    from posecore.document import Mask
+    ramp = np.tile(np.linspace(0, 1, 20, dtype=np.float32), (10, 1))
+    ramp = np.rint(ramp * 255) / 255
+    ink = np.zeros((12, 24, 4), np.float32)
+    ink[...] = (0.8, 0.1, 0.1, 1.0)
+    doc = Document(30, 20, Group(children=(
+        Layer("ink", ink, 3, 4, mask=Mask(ramp.astype(np.float32), 5, 5, outside=0.0)),
+        Layer("paper", np.ones((20, 30, 4), np.float32)))), PixelFormat("uint8", 4, True))
+    write_document(tmp_path / "m.psd", doc)
+    psd = PSDImage.open(tmp_path / "m.psd")
+    layer = psd[1]
+    assert layer.has_mask() and layer.mask.bbox == (5, 5, 25, 15) and layer.mask.background_color == 0
+    back = read_document(tmp_path / "m.psd")
+    np.testing.assert_allclose(back.find_layer("ink").mask.pixels, ramp, atol=1e-6)
+    assert np.abs(back.composite() - doc.composite()).max() <= TOL
+    assert np.abs(psd_tools_composite(tmp_path / "m.psd") - doc.composite()).max() <= TOL
