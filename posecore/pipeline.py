@@ -231,8 +231,7 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     n = len(spec.parts)
     by_layer: dict[int, list[int]] = {}
     layer_of: dict[int, Layer] = {}
-    for i, part in enumerate(spec.parts):
-        layer = part_layer(document, part, f"spec parts[{i}]", messages)
+    for i, layer in enumerate(part_sources(document, spec, messages)):
         layer_of[id(layer)] = layer
         by_layer.setdefault(id(layer), []).append(i)
 
@@ -292,6 +291,15 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     report(1.0, "done")
     return Composition(document=out_doc, composite=composite, parts=tuple(part_layers),
                        filled=tuple(filled_layers), rigs=tuple(built), warnings=tuple(messages))
+
+
+def part_sources(document: Document, spec: Spec, messages: list | None = None) -> list[Layer]:
+    """The layer each part takes its pixels from: its ``layer``, or the topmost visible one.
+
+    A named hidden layer is posed too; its posed layers stay hidden (a warning says so,
+    added to ``messages``)."""
+    return [part_layer(document, part, f"spec parts[{i}]", messages if messages is not None else [])
+            for i, part in enumerate(spec.parts)]
 
 
 def _replace_layers(group: Group, replacements: dict, offset) -> Group:
