@@ -6,12 +6,12 @@ import pytest
 from scipy import ndimage
 
 from posecore import plugins
-from posecore.fillers import auto, exemplar
+from posecore.fillers import exemplar, illustration
 from posecore.fillers.auto import choose
 from posecore.fillers.diffusion import weighted_harmonic
 
-ALL = ["none", "diffusion", "exemplar", "auto"]
-FILLING = ["diffusion", "exemplar", "auto"]
+ALL = ["none", "diffusion", "exemplar", "illustration", "auto"]
+FILLING = ["diffusion", "exemplar", "illustration", "auto"]
 
 
 def filler(name):
@@ -62,7 +62,7 @@ def arm_scene(h=120, w=120):
     return layer, foot, body
 
 
-def test_the_four_fillers_are_registered():
+def test_the_built_in_fillers_are_registered():
     assert set(ALL) <= set(plugins.registry().names("hole_fillers"))
     for name in ALL:
         assert filler(name).name == name
@@ -247,31 +247,13 @@ def test_exemplar_source_patches_lie_inside_the_image_and_outside_avoid(seed):
     assert count == lv.srcy.size
 
 
-def test_auto_rule_picks_by_texture_of_the_ring():
-    hole = disc(96, 96, 48, 48, 16)
-    flat = premul(np.broadcast_to([0.3, 0.6, 0.2], (96, 96, 3)).copy(), np.ones((96, 96)))
-    yy, xx = np.mgrid[:96, :96]
-    ramp = premul(np.stack([xx / 96, yy / 96, 0 * xx + 0.5], -1).astype(np.float64), np.ones((96, 96)))
-    assert choose(flat, hole, hole) == "diffusion"
-    assert choose(ramp, hole, hole) == "diffusion"  # soft shading is not texture
-    assert choose(stripes(96, 96), hole, hole) == "exemplar"
-    assert choose(noisy_body(96, 96), hole, hole) == "exemplar"
-    # a silhouette edge alone is not texture: flat body on empty ground
-    body = flat.copy()
-    body[:, :40] = 0.0
-    assert choose(body, hole, hole) == "diffusion"
-    # no opaque ring at all
-    assert choose(np.zeros((96, 96, 4), np.float32), hole, hole) == "diffusion"
-    assert np.isnan(auto.texture_density(np.zeros((96, 96, 4), np.float32), hole, hole))
-
-
 @pytest.mark.parametrize("kind", ["flat", "stripes"])
 def test_auto_gives_exactly_what_its_choice_gives(kind):
     layer = stripes(64, 64) if kind == "stripes" else \
         premul(np.broadcast_to([0.3, 0.6, 0.2], (64, 64, 3)).copy(), np.ones((64, 64)))
     hole = disc(64, 64, 32, 32, 10)
     picked = choose(layer, hole, hole)
-    assert picked == ("exemplar" if kind == "stripes" else "diffusion")
+    assert picked == "illustration"
     a = filler("auto").fill(layer, hole, hole.copy())
     b = filler(picked).fill(layer, hole, hole.copy())
     assert np.array_equal(a, b)
@@ -282,3 +264,122 @@ def test_none_clears_the_hole():
     hole = disc(32, 32, 16, 16, 8)
     out = filler("none").fill(layer, hole, hole.copy())
     assert np.all(out[hole] == 0.0)
+
+
+# --------------------------------------------------------------------------- illustration
+
+INK = np.array([0.1, 0.08, 0.12])
+
+
+def outlined_box(h, w, box, body, width=3, backdrop=None):
+    """A flat-colour rectangle ``box = (y0, y1, x0, x1)`` with an inner ink outline ``width`` px wide.
+
+    ``backdrop``: None (transparent) or an RGB colour for an opaque ground.
+    """
+    y0, y1, x0, x1 = box
+    rgb = np.zeros((h, w, 3))
+    a = np.zeros((h, w))
+    if backdrop is not None:
+        rgb[:] = backdrop
+        a[:] = 1.0
+    yy, xx = np.mgrid[:h, :w]
+    outer = (yy >= y0) & (yy < y1) & (xx >= x0) & (xx < x1)
+    inner = (yy >= y0 + width) & (yy < y1 - width) & (xx >= x0 + width) & (xx < x1 - width)
+    rgb[outer] = INK
+    a[outer] = 1.0
+    rgb[inner] = body
+    return premul(rgb, a)
+
+
+def test_illustration_continues_an_outline_straight_across_a_hole():
+    """A vertical ink edge cut by a horizontal band: the line and both sides come back exactly."""
+    h, w = 96, 120
+    truth = outlined_box(h, w, (-10, h + 10, 60, w + 10), [0.9, 0.5, 0.2])
+    hole = np.zeros((h, w), bool)
+    hole[36:60, 30:100] = True  # a band across the edge, taller than the line is wide
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)  # junk: never read
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    err = np.abs(out - truth).max(axis=-1)[hole]
+    assert np.mean(err <= 24 / 255) > 0.97, np.mean(err <= 24 / 255)
+    # the line crosses: every row of the hole has ink within a pixel of x in [60, 63)
+    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.9)
+    assert all(dark[y, 59:64].sum() >= 2 for y in range(36, 60))
+    # left of the line the ground stays clear, right of it the body is its flat colour
+    assert np.all(out[36:60, 30:56, 3] == 0.0)
+    np.testing.assert_allclose(out[36:60, 66:100, :3], np.broadcast_to([0.9, 0.5, 0.2], (24, 34, 3)),
+                               atol=1e-4)
+
+
+def test_illustration_turns_the_corner_of_an_outlined_box():
+    """The arm covered the box's corner: the two outlines meet again at a sharp corner."""
+    h, w = 120, 120
+    truth = outlined_box(h, w, (30, h + 10, -10, 80), [0.3, 0.7, 0.4])
+    hole = disc(h, w, 32, 80, 16)
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    err = np.abs(out - truth).max(axis=-1)[hole]
+    assert np.mean(err <= 24 / 255) > 0.9, np.mean(err <= 24 / 255)
+
+
+def test_illustration_never_samples_across_an_ink_line():
+    """Two regions of different colours separated by ink: each side of the hole keeps its own colour."""
+    h, w = 96, 96
+    truth = outlined_box(h, w, (-10, h + 10, 48, w + 10), [0.2, 0.3, 0.9], backdrop=[0.95, 0.9, 0.2])
+    hole = disc(h, w, 48, 50, 20)
+    layer = truth.copy()
+    layer[hole] = 0.0
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    left = hole & (np.mgrid[:h, :w][1] < 42)
+    right = hole & (np.mgrid[:h, :w][1] > 56)
+    np.testing.assert_allclose(out[left, :3], np.broadcast_to([0.95, 0.9, 0.2], (left.sum(), 3)), atol=1e-4)
+    np.testing.assert_allclose(out[right, :3], np.broadcast_to([0.2, 0.3, 0.9], (right.sum(), 3)), atol=1e-4)
+    # diffusion, for comparison, mixes the two colours across the line
+    mixed = filler("diffusion").fill(layer, hole, hole.copy())
+    assert np.abs(mixed[left, :3] - [0.95, 0.9, 0.2]).max() > 0.1
+
+
+def test_illustration_keeps_a_transparent_backdrop_transparent():
+    """A flat body with an outline on a transparent ground; the hole straddles its edge."""
+    h, w = 96, 96
+    truth = outlined_box(h, w, (20, 80, 20, 60), [0.8, 0.3, 0.3])
+    hole = disc(h, w, 50, 60, 16)
+    layer = truth.copy()
+    layer[hole] = (0.0, 1.0, 0.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    ground = hole & (np.mgrid[:h, :w][1] >= 66)
+    assert ground.sum() > 100 and np.all(out[ground] == 0.0)
+    inside = hole & (np.mgrid[:h, :w][1] < 54)
+    assert np.all(out[inside, 3] == 1.0)
+
+
+def test_illustration_works_on_a_crop_around_the_hole():
+    """What lies beyond the context margin cannot change the result (no whole-canvas passes)."""
+    h, w = 200, 260
+    layer = outlined_box(h, w, (40, 160, 40, 120), [0.5, 0.6, 0.9])
+    hole = disc(h, w, 100, 120, 14)
+    box = illustration.crop_box(hole)
+    other = layer.copy()
+    far = np.ones((h, w), bool)
+    far[box] = False
+    other[far] = (0.3, 0.1, 0.0, 1.0)
+    a = filler("illustration").fill(layer, hole, hole.copy())
+    b = filler("illustration").fill(other, hole, hole.copy())
+    assert np.array_equal(a[hole].view(np.uint32), b[hole].view(np.uint32))
+    assert box[0].stop - box[0].start < h and box[1].stop - box[1].start < w
+
+
+def test_illustration_continues_a_cel_shadow_edge():
+    """A hard shadow boundary (no ink) entering the hole runs on straight across it."""
+    h, w = 96, 96
+    yy, xx = np.mgrid[:h, :w]
+    lit = (xx + 0.5 * yy) < 70
+    rgb = np.where(lit[..., None], [0.9, 0.7, 0.5], [0.6, 0.45, 0.3])
+    truth = premul(rgb, np.ones((h, w)))
+    hole = disc(h, w, 40, 50, 15)
+    layer = truth.copy()
+    layer[hole] = 0.0
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    err = np.abs(out - truth).max(axis=-1)[hole]
+    assert np.mean(err <= 24 / 255) > 0.93, np.mean(err <= 24 / 255)

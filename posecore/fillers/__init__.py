@@ -17,20 +17,25 @@ Built-ins:
     Weighted harmonic fill, one sparse solve per quantity (:mod:`.diffusion`).
 ``exemplar``
     PatchMatch synthesis, coarse to fine with voting (:mod:`.exemplar`).
+``illustration``
+    Region by region: ink lines and colour edges continued across the hole,
+    each region filled from itself, harmonic or by patches (:mod:`.illustration`,
+    :mod:`.regions`, :mod:`.strokes`).
 ``auto``
-    ``exemplar`` when the opaque ring around the hole is textured, else
-    ``diffusion`` (:mod:`.auto`).
+    The default: today exactly ``illustration`` (:mod:`.auto`).
 
 Rules every built-in filler obeys: only hole pixels change (bit-identical
-elsewhere); no pixel of ``avoid`` is read; alpha is filled as well as colour
-by the silhouette rule of :mod:`.coverage` (where the part stuck out over
-empty background the hole becomes transparent again, where it lay over the
-body it becomes opaque; colour comes only from opaque neighbours, in straight
-space).
+elsewhere); no pixel of ``avoid`` is read; where the part stuck out over empty
+background the hole becomes transparent again, where it lay over the body it
+becomes opaque (``diffusion`` and ``exemplar`` by the silhouette rule of
+:mod:`.coverage`, ``illustration`` by its clear and opaque regions); colour
+is filled in straight space.
 """
 from .auto import AutoFiller, choose
 from .diffusion import DiffusionFiller
 from .exemplar import ExemplarFiller
+from .illustration import IllustrationFiller
 from .none import NoneFiller
 
-__all__ = ["AutoFiller", "DiffusionFiller", "ExemplarFiller", "NoneFiller", "choose"]
+__all__ = ["AutoFiller", "DiffusionFiller", "ExemplarFiller", "IllustrationFiller", "NoneFiller",
+           "choose"]

@@ -3,6 +3,7 @@ from ..plugins import hookimpl
 from .auto import AutoFiller
 from .diffusion import DiffusionFiller
 from .exemplar import ExemplarFiller
+from .illustration import IllustrationFiller
 from .none import NoneFiller
 
 
@@ -11,4 +12,5 @@ def posecore_register_hole_fillers(register):
     register(NoneFiller())
     register(DiffusionFiller())
     register(ExemplarFiller())
+    register(IllustrationFiller())
     register(AutoFiller())

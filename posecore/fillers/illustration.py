@@ -1,0 +1,272 @@
+"""``illustration``: fill a vacated area region by region, continuing the lines across it.
+
+Made for illustration, where regions are flat or softly shaded and bounded by ink
+lines and colour edges (``auto`` uses it).  The steps, all on a crop (the hole's
+bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
+:data:`MAX_MARGIN` px), never on the whole canvas:
+
+1. **Segment** the known pixels of the crop into ink strokes and classes of regions
+   (:mod:`.regions`).  The *domain* is the unknown pixels around the hole (the
+   connected components of ``avoid`` that contain hole pixels).
+2. **Continue the lines** that enter the domain: ink strokes and class boundaries are
+   paired across it and joined by curves (:mod:`.strokes`); ink curves are drawn
+   with the stroke's own colour and width; every curve is a wall.
+3. **Label** the domain: each class's indicator is diffused harmonically from its
+   known pixels into the domain, walls (known ink, the drawn curves) reflecting
+   (Neumann), and every pixel takes the class whose indicator is highest.  So a pixel
+   gets the class of the region it lies in, never one across a line.
+4. **Fill each region from itself**: straight colour and alpha by a harmonic fill of
+   that class's own known pixels only (pixels next to ink or other classes left out),
+   inside that class's part of the domain.  A class whose ring is textured (high
+   frequency energy above :data:`TEXTURE`) is then re-synthesised by PatchMatch
+   (:func:`posecore.fillers.exemplar.synthesise`) from patches lying wholly inside
+   that class.  A class that is clear on the ring (alpha < 0.5, the backdrop) fills
+   with its own alpha, so a transparent backdrop stays transparent.  Where an opaque
+   class meets a clear one without ink the silhouette gets a 1 px antialiased edge
+   (the coverage rule of :mod:`.coverage` on the summed indicators).
+5. **Ink over**: the drawn curves are composited over the filled regions.
+
+Only hole pixels change; nothing in ``avoid`` is read.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from .coverage import bbox, fill_domain, straight
+from .diffusion import weighted_harmonic
+from .regions import RING, classes, edge_mask, ink_mask, line_ends
+from .strokes import draw, pair_ends, ray
+
+MIN_MARGIN = 24
+MAX_MARGIN = 64
+#: a class is textured when the std of its ring's colour minus its Gaussian blur
+#: (sigma 1.5) exceeds this
+TEXTURE = 0.035
+#: more opaque classes than this around the hole (busy, painterly art): they are merged
+MAX_CLASSES = 8
+#: most line ends considered (the longest-lived strokes first)
+MAX_ENDS = 48
+
+
+def merge_opaque(cls, info, rgba, ring):
+    """One class for all opaque classes (busy, painterly surroundings), the clear one kept."""
+    clear = [k for k, c in enumerate(info) if c["clear"]]
+    new = np.full(cls.shape, -1)
+    out = []
+    if clear:
+        new[np.isin(cls, clear)] = 0
+        out.append(info[clear[0]])
+    opaque = (cls >= 0) & ~np.isin(cls, clear)
+    new[opaque] = len(out)
+    m = ring & opaque
+    straight = rgba[..., :3] / np.maximum(rgba[..., 3:], 1e-6)
+    out.append({"clear": False, "colour": np.median(straight[m], axis=0) if m.any() else np.zeros(3)})
+    return new, out
+
+
+def crop_box(hole):
+    """The hole's bounding box plus the context margin (see the module docstring)."""
+    r = bbox(hole, 0)
+    extent = max(r[0].stop - r[0].start, r[1].stop - r[1].start)
+    return bbox(hole, int(np.clip(extent // 3, MIN_MARGIN, MAX_MARGIN)))
+
+
+def _label(domain, wall, known, cls, info):
+    """Class per domain pixel (-1 for none) and the summed opaque-class indicator."""
+    n = len(info)
+    free = domain & ~wall
+    src = known & (cls >= 0)
+    onehot = np.zeros(cls.shape + (n,))
+    ys, xs = np.nonzero(src)
+    onehot[ys, xs, cls[ys, xs]] = 1.0
+    soft = np.zeros(cls.shape + (n,))
+    soft[free] = weighted_harmonic(free, src, np.ones(cls.shape), onehot, 0.0)
+    total = soft.sum(axis=-1)
+    label = np.where(free & (total > 1e-9), soft.argmax(axis=-1), -1)
+    opaque = np.array([not c["clear"] for c in info], float)
+    p = np.where(total > 1e-9, (soft @ opaque) / np.maximum(total, 1e-9), 0.0)
+    # walls and unreached pixels take their nearest labelled neighbour
+    todo = domain & (label < 0)
+    have = label >= 0
+    if todo.any() and have.any():
+        idx = ndimage.distance_transform_edt(~have, return_distances=False, return_indices=True)
+        label[todo] = label[idx[0], idx[1]][todo]
+        p[todo] = p[idx[0], idx[1]][todo]
+    return label, p
+
+
+def _textured(rgba, ring):
+    if ring.sum() < 64:
+        return False
+    rgb = rgba[..., :3].astype(np.float64)
+    blur = np.stack([ndimage.gaussian_filter(rgb[..., c], 1.5) for c in range(3)], -1)
+    inner = ndimage.binary_erosion(ring, iterations=2)
+    if inner.sum() < 32:
+        return False
+    return float((rgb - blur)[inner].std(axis=0).max()) > TEXTURE
+
+
+def _fill_regions(layer, domain, known, cls, info, label, near, seed):
+    """Straight colour (H, W, 3) and alpha (H, W) on the domain, region by region."""
+    from .exemplar import synthesise
+    rgb = straight(layer)
+    alpha = layer[..., 3].astype(np.float64)
+    out_rgb = np.zeros(rgb.shape)
+    out_a = np.zeros(alpha.shape)
+    # a source pixel is a core pixel of its class: its 3x3 neighbourhood is known and of one class
+    same = np.ones(cls.shape, bool)
+    for dy, dx in ((0, 1), (1, 0), (0, -1), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1)):
+        sh = np.roll(np.roll(cls, dy, 0), dx, 1)
+        same &= sh == cls
+    core = known & (cls >= 0) & same
+    values = np.concatenate([rgb, alpha[..., None]], -1)
+    for k in np.unique(label[domain]):
+        if k < 0:
+            continue
+        part = domain & (label == k)
+        src = core & (cls == k)
+        if not src.any():
+            src = known & (cls == k)
+        filled = weighted_harmonic(part, src, np.ones(cls.shape), values,
+                                   [*info[k]["colour"], 0.0 if info[k]["clear"] else 1.0])
+        out_rgb[part] = np.clip(filled[:, :3], 0, 1)
+        out_a[part] = np.clip(filled[:, 3], 0, 1)
+        if info[k]["clear"]:
+            continue
+        a_part = out_a[part]
+        out_a[part] = np.where(a_part > 1 - 1 / 255, 1.0, a_part)
+        if _textured(layer, src & near):
+            est = np.zeros(layer.shape, np.float32)
+            est[src] = layer[src]
+            est[part, :3] = out_rgb[part] * out_a[part, None]
+            est[part, 3] = out_a[part]
+            res = synthesise(est, src, part, seed=seed)
+            if res is not None:
+                a = np.maximum(res[part, 3].astype(np.float64), 1e-6)
+                out_rgb[part] = np.clip(res[part, :3] / a[:, None], 0, 1)
+    out_a[domain & (out_a < 1 / 255)] = 0.0
+    return out_rgb, out_a
+
+
+def _silhouette(alpha, label, p, info, domain):
+    """1 px antialiased edge where an opaque class meets a clear one (no ink)."""
+    clear = np.array([c["clear"] for c in info])
+    if clear.all() or not clear.any():
+        return alpha
+    gy, gx = np.gradient(p)
+    g = np.hypot(gy, gx)
+    opq = domain & (label >= 0) & ~clear[np.maximum(label, 0)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.clip(0.5 + (p - 0.5) / g, 0.0, 1.0)
+    edge = opq & (g > 0.05) & np.isfinite(c)
+    out = alpha.copy()
+    out[edge] = alpha[edge] * c[edge]
+    return out
+
+
+def _outline(ends, label, cls, domain, cover, ink_rgb):
+    """Ink along the new boundaries between classes that an ink line separates on the ring."""
+    seps = {}
+    for e in ends:
+        if e.width > 0 and e.left >= 0 and e.right >= 0 and e.left != e.right:
+            seps.setdefault((min(e.left, e.right), max(e.left, e.right)), []).append(e)
+    full = np.where(domain, label, cls)
+    for (a, b), es in seps.items():
+        width = float(np.median([e.width for e in es]))
+        colour = np.median([e.colour for e in es], axis=0)
+        for s, t in ((a, b), (b, a)):
+            mine = domain & (label == s)
+            if not mine.any() or not (full == t).any():
+                continue
+            d = ndimage.distance_transform_edt(full != t)
+            c = np.where(mine, np.clip(width / 2 + 1.0 - d, 0.0, 1.0), 0.0)
+            more = c > cover
+            cover = np.where(more, c, cover)
+            ink_rgb[more] = colour
+    return cover, ink_rgb
+
+
+def fill_crop(layer, hole, avoid, seed=0):
+    """Fill ``hole`` of a crop; returns premultiplied RGBA (values only matter on ``hole``)."""
+    known = ~avoid
+    domain = fill_domain(hole, avoid)
+    out = np.array(layer, np.float32, copy=True)
+    if not known.any():
+        out[hole] = 0.0
+        return out
+    rgba = np.where(known[..., None], layer.astype(np.float64), 0.0)
+    near = ndimage.distance_transform_edt(~domain) <= RING
+    ink = ink_mask(rgba, known)
+    edges = edge_mask(rgba, known)
+    cls, info = classes(rgba, known, ink, edges, near & known)
+    if not info:
+        out[hole] = 0.0
+        return out
+    if sum(not c["clear"] for c in info) > MAX_CLASSES:
+        cls, info = merge_opaque(cls, info, rgba, near & known)
+    ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
+    pairs = pair_ends(ends, domain, {k for k, c in enumerate(info) if c["clear"]})
+    paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
+    for i, e in enumerate(ends):  # lone inner lines and colour edges run on straight
+        if i not in paired and (e.width == 0 or e.left == e.right):
+            pts = ray(e, domain)
+            if pts is not None:
+                pairs.append((i, None, pts))
+    cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
+    wall &= domain
+    label, p = _label(domain, wall, known, cls, info)
+    cover, ink_rgb = _outline(ends, label, cls, domain, cover, ink_rgb)
+    rgb, alpha = _fill_regions(rgba, domain, known, cls, info, label, near & known, seed)
+    alpha = _silhouette(alpha, label, p, info, domain)
+    prem = rgb * alpha[..., None]
+    cover = np.where(domain, cover, 0.0)
+    prem = ink_rgb * cover[..., None] + prem * (1.0 - cover[..., None])
+    alpha = cover + alpha * (1.0 - cover)
+    res = np.concatenate([np.minimum(prem, alpha[..., None]), alpha[..., None]], -1)
+    out[hole] = np.clip(res[hole], 0.0, 1.0)
+    return out
+
+
+class IllustrationFiller:
+    """Region-by-region fill that continues ink lines across the hole (see the module docstring).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the patch search in textured regions (results are deterministic).
+    """
+
+    name = "illustration"
+
+    def __init__(self, seed=0):
+        self.seed = seed
+
+    def fill(self, layer, hole, avoid):
+        """Fill ``hole`` of ``layer`` without reading ``avoid``.
+
+        Parameters
+        ----------
+        layer : (H, W, 4) float32 ndarray
+            Premultiplied RGBA in [0, 1], the parts already taken off.
+        hole : (H, W) bool ndarray
+            The vacated area to fill.
+        avoid : (H, W) bool ndarray
+            Pixels never to sample (the parts' rest footprints, incl. the hole).
+
+        Returns
+        -------
+        (H, W, 4) float32 ndarray
+            ``layer`` with the hole filled; bit-identical outside the hole.
+        """
+        layer = np.asarray(layer, dtype=np.float32)
+        hole = np.asarray(hole, dtype=bool)
+        avoid = np.asarray(avoid, dtype=bool) | hole
+        out = layer.copy()
+        if not hole.any():
+            return out
+        box = crop_box(hole)
+        res = fill_crop(layer[box], hole[box], avoid[box], self.seed)
+        sub = out[box]
+        sub[hole[box]] = res[hole[box]]
+        return out

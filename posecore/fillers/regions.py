@@ -1,0 +1,247 @@
+"""Segment a hole's surroundings into ink lines and regions, and find where lines enter it.
+
+Everything here works on a crop (the hole's bounding box plus a context margin) and
+reads only known pixels; unknown pixels take the value of their nearest known pixel
+for filtering only.
+
+* **Ink** (:func:`ink_mask`): thin dark strokes, found by a black top-hat on the
+  picture's lightness over white (closing with a :data:`INK_MAX` x :data:`INK_MAX`
+  square minus the picture): opaque known pixels more than :data:`INK_CONTRAST`
+  darker than their surroundings and at most :data:`INK_LIGHTNESS` light.
+* **Colour edges** (:func:`edge_mask`): steps, not ramps: the largest (over
+  premultiplied R, G, B, A) Gaussian gradient magnitude at sigma 1 minus the one at
+  sigma 3 (a linear ramp measures 0, a step of height ``h`` about ``0.27 h``) above
+  :data:`EDGE`.
+* **Regions** are the 4-connected components of the remaining known pixels; tiny ones
+  (< :data:`MIN_REGION` px) are dropped and every non-ink known pixel joins its nearest
+  region.  **Classes** merge the regions that touch the hole's ring and look alike
+  (same side of alpha 0.5 and, for opaque ones, median colours within :data:`SAME`),
+  so the two halves of a torso cut by an arm are one class.
+* **Line ends** (:func:`line_ends`): where an ink stroke or a class boundary meets the
+  hole: entry point, direction into the hole (principal axis of the stroke's pixels
+  within :data:`REACH` px), width and colour (ink), and the classes on its two sides.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+#: side of the square whose closing defines the ink top-hat (strokes up to ~this wide)
+INK_MAX = 11
+#: an ink pixel is this much darker (over white, 0..1) than its closing
+INK_CONTRAST = 0.15
+#: and at most this light
+INK_LIGHTNESS = 0.45
+#: an ink line's core (its darkest 40 %) is at most this light
+INK_DARK = 0.33
+#: step strength above which a pixel is a colour edge
+EDGE = 0.035
+#: regions smaller than this many pixels are not regions (texture specks, edge debris)
+MIN_REGION = 24
+#: opaque regions whose median colours differ by less than this (max over RGB) are one class
+SAME = 0.12
+#: width of the ring around the hole whose pixels describe classes and lines, px
+RING = 10
+#: stroke pixels within this distance of the entry point give its direction, px
+REACH = 12
+
+
+@dataclass(frozen=True)
+class End:
+    """Where a line (ink stroke or class boundary) enters the hole."""
+
+    point: np.ndarray      # (2,) (row, col) entry point
+    direction: np.ndarray  # (2,) unit (drow, dcol) into the hole
+    width: float           # ink width, px (0: a boundary between classes, no ink)
+    colour: np.ndarray     # (3,) straight ink colour (zeros for boundaries)
+    left: int              # class on the left of the direction (-1 unknown)
+    right: int             # class on the right
+
+
+def nearest_fill(values, known):
+    """``values`` with every unknown pixel set to its nearest known pixel's value."""
+    if known.all() or not known.any():
+        return values
+    idx = ndimage.distance_transform_edt(~known, return_distances=False, return_indices=True)
+    return values[idx[0], idx[1]]
+
+
+def lightness(rgba):
+    """Rec. 709 luma of premultiplied RGBA composited over white."""
+    a = rgba[..., 3]
+    return rgba[..., 0] * 0.2126 + rgba[..., 1] * 0.7152 + rgba[..., 2] * 0.0722 + (1.0 - a)
+
+
+def ink_mask(rgba, known):
+    """Thin dark strokes among the known pixels (see the module docstring)."""
+    lum = nearest_fill(lightness(rgba), known)
+    tophat = ndimage.grey_closing(lum, size=(INK_MAX, INK_MAX)) - lum
+    ink = known & (tophat > INK_CONTRAST) & (lum < INK_LIGHTNESS) & (rgba[..., 3] >= 0.5)
+    lab, n = ndimage.label(ink, np.ones((3, 3), bool))
+    if n:
+        size = np.bincount(lab.ravel())
+        ink &= size[lab] >= 8
+    return ink
+
+
+def edge_mask(rgba, known):
+    """Colour and alpha steps among the known pixels (see the module docstring)."""
+    ext = nearest_fill(rgba, known).astype(np.float64)
+    step = np.zeros(known.shape)
+    for ch in range(4):
+        g1 = ndimage.gaussian_gradient_magnitude(ext[..., ch], 1.0)
+        g3 = ndimage.gaussian_gradient_magnitude(ext[..., ch], 3.0)
+        step = np.maximum(step, g1 - g3)
+    return known & (step > EDGE)
+
+
+def classes(rgba, known, ink, edges, near):
+    """Class per known pixel (-1: ink, or a region not touching the ring ``near``).
+
+    Returns
+    -------
+    cls : (H, W) int ndarray
+        Class index per known non-ink pixel, -1 elsewhere.
+    info : list of dict
+        Per class: ``clear`` (bool), ``colour`` (median straight RGB on the ring).
+    """
+    free = known & ~ink
+    lab, n = ndimage.label(free & ~edges)
+    if n == 0:
+        lab, n = ndimage.label(free)
+    size = np.bincount(lab.ravel(), minlength=n + 1)
+    lab[size[lab] < MIN_REGION] = 0
+    lab[~free] = 0
+    if not lab.any():
+        lab, n = ndimage.label(free)
+    # every free pixel joins its nearest region (edges and specks included), never across ink
+    lab = np.where(free, nearest_fill(lab, lab > 0), 0)
+    ring = free & near
+    ids = np.unique(lab[ring])
+    ids = ids[ids > 0]
+    a = rgba[..., 3]
+    straight = rgba[..., :3] / np.maximum(a, 1e-6)[..., None]
+    parent = {}
+    reps = []  # (region id, clear, colour)
+    for r in ids:
+        m = ring & (lab == r)
+        clear = bool(np.median(a[m]) < 0.5)
+        colour = np.median(straight[m], axis=0) if not clear else np.zeros(3)
+        parent[r] = r
+        for r2, c2, col2 in reps:
+            if c2 == clear and (clear or np.abs(col2 - colour).max() < SAME):
+                parent[r] = parent[r2]
+                break
+        reps.append((r, clear, colour))
+    roots = sorted({parent[r] for r in ids})
+    index = {root: k for k, root in enumerate(roots)}
+    lut = np.full(lab.max() + 1, -1, np.int64)
+    for r in ids:
+        lut[r] = index[parent[r]]
+    cls = np.where(free, lut[lab], -1)
+    info = []
+    for k, root in enumerate(roots):
+        m = ring & (cls == k)
+        clear = bool(np.median(a[m]) < 0.5)
+        info.append({"clear": clear,
+                     "colour": np.zeros(3) if clear else np.median(straight[m], axis=0)})
+    return cls, info
+
+
+def _axis(pts, entry):
+    """Unit principal axis of ``pts`` oriented from their centroid towards ``entry``; elongation."""
+    c = pts.mean(axis=0)
+    d = pts - c
+    cov = d.T @ d / max(len(pts), 1)
+    vals, vecs = np.linalg.eigh(cov)
+    axis = vecs[:, 1]
+    if np.dot(entry - c, axis) < 0:
+        axis = -axis
+    return axis, float(vals[1] / max(vals[0], 1e-3))
+
+
+def _side_classes(cls, point, direction, offset):
+    """Classes found ``offset`` px to the left and right of ``point`` (nearest known)."""
+    h, w = cls.shape
+    normal = np.array([-direction[1], direction[0]])  # left of (drow, dcol) on screen
+    out = []
+    for s in (1.0, -1.0):
+        found = -1
+        for extra in (0.0, 2.0, 4.0):
+            q = point - direction * 2.0 + s * normal * (offset + extra)
+            y, x = int(round(q[0])), int(round(q[1]))
+            if 0 <= y < h and 0 <= x < w and cls[y, x] >= 0:
+                found = int(cls[y, x])
+                break
+        out.append(found)
+    return out[0], out[1]
+
+
+def _ends_of(strokes, group_of, rgba, cls, dist, ink):
+    """Ends of the stroke pixels ``strokes`` (ink or boundaries) adjacent to the hole."""
+    contact = strokes & (dist <= 1.5)
+    groups, n = ndimage.label(ndimage.binary_dilation(contact, np.ones((3, 3), bool)) & strokes,
+                              np.ones((3, 3), bool))
+    ys, xs = np.nonzero(strokes & (dist <= REACH + 2))
+    pts_all = np.column_stack([ys, xs]).astype(np.float64)
+    comp_all = group_of[ys, xs]
+    a = rgba[..., 3]
+    out = []
+    for g in range(1, n + 1):
+        gy, gx = np.nonzero((groups == g) & contact)
+        if gy.size == 0:
+            continue
+        entry = np.array([gy.mean(), gx.mean()])
+        comp = group_of[gy[0], gx[0]]
+        near = (comp_all == comp) & (np.hypot(pts_all[:, 0] - entry[0], pts_all[:, 1] - entry[1]) <= REACH)
+        pts = pts_all[near]
+        if len(pts) < 6:
+            continue
+        axis, elong = _axis(pts, entry)
+        proj = (pts - entry) @ axis
+        length = max(float(np.ptp(proj)), 1.0)
+        if elong < 4.0 or length < 0.6 * REACH:
+            continue
+        if ink is not None:
+            width = float(np.clip(len(pts) / length, 1.0, INK_MAX))
+            py, px = pts[:, 0].astype(int), pts[:, 1].astype(int)
+            lum = lightness(rgba[py, px])
+            core = lum <= np.percentile(lum, 40)
+            colour = np.median(rgba[py[core], px[core], :3] / np.maximum(a[py[core], px[core]], 1e-6)[:, None],
+                               axis=0)
+            if lightness(np.append(colour, 1.0)) > INK_DARK:
+                continue
+        else:
+            width, colour = 0.0, np.zeros(3)
+        left, right = _side_classes(cls, entry, axis, width / 2 + 2.0)
+        out.append(End(entry, axis, width, np.clip(colour, 0, 1), left, right))
+    return out
+
+
+def line_ends(rgba, cls, ink, domain):
+    """Every :class:`End` of an ink stroke or a class boundary at the edge of ``domain``."""
+    dist = ndimage.distance_transform_edt(~domain)
+    ends = []
+    if ink.any():
+        comps, _ = ndimage.label(ink, np.ones((3, 3), bool))
+        ends += _ends_of(ink, comps, rgba, cls, dist, ink)
+    # boundaries between classes (no ink between them): known pixels with a neighbour of another class
+    c = cls
+    bound = np.zeros(c.shape, bool)
+    pair = np.zeros(c.shape, np.int64)
+    k = int(c.max()) + 2
+    for dy, dx in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+        sh = np.full(c.shape, -1)
+        ys = slice(max(dy, 0), c.shape[0] + min(dy, 0))
+        yd = slice(max(-dy, 0), c.shape[0] + min(-dy, 0))
+        xs = slice(max(dx, 0), c.shape[1] + min(dx, 0))
+        xd = slice(max(-dx, 0), c.shape[1] + min(-dx, 0))
+        sh[yd, xd] = c[ys, xs]
+        diff = (c >= 0) & (sh >= 0) & (sh != c)
+        bound |= diff
+        pair = np.where(diff, np.minimum(c, sh) * k + np.maximum(c, sh) + 1, pair)
+    if bound.any():
+        ends += _ends_of(bound, pair, rgba, cls, dist, None)
+    return ends

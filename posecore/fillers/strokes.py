@@ -1,0 +1,176 @@
+"""Curve completion: continue the lines that enter a hole across it.
+
+Line ends (:class:`posecore.fillers.regions.End`) are paired greedily by cost, then
+each pair is joined by a curve:
+
+* **Compatible** ends are of the same kind (both ink of similar colour and width, or
+  both boundaries without ink) and see the same classes on their sides, mirrored
+  (crossing a hole, what is on a line's left as it enters is on its right as it
+  leaves); unknown sides match anything.
+* **Cost** of a pair: the distance between the entry points times
+  ``(2.1 - cos a - cos b)``, ``a`` and ``b`` the angles between each end's direction
+  and the chord towards the other end, so straight continuations are cheapest; a pair
+  whose ends point away from each other is not a pair.
+* **Shape**: where the two directions' rays meet ahead of both ends and the line
+  turns by more than :data:`CORNER` degrees, two straight segments through that
+  point (a corner, as on a rounded-rectangle torso cut by an arm); otherwise a cubic
+  Bezier with the ends' directions as tangents (control points a third of the chord
+  along them).  A curve that runs over known pixels for more than :data:`OUTSIDE` of
+  its length is rejected: the lines do not meet inside the hole.
+* **Drawing**: an ink curve gets its end's width and colour (the mean of the two
+  ends), antialiased on the distance to the curve; every curve also draws a *wall*
+  (the pixels within ``max(width / 2, 0.75)`` px of it, which is 8-connected) that
+  region labels and colours do not cross.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+#: turning angle (degrees) above which meeting rays make a corner instead of a Bezier
+CORNER = 35.0
+#: a curve may run over known pixels for at most this share of its samples
+OUTSIDE = 0.2
+#: curve samples per pixel of length
+DENSITY = 4.0
+
+
+def compatible(a, b, clear=()):
+    """Whether two ends may be the two ends of one line (see the module docstring)."""
+    if (a.width > 0) != (b.width > 0):
+        return False
+    if a.width > 0:
+        if np.abs(a.colour - b.colour).max() > 0.25:
+            return False
+        if max(a.width, b.width) > 2.2 * min(a.width, b.width) + 0.5:
+            return False
+    for s, t in ((a.left, b.right), (a.right, b.left)):
+        if s >= 0 and t >= 0 and s != t and (s in clear or t in clear):
+            return False
+    return True
+
+
+def curve(a, b):
+    """Sample points (N, 2) of the curve joining ends ``a`` and ``b``."""
+    p, q = a.point, b.point
+    chord = q - p
+    dist = float(np.linalg.norm(chord))
+    n = max(int(dist * DENSITY * 1.5), 8)
+    m = np.column_stack([a.direction, -b.direction])
+    turn = np.degrees(np.arccos(np.clip(np.dot(a.direction, -b.direction), -1.0, 1.0)))
+    if turn > CORNER and abs(np.linalg.det(m)) > 1e-6:
+        s, t = np.linalg.solve(m, chord)
+        if s > 0 and t > 0 and s < 2 * dist and t < 2 * dist:
+            x = p + s * a.direction
+            u = np.linspace(0.0, 1.0, n)[:, None]
+            return np.concatenate([p + u * (x - p), x + u * (q - x)])
+    c1 = p + a.direction * dist / 3.0
+    c2 = q + b.direction * dist / 3.0
+    u = np.linspace(0.0, 1.0, n)[:, None]
+    return ((1 - u) ** 3 * p + 3 * (1 - u) ** 2 * u * c1 + 3 * (1 - u) * u ** 2 * c2 + u ** 3 * q)
+
+
+def pair_ends(ends, domain, clear=()):
+    """Greedy pairing of compatible ends by cost; returns ``[(i, j, samples)]``."""
+    cand = []
+    h, w = domain.shape
+    for i in range(len(ends)):
+        for j in range(i + 1, len(ends)):
+            a, b = ends[i], ends[j]
+            if not compatible(a, b, clear):
+                continue
+            chord = b.point - a.point
+            d = float(np.linalg.norm(chord))
+            if d < 2.0:
+                continue
+            u = chord / d
+            ca, cb = float(np.dot(a.direction, u)), float(np.dot(b.direction, -u))
+            if ca < 0.0 or cb < 0.0:
+                continue
+            cand.append((d * (2.1 - ca - cb), i, j))
+    cand.sort()
+    used = set()
+    out = []
+    for _, i, j in cand:
+        if i in used or j in used:
+            continue
+        pts = curve(ends[i], ends[j])
+        y = np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1)
+        x = np.clip(np.round(pts[:, 1]).astype(int), 0, w - 1)
+        inside = (pts[:, 0] >= 0) & (pts[:, 0] < h) & (pts[:, 1] >= 0) & (pts[:, 1] < w)
+        if not inside.all() or (~domain[y, x]).mean() > OUTSIDE + 6.0 / len(pts):
+            continue
+        used.update((i, j))
+        out.append((i, j, pts))
+    return out
+
+
+def ray(end, domain):
+    """Samples of a straight continuation of ``end`` until it leaves ``domain`` (None if it never enters)."""
+    h, w = domain.shape
+    step = 1.0 / DENSITY
+    n = int(2 * (h + w) * DENSITY)
+    t = np.arange(n) * step
+    pts = end.point + t[:, None] * end.direction
+    y = np.round(pts[:, 0]).astype(int)
+    x = np.round(pts[:, 1]).astype(int)
+    inside = (y >= 0) & (y < h) & (x >= 0) & (x < w)
+    stop = np.flatnonzero(~inside)
+    last = stop[0] if stop.size else n
+    ind = np.zeros(n, bool)
+    ind[:last] = domain[y[:last], x[:last]]
+    entered = np.flatnonzero(ind)
+    if entered.size == 0:
+        return None
+    after = np.flatnonzero(~ind[entered[0]:last])
+    end_at = entered[0] + after[0] if after.size else last
+    return pts[:end_at] if end_at > 2 * DENSITY else None
+
+
+def distance_to(points, shape, reach):
+    """Distance from every pixel centre within ``reach`` of ``points`` to the nearest sample.
+
+    Returns
+    -------
+    (H, W) float ndarray
+        ``inf`` farther than ``reach``.
+    """
+    from scipy.spatial import cKDTree
+    h, w = shape
+    out = np.full(shape, np.inf)
+    y0 = max(int(np.floor(points[:, 0].min() - reach)), 0)
+    y1 = min(int(np.ceil(points[:, 0].max() + reach)) + 1, h)
+    x0 = max(int(np.floor(points[:, 1].min() - reach)), 0)
+    x1 = min(int(np.ceil(points[:, 1].max() + reach)) + 1, w)
+    if y1 <= y0 or x1 <= x0:
+        return out
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    # sample coordinates are in pixel-index units (row, col) of pixel centres
+    d, _ = cKDTree(points).query(np.column_stack([yy.ravel(), xx.ravel()]), distance_upper_bound=reach)
+    out[y0:y1, x0:x1] = d.reshape(yy.shape)
+    return out
+
+
+def draw(ends, pairs, shape):
+    """Rasterise the curves ``[(i, j, samples)]`` (``j`` may be None: a continued end).
+
+    Returns
+    -------
+    ink_cover : (H, W) float ndarray, antialiased ink coverage in [0, 1].
+    ink_colour : (H, W, 3) float ndarray, straight ink colour where covered.
+    wall : (H, W) bool ndarray, the pixels labels and colours must not cross.
+    """
+    cover = np.zeros(shape)
+    colour = np.zeros(shape + (3,))
+    wall = np.zeros(shape, bool)
+    for i, j, pts in pairs:
+        a = ends[i]
+        b = a if j is None else ends[j]
+        width = 0.5 * (a.width + b.width)
+        d = distance_to(pts, shape, width / 2 + 2.0)
+        wall |= d <= max(width / 2, 0.75)
+        if width > 0:
+            c = np.clip(width / 2 + 0.5 - d, 0.0, 1.0)
+            more = c > cover
+            cover = np.where(more, c, cover)
+            colour[more] = 0.5 * (a.colour + b.colour)
+    return cover, colour, wall
