@@ -18,7 +18,7 @@ import posecore
 
 from helpers import SAMPLES
 
-FILLERS = ["none", "diffusion", "exemplar", "auto"]
+FILLERS = ["none", "diffusion", "exemplar", "illustration", "auto"]
 
 
 @lru_cache(maxsize=None)
@@ -91,7 +91,7 @@ def test_none_leaves_the_vacated_area_clear():
     assert np.all(comp.filled[0].pixels[vacated, 3] < 1e-3)
 
 
-@pytest.mark.parametrize("fill", ["diffusion", "exemplar", "auto"])
+@pytest.mark.parametrize("fill", ["diffusion", "exemplar", "illustration", "auto"])
 def test_body_stays_solid_and_old_arm_place_over_ground_is_clear(fill):
     _, comp = run(fill)
     source, footprint, vacated, body_side, ground_side = regions()

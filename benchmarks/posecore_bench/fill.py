@@ -56,7 +56,7 @@ QUALITY = ("restored", "body", "ssim", "psnr", "lines")
 # --------------------------------------------------------------------------- engine
 
 def engine_hole(case):
-    """Pose the case's arm with the engine: (remaining layer, hole, avoid, posed arm alpha)."""
+    """Pose the case's arm with the engine: (remaining layer, hole, avoid, posed arm RGBA)."""
     import posecore
     from posecore.document import place
     from posecore.pipeline import compose
@@ -69,7 +69,7 @@ def engine_hole(case):
     remaining = (case.image * (1.0 - rig.selection.coverage[..., None])).astype(np.float32)
     _, _, hole = compose(case.image, remaining, [posed], "none")
     avoid = (case.image[..., 3] - remaining[..., 3]) > 0
-    arm = place(posed.patch.pixels, posed.patch.x, posed.patch.y, w, h)[..., 3]
+    arm = place(posed.patch.pixels, posed.patch.x, posed.patch.y, w, h)
     return remaining, hole, avoid, arm
 
 
@@ -169,25 +169,29 @@ def run_family(seed, quick=False, keep=()):
     recs, shots = [], {}
     for case in cases:
         remaining, hole, avoid, arm = engine_hole(case)
-        area = hole & (arm <= 1.0 / 255.0)
+        area = hole & (arm[..., 3] <= 1.0 / 255.0)
         if area.sum() < 50:
             notes.append(f"{case.name}: vacated area too small ({int(area.sum())} px), skipped")
             continue
-        for name, fn in meths:
+        case_id = "fill-" + case.name.replace("/", "-").replace("+", "-")
+        base_t = None
+        for name, fn in meths:  # inpaint-biharmonic first: its time is every record's baseline
             t = time.perf_counter()
             try:
                 out = fn(remaining.copy(), hole.copy(), avoid.copy())
             except Exception as exc:  # a failing method is a record, not a crash
-                recs.append({"kind": "fill", "case": f"fill-{case.name}", "method": name, "seed": seed,
-                             "note": f"failed: {type(exc).__name__}: {exc}"})
+                recs.append(record(case_id, "inpaint-biharmonic", None, None, kind="fill", method=name,
+                                   seed=seed, note=f"failed: {type(exc).__name__}: {exc}"))
                 continue
             dt = time.perf_counter() - t
+            base_t = dt if name == "inpaint-biharmonic" else base_t
             q = quality(out, case.truth, area)
-            recs.append({"kind": "fill", "case": f"fill-{case.name}", "method": name, "seed": seed,
-                         "style": case.style, "pose": case.pose, "vacated_px": int(area.sum()),
-                         **q, "time_s": dt})
+            recs.append(record(case_id, "inpaint-biharmonic", dt, base_t, kind="fill", method=name,
+                               seed=seed, style=case.style, pose=case.pose,
+                               vacated_px=int(area.sum()), **q, time_s=dt))
             if case.name in keep:
-                shots.setdefault(case.name, {"case": case, "hole": hole, "remaining": remaining})[name] = out
+                shots.setdefault(case.name, {"case": case, "hole": hole, "remaining": remaining,
+                                             "arm": arm})[name] = out
     return recs, shots, notes
 
 
@@ -199,7 +203,10 @@ def summarise(recs):
             by.setdefault(r["method"], []).append(r)
     out = []
     for name, rs in by.items():
-        row = {"kind": "fill-summary", "method": name, "cases": len(rs)}
+        row = record(f"fill-summary-{name}", "inpaint-biharmonic",
+                     float(np.median([r["time_s"] for r in rs])),
+                     float(np.median([r["baseline_s"] for r in rs])), kind="fill-summary",
+                     method=name, cases=len(rs))
         for m in QUALITY:
             v = np.array([r[m] for r in rs], float)
             v = v[np.isfinite(v)]

@@ -149,14 +149,16 @@ def _fill_regions(layer, domain, known, cls, info, label, near, seed):
     return out_rgb, out_a
 
 
-def _silhouette(alpha, label, p, info, domain):
+def _silhouette(alpha, label, p, info, domain, cls):
     """1 px antialiased edge where an opaque class meets a clear one (no ink)."""
     clear = np.array([c["clear"] for c in info])
     if clear.all() or not clear.any():
         return alpha
     gy, gx = np.gradient(p)
     g = np.hypot(gy, gx)
-    opq = domain & (label >= 0) & ~clear[np.maximum(label, 0)]
+    full = np.where(domain, label, cls)
+    beside = ndimage.binary_dilation((full >= 0) & clear[np.maximum(full, 0)])
+    opq = domain & beside & (label >= 0) & ~clear[np.maximum(label, 0)]
     with np.errstate(divide="ignore", invalid="ignore"):
         c = np.clip(0.5 + (p - 0.5) / g, 0.0, 1.0)
     edge = opq & (g > 0.05) & np.isfinite(c)
@@ -208,8 +210,10 @@ def fill_crop(layer, hole, avoid, seed=0):
     ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
     pairs = pair_ends(ends, domain, {k for k, c in enumerate(info) if c["clear"]})
     paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
-    for i, e in enumerate(ends):  # lone inner lines and colour edges run on straight
-        if i not in paired and (e.width == 0 or e.left == e.right):
+    clear = {k for k, c in enumerate(info) if c["clear"]}
+    for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight
+        inner = e.left >= 0 and e.right >= 0 and e.left not in clear and e.right not in clear
+        if i not in paired and inner and (e.width == 0 or e.left == e.right):
             pts = ray(e, domain)
             if pts is not None:
                 pairs.append((i, None, pts))
@@ -218,7 +222,7 @@ def fill_crop(layer, hole, avoid, seed=0):
     label, p = _label(domain, wall, known, cls, info)
     cover, ink_rgb = _outline(ends, label, cls, domain, cover, ink_rgb)
     rgb, alpha = _fill_regions(rgba, domain, known, cls, info, label, near & known, seed)
-    alpha = _silhouette(alpha, label, p, info, domain)
+    alpha = _silhouette(alpha, label, p, info, domain, cls)
     prem = rgb * alpha[..., None]
     cover = np.where(domain, cover, 0.0)
     prem = ink_rgb * cover[..., None] + prem * (1.0 - cover[..., None])
