@@ -43,26 +43,8 @@ MAX_MARGIN = 64
 #: a class is textured when the std of its ring's colour minus its Gaussian blur
 #: (sigma 1.5) exceeds this
 TEXTURE = 0.035
-#: more opaque classes than this around the hole (busy, painterly art): they are merged
-MAX_CLASSES = 8
 #: most line ends considered (the longest-lived strokes first)
 MAX_ENDS = 48
-
-
-def merge_opaque(cls, info, rgba, ring):
-    """One class for all opaque classes (busy, painterly surroundings), the clear one kept."""
-    clear = [k for k, c in enumerate(info) if c["clear"]]
-    new = np.full(cls.shape, -1)
-    out = []
-    if clear:
-        new[np.isin(cls, clear)] = 0
-        out.append(info[clear[0]])
-    opaque = (cls >= 0) & ~np.isin(cls, clear)
-    new[opaque] = len(out)
-    m = ring & opaque
-    straight = rgba[..., :3] / np.maximum(rgba[..., 3:], 1e-6)
-    out.append({"clear": False, "colour": np.median(straight[m], axis=0) if m.any() else np.zeros(3)})
-    return new, out
 
 
 def crop_box(hole):
@@ -114,11 +96,16 @@ def _fill_regions(layer, domain, known, cls, info, label, near, seed):
     alpha = layer[..., 3].astype(np.float64)
     out_rgb = np.zeros(rgb.shape)
     out_a = np.zeros(alpha.shape)
-    # a source pixel is a core pixel of its class: its 3x3 neighbourhood is known and of one class
+    # a source pixel is a core pixel of its class: no known pixel of its 3x3 neighbourhood is
+    # of another class or ink (antialiased mixtures); unknown neighbours do not count
+    h, w = cls.shape
+    pad_c = np.pad(cls, 1, constant_values=-1)
+    pad_k = np.pad(known, 1, constant_values=False)
     same = np.ones(cls.shape, bool)
     for dy, dx in ((0, 1), (1, 0), (0, -1), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1)):
-        sh = np.roll(np.roll(cls, dy, 0), dx, 1)
-        same &= sh == cls
+        nc = pad_c[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+        nk = pad_k[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+        same &= ~nk | (nc == cls)
     core = known & (cls >= 0) & same
     values = np.concatenate([rgb, alpha[..., None]], -1)
     for k in np.unique(label[domain]):
@@ -205,8 +192,6 @@ def fill_crop(layer, hole, avoid, seed=0):
     if not info:
         out[hole] = 0.0
         return out
-    if sum(not c["clear"] for c in info) > MAX_CLASSES:
-        cls, info = merge_opaque(cls, info, rgba, near & known)
     ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
     pairs = pair_ends(ends, domain, {k for k, c in enumerate(info) if c["clear"]})
     paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}

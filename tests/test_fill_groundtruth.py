@@ -1,0 +1,41 @@
+"""The default fill against ground truth: figures drawn with and without the arm
+(``posecore_bench.fill_art``, tuning seed), holes from the engine's own pose.
+
+The full family, every baseline and the reported seed are in benchmarks/fill/README.md;
+these are a few of the tuning seed's cases, to catch regressions.
+"""
+from __future__ import annotations
+
+import pytest
+
+from posecore import plugins
+from posecore_bench import fill, fill_art
+
+CASES = [("cel", "elbow"), ("flat", "shoulder+elbow"), ("pattern", "shoulder+elbow"), ("cel", "lower")]
+
+
+def scores(style, pose, methods):
+    case = fill_art.family(fill.TUNE_SEED, styles=(style,), poses=(pose,))[0]
+    remaining, hole, avoid, arm = fill.engine_hole(case)
+    area = hole & (arm[..., 3] <= 1.0 / 255)
+    assert area.sum() > 500
+    out = {}
+    for name in methods:
+        fn = fill.biharmonic_fill if name == "inpaint-biharmonic" else plugins.get("hole_fillers", name).fill
+        out[name] = fill.quality(fn(remaining.copy(), hole.copy(), avoid.copy()), case.truth, area)
+    return out
+
+
+@pytest.mark.parametrize("style,pose", CASES)
+def test_default_fill_restores_more_than_the_baselines(style, pose):
+    s = scores(style, pose, ["auto", "diffusion", "inpaint-biharmonic", "opencv-telea"])
+    auto = s.pop("auto")
+    assert auto["restored"] >= 0.65, auto
+    for name, other in s.items():
+        assert auto["restored"] > other["restored"] + 0.05, (name, auto, other)
+        assert auto["lines"] > other["lines"], (name, auto, other)
+
+
+def test_cel_shading_and_outline_come_back_where_the_forearm_was():
+    auto = scores("cel", "elbow", ["auto"])["auto"]
+    assert auto["restored"] >= 0.9 and auto["lines"] >= 0.9 and auto["ssim"] >= 0.9, auto
