@@ -96,11 +96,18 @@ sync_posecore() {
       posecore plugins pyproject.toml $( [ -f README.md ] && echo README.md )) | tar -C "$src" -xf -
   [ -f "$src/README.md" ] || echo "posecore" > "$src/README.md"
   local want have=""
-  want="$(cat "$here/pyproject.toml" "$here"/plugins/*/pyproject.toml 2>/dev/null | sha1sum | cut -c1-16)"
+  want="$( (cat "$here/pyproject.toml" "$here"/plugins/*/pyproject.toml 2>/dev/null; echo "with plugins") \
+      | sha1sum | cut -c1-16)"
   [ -f "$root/.posecore-installed" ] && have="$(cat "$root/.posecore-installed")"
   if [ "$want" != "$have" ]; then
     log "installing posecore + dependencies into the chroot venv (Python $(in_chroot "$root" python3 -c 'import sys; print("%d.%d" % sys.version_info[:2])'))"
-    in_chroot "$root" /opt/posecore-venv/bin/pip install -q --no-build-isolation -e /opt/posecore-src \
+    # posecore and every plugins/*/pyproject.toml, as ./dev installs them on the host (so the
+    # dialog offers the same strategies as the host's registry)
+    local args=(-e /opt/posecore-src) p
+    for p in "$src"/plugins/*/pyproject.toml; do
+      [ -f "$p" ] && args+=(-e "/opt/posecore-src/plugins/$(basename "$(dirname "$p")")")
+    done
+    in_chroot "$root" /opt/posecore-venv/bin/pip install -q --no-build-isolation "${args[@]}" \
       </dev/null >"$root/.posecore-pip.log" 2>&1 \
       || { tail -20 "$root/.posecore-pip.log" >&2; log "pip install of posecore in the chroot failed"; exit 1; }
     echo "$want" > "$root/.posecore-installed"
