@@ -11,10 +11,13 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
 2. **Continue the lines** that enter the domain: ink strokes and class boundaries are
    paired across it and joined by curves (:mod:`.strokes`); ink curves are drawn
    with the stroke's own colour and width; every curve is a wall.
-3. **Label** the domain: each class's indicator is diffused harmonically from its
-   known pixels into the domain, walls (known ink, the drawn curves) reflecting
-   (Neumann), and every pixel takes the class whose indicator is highest.  So a pixel
-   gets the class of the region it lies in, never one across a line.
+3. **Label** the domain: first the silhouette, a harmonic fill of "opaque" (known
+   ink and opaque classes 1, clear classes 0; the drawn curves reflecting) cut at
+   0.5; then each class's indicator is diffused harmonically from its known pixels
+   into the domain, walls (known ink, the drawn curves) reflecting (Neumann), and
+   every pixel takes the class of its side of the silhouette whose indicator is
+   highest.  So a pixel gets the class of the region it lies in, never one across a
+   line.
 4. **Fill each region from itself**: straight colour and alpha by a harmonic fill of
    that class's own known pixels only (pixels next to ink or other classes left out),
    inside that class's part of the domain.  A class whose ring is textured (high
@@ -42,7 +45,7 @@ MIN_MARGIN = 24
 MAX_MARGIN = 64
 #: a class is textured when the std of its ring's colour minus its Gaussian blur
 #: (sigma 1.5) exceeds this
-TEXTURE = 0.035
+TEXTURE = 0.06
 #: most line ends considered (the longest-lived strokes first)
 MAX_ENDS = 48
 
@@ -54,20 +57,38 @@ def crop_box(hole):
     return bbox(hole, int(np.clip(extent // 3, MIN_MARGIN, MAX_MARGIN)))
 
 
-def _label(domain, wall, known, cls, info):
-    """Class per domain pixel (-1 for none) and the summed opaque-class indicator."""
+def _label(domain, wall, known, cls, info, ink):
+    """Class per domain pixel (-1 for none) and the opaque indicator ``p`` (see below).
+
+    First the silhouette: ``p`` is the harmonic fill of "opaque" (ink and opaque classes 1,
+    clear classes 0) and a pixel is opaque where ``p >= 0.5`` (ink is part of the figure).
+    Then, among the opaque (clear) pixels, the opaque (clear) class whose harmonic
+    indicator is highest, ink reflecting.
+    """
     n = len(info)
     free = domain & ~wall
     src = known & (cls >= 0)
+    clear = np.array([c["clear"] for c in info])
+    ones = np.ones(cls.shape)
+    if n == 1:
+        label = np.where(domain, 0, -1)
+        return label, np.full(cls.shape, 0.0 if clear[0] else 1.0)
     onehot = np.zeros(cls.shape + (n,))
     ys, xs = np.nonzero(src)
     onehot[ys, xs, cls[ys, xs]] = 1.0
     soft = np.zeros(cls.shape + (n,))
-    soft[free] = weighted_harmonic(free, src, np.ones(cls.shape), onehot, 0.0)
+    soft[free] = weighted_harmonic(free, src, ones, onehot, 0.0)
     total = soft.sum(axis=-1)
-    label = np.where(free & (total > 1e-9), soft.argmax(axis=-1), -1)
-    opaque = np.array([not c["clear"] for c in info], float)
-    p = np.where(total > 1e-9, (soft @ opaque) / np.maximum(total, 1e-9), 0.0)
+    reached = free & (total > 1e-9)
+    if clear.any() and not clear.all():
+        body = known & (ink | ((cls >= 0) & ~clear[np.maximum(cls, 0)]))
+        p = np.where(body, 1.0, 0.0)
+        p[free] = weighted_harmonic(free, src | (known & ink), ones, body.astype(float), 0.0)[:, 0]
+        side = p >= 0.5
+        soft = np.where((side[..., None] == ~clear[None, None, :]), soft, -1.0)
+    else:
+        p = np.full(cls.shape, 0.0 if clear.all() else 1.0)
+    label = np.where(reached, soft.argmax(axis=-1), -1)
     # walls and unreached pixels take their nearest labelled neighbour
     todo = domain & (label < 0)
     have = label >= 0
@@ -204,7 +225,7 @@ def fill_crop(layer, hole, avoid, seed=0):
                 pairs.append((i, None, pts))
     cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
     wall &= domain
-    label, p = _label(domain, wall, known, cls, info)
+    label, p = _label(domain, wall, known, cls, info, ink)
     cover, ink_rgb = _outline(ends, label, cls, domain, cover, ink_rgb)
     rgb, alpha = _fill_regions(rgba, domain, known, cls, info, label, near & known, seed)
     alpha = _silhouette(alpha, label, p, info, domain, cls)

@@ -15,8 +15,8 @@ each pair is joined by a curve:
   turns by more than :data:`CORNER` degrees, two straight segments through that
   point (a corner, as on a rounded-rectangle torso cut by an arm); otherwise a cubic
   Bezier with the ends' directions as tangents (control points a third of the chord
-  along them).  A curve that runs over known pixels for more than :data:`OUTSIDE` of
-  its length is rejected: the lines do not meet inside the hole.
+  along them).  A curve that runs farther than :data:`SLACK` px outside the hole for
+  more than :data:`OUTSIDE` of its length is rejected: the lines do not meet inside it.
 * **Drawing**: an ink curve gets its end's width and colour (the mean of the two
   ends), antialiased on the distance to the curve; every curve also draws a *wall*
   (the pixels within ``max(width / 2, 0.75)`` px of it, which is 8-connected) that
@@ -25,11 +25,14 @@ each pair is joined by a curve:
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 #: turning angle (degrees) above which meeting rays make a corner instead of a Bezier
 CORNER = 35.0
 #: a curve may run over known pixels for at most this share of its samples
 OUTSIDE = 0.2
+#: samples this close (px) to the hole still count as inside it (a line may run along its edge)
+SLACK = 2.5
 #: curve samples per pixel of length
 DENSITY = 4.0
 
@@ -90,6 +93,7 @@ def pair_ends(ends, domain, clear=()):
     cand.sort()
     used = set()
     out = []
+    away = ndimage.distance_transform_edt(~domain) if cand else None
     for _, i, j in cand:
         if i in used or j in used:
             continue
@@ -97,7 +101,7 @@ def pair_ends(ends, domain, clear=()):
         y = np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1)
         x = np.clip(np.round(pts[:, 1]).astype(int), 0, w - 1)
         inside = (pts[:, 0] >= 0) & (pts[:, 0] < h) & (pts[:, 1] >= 0) & (pts[:, 1] < w)
-        if not inside.all() or (~domain[y, x]).mean() > OUTSIDE + 6.0 / len(pts):
+        if not inside.all() or (away[y, x] > SLACK).mean() > OUTSIDE:
             continue
         used.update((i, j))
         out.append((i, j, pts))
