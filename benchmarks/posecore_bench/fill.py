@@ -45,6 +45,8 @@ import numpy as np
 from .common import interleaved, record, texture
 
 TUNE_SEED = 1
+#: looked at too while tuning (never the reported seed)
+EXTRA_TUNE_SEED = 3
 REPORT_SEED = 2
 OUT_DIR = Path(__file__).resolve().parent.parent / "fill"
 #: methods left out of the quality runs: too slow on the family (minutes per case)
