@@ -40,8 +40,8 @@ from . import plugins
 from .data import Patch, Rig
 from .document import Document, Layer, place
 from .errors import PosecoreError
-from .pipeline import (VACATED, _replace_layers, build_rig, compose, isolate_hidden_layers,
-                       part_sources, pose_part, restore_original)
+from .pipeline import (VACATED, _replace_layers, build_rig, compose, part_sources, pose_part,
+                       restore_original, shown_pixels)
 from .pixels import disjoint_over
 from .spec import PartSpec, Spec, check_against_image
 
@@ -248,7 +248,8 @@ class Animation:
         replacements = {}
         for src, (_, pixels) in zip(self.sources, layers):
             layer = self._layer(src)
-            new = Layer(layer.name, pixels, composite_op=layer.composite_op, opacity=layer.opacity)
+            new = Layer(layer.name, pixels, composite_op=layer.composite_op, opacity=layer.opacity,
+                        clipping=layer.clipping)
             replacements[id(layer)] = ([new], replace(layer, visible=False))
         return replace(self.document, root=_replace_layers(self.document.root, replacements, (0, 0))).composite()
 
@@ -277,18 +278,18 @@ def prepare(document: Document, spec: Spec, fps: float = 24.0, *, loop: bool = T
         raise PosecoreError(f"fill must be one of {', '.join(FILLS)}, got {fill!r}")
     times = frame_times(duration_of(spec), fps, loop)
     messages: list[str] = []
-    document = isolate_hidden_layers(restore_original(document), spec, messages)
+    document = restore_original(document)
     check_against_image(spec, document.width, document.height)
     report = progress or (lambda f, m: None)
     W, H = document.width, document.height
     built: list[Rig | None] = list(rigs) if rigs is not None else [None] * len(spec.parts)
     order = [layer for layer, *_ in document.layers()]
     by_layer: dict[int, list[int]] = {}
-    for i, layer in enumerate(part_sources(document, spec)):
+    for i, layer in enumerate(part_sources(document, spec, messages)):
         by_layer.setdefault(next(k for k, l in enumerate(order) if l is layer), []).append(i)
     sources = []
     for index, parts in by_layer.items():
-        canvas = document.canvas_pixels(order[index])
+        canvas = shown_pixels(document, order[index])  # its mask applied
         remaining = canvas.copy()
         for i in parts:
             if built[i] is None:
