@@ -40,13 +40,18 @@ def triangulate(polygon: np.ndarray, max_area: float | None = None) -> tuple[np.
     """Quality mesh of a simple polygon: vertices, triangles and a boundary flag per vertex."""
     polygon = np.asarray(polygon, np.float64)
     k = len(polygon)
+    # Mesh in coordinates relative to the cage's own corner, rounded far below a pixel: the
+    # same cage placed at another whole-pixel offset (a window of the canvas, as the adapters
+    # and the windowed pipeline use) then gets exactly the same mesh, shifted.
+    origin = np.floor(polygon.min(axis=0))
+    local = np.round(polygon - origin, 9)
     if max_area is None:
-        max_area = max(abs(polygon_area(polygon)) / TARGET_TRIANGLES, MIN_AREA)
+        max_area = max(abs(polygon_area(local)) / TARGET_TRIANGLES, MIN_AREA)
     segments = np.column_stack([np.arange(k), (np.arange(k) + 1) % k])
-    mesh = tr.triangulate({"vertices": polygon, "segments": segments}, f"pq30Da{max_area:.6f}Q")
+    mesh = tr.triangulate({"vertices": local, "segments": segments}, f"pq30Da{max_area:.6f}Q")
     if "triangles" not in mesh or len(mesh["triangles"]) == 0:
         raise PosecoreError("cannot mesh the cage interior (degenerate cage)")
-    points = mesh["vertices"]
+    points = mesh["vertices"] + origin
     boundary = mesh["vertex_markers"].ravel() == 1
     return points, mesh["triangles"].astype(np.int32), boundary
 

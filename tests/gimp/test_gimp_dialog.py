@@ -321,11 +321,6 @@ def test_dragging_a_joint_on_the_preview_poses_live(story):
     assert frames >= 5, f"the preview followed the drag with only {frames} updates in {seconds:.1f} s"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "engine: the worker builds the rig in window coordinates and Triangle meshes the translated "
-    "cage differently (e.g. 3298 vs 3269 vertices), so the posed part differs from the CLI's by up "
-    "to ~8/255 on some poses and the exemplar fill then diverges; meshing in a translation-"
-    "invariant frame fixes it (see the GIMP report)"))
 def test_ok_gives_what_the_cli_gives_on_the_same_spec(story):
     st = story["a_dragged"]
     _check_equals_cli(story, "a", st["bones"], st["joints"])
