@@ -4,7 +4,7 @@
     posecore demo [-o DIR]
     posecore plugins
     posecore bench [--quick] [--json FILE]
-    posecore install krita [--resources DIR] | gimp [--plug-ins DIR]
+    posecore install krita [--resources DIR] [--zip FILE] | gimp [--plug-ins DIR]
     posecore animate INPUT -s SPEC.json -o OUT    posecore batch SOURCE ...  (posecore.cli_animate)
 
 Bad input exits with status 2 and one line ``posecore: error: ...`` on stderr.
@@ -45,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     inst.add_argument("app", choices=["krita", "gimp"])
     inst.add_argument("--resources", help="Krita resource folder (default: ~/.local/share/krita)")
     inst.add_argument("--plug-ins", dest="plug_ins", help="GIMP plug-ins folder")
+    inst.add_argument("--zip", dest="zip_path", metavar="FILE",
+                      help="Krita: write the plugin as a zip for Tools > Scripts > Import Python Plugin from File")
     from .cli_animate import add_commands  # posecore animate, posecore batch
     add_commands(sub)
     return p
@@ -101,7 +103,7 @@ def run(argv) -> int:
     if args.command == "install":
         if args.app == "krita":
             from .install_krita import install
-            print(install(args.resources))
+            print(install(args.resources, zip_path=args.zip_path))
         else:
             from .install_gimp import install
             print(install(args.plug_ins))

@@ -1,12 +1,13 @@
-"""Install posecore's "Pose" docker into Krita: ``posecore install krita [--resources DIR]``.
+"""Install posecore's "Pose" docker into Krita: ``posecore install krita [--resources DIR] [--zip FILE]``.
 
 Krita runs Python plugins in its own Python (the system Python 3 on Linux, a bundled one on
-Windows and macOS).  The docker runs posecore *in Krita's process*: installing copies the plugin
-(``posecore_krita.desktop`` and the ``posecore_krita/`` package) into ``<resources>/pykrita/``,
-writes ``posecore_krita/config.json`` with this environment's site-packages folders and Python
-version, and enables the plugin in ``kritarc``.  At start-up the plugin adds those folders to its
-``sys.path`` when Krita's Python has the same major.minor version (so numpy's and scipy's compiled
-modules load); otherwise the docker says which Python it needs instead of showing its controls.
+Windows, macOS and the AppImage), which cannot import posecore's compiled dependencies.  So the
+docker imports only the standard library and ``posecore_client.py`` (the service's client, copied
+in here), and the engine runs as ``python -m posecore.service`` in *this* environment, whose
+interpreter is recorded in ``posecore_krita/config.json``: any Krita 5 Python (3.8+) works with
+any posecore environment.  Installing copies ``posecore_krita.desktop`` and ``posecore_krita/``
+into ``<resources>/pykrita/`` and enables the plugin in ``kritarc``; ``--zip FILE`` instead writes
+the same files as a zip for Krita's *Tools > Scripts > Import Python Plugin from File*.
 Re-run it after moving or upgrading the environment.
 """
 from __future__ import annotations
@@ -14,9 +15,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import site
 import sys
-import sysconfig
 from pathlib import Path
 
 from .errors import PosecoreError
@@ -54,23 +53,6 @@ def default_kritarc() -> Path:
     return Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config") / "kritarc"
 
 
-def environment_paths() -> list[str]:
-    """Folders Krita's Python needs on sys.path to import posecore and its dependencies."""
-    import posecore
-    paths = []
-    for p in (sysconfig.get_paths().get("purelib"), sysconfig.get_paths().get("platlib"),
-              *(site.getsitepackages() if hasattr(site, "getsitepackages") else ()),
-              site.getusersitepackages() if site.ENABLE_USER_SITE else None):
-        if p and os.path.isdir(p) and p not in paths:
-            paths.append(p)
-    # posecore run from a checkout that was never installed: its parent folder
-    root = str(Path(posecore.__file__).resolve().parent.parent)
-    if not any(Path(p, "posecore").exists() or any(Path(p).glob("__editable__*posecore*"))
-               for p in paths) and root not in paths:
-        paths.append(root)
-    return paths
-
-
 def enable_in_kritarc(kritarc: Path, name: str = PLUGIN_NAME) -> None:
     """Set ``enable_<name>=true`` in the ``[python]`` group, keeping everything else as it is."""
     key = f"enable_{name}"
@@ -101,11 +83,48 @@ def enable_in_kritarc(kritarc: Path, name: str = PLUGIN_NAME) -> None:
     os.replace(tmp, kritarc)
 
 
-def install(resources: str | None = None, kritarc: str | None = None) -> str:
+def _files(src: Path):
+    """(source, path in the plugin folder) of every file the plugin is made of."""
+    from .service import client_source
+    yield src / DESKTOP, DESKTOP
+    for p in sorted((src / PLUGIN_NAME).rglob("*")):
+        if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc" and p.name != CONFIG:
+            yield p, f"{PLUGIN_NAME}/{p.relative_to(src / PLUGIN_NAME).as_posix()}"
+    yield client_source(), f"{PLUGIN_NAME}/posecore_client.py"
+
+
+def _config() -> str:
+    import posecore
+    return json.dumps({"python": sys.executable, "posecore_version": getattr(posecore, "__version__", "?"),
+                       "python_version": f"{sys.version_info[0]}.{sys.version_info[1]}"}, indent=1) + "\n"
+
+
+def build_zip(path: str) -> str:
+    """The plugin as a zip for *Tools > Scripts > Import Python Plugin from File* (written atomically)."""
+    import zipfile
+    out = Path(path).expanduser()
+    tmp = out.with_name(out.name + ".posecore-tmp")
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            for src, name in _files(plugin_source()):
+                z.write(src, name)
+            z.writestr(f"{PLUGIN_NAME}/{CONFIG}", _config())
+        os.replace(tmp, out)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise PosecoreError(f"cannot write {out}: {exc.strerror or exc}") from None
+    return (f"wrote {out}: in Krita use Tools > Scripts > Import Python Plugin from File, restart "
+            f"Krita, then Settings > Dockers > Pose. The engine runs in {sys.executable}.")
+
+
+def install(resources: str | None = None, kritarc: str | None = None, zip_path: str | None = None) -> str:
     """Install the docker into Krita's resource folder ``resources`` (default: the user's).
 
-    Returns a short report for the user.  ``kritarc`` defaults to Krita's settings file.
+    Returns a short report for the user.  ``kritarc`` defaults to Krita's settings file;
+    ``zip_path``: write the plugin zip there instead.
     """
+    if zip_path:
+        return build_zip(zip_path)
     src = plugin_source()
     res = Path(resources).expanduser() if resources else default_resources()
     if res.exists() and not res.is_dir():
@@ -116,21 +135,13 @@ def install(resources: str | None = None, kritarc: str | None = None) -> str:
         pykrita.mkdir(parents=True, exist_ok=True)
         if target.exists():
             shutil.rmtree(target)
-        shutil.copytree(src / PLUGIN_NAME, target,
-                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc", CONFIG))
-        shutil.copy2(src / DESKTOP, pykrita / DESKTOP)
-        import posecore
-        config = {
-            "python_version": f"{sys.version_info[0]}.{sys.version_info[1]}",
-            "python": sys.executable,
-            "site_packages": environment_paths(),
-            "posecore_version": getattr(posecore, "__version__", "?"),
-        }
-        (target / CONFIG).write_text(json.dumps(config, indent=1) + "\n", encoding="utf-8")
+        for path, name in _files(src):
+            (pykrita / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, pykrita / name)
+        (target / CONFIG).write_text(_config(), encoding="utf-8")
         rc = Path(kritarc).expanduser() if kritarc else default_kritarc()
         enable_in_kritarc(rc)
     except OSError as exc:
         raise PosecoreError(f"cannot install the Krita plugin into {res}: {exc.strerror or exc}") from None
-    return (f"installed the Krita plugin in {pykrita} (enabled in {rc}); it uses posecore from "
-            f"{sys.executable} (Python {config['python_version']}): Krita's Python must be the same "
-            f"version. Restart Krita, then open Settings > Dockers > Pose.")
+    return (f"installed the Krita plugin in {pykrita} (enabled in {rc}); its engine runs in "
+            f"{sys.executable}. Restart Krita, then open Settings > Dockers > Pose.")

@@ -1,9 +1,9 @@
-"""posecore's "Pose" docker for Krita 5.
+"""posecore's "Pose" docker for Krita 5 (any build: Krita's own Python 3.8+).
 
-Krita imports this package at start-up (``pykrita/posecore_krita``); it
-registers the docker.  The engine is posecore itself, imported in Krita's
-process from the environment recorded by ``posecore install krita`` (see
-:mod:`.env`); when that fails the docker shows why instead of its controls.
+Krita imports this package at start-up (``pykrita/posecore_krita``); it registers the docker.
+Nothing here imports numpy or posecore: the engine runs in posecore's own environment as a
+worker process (:mod:`.service`), pixels travel through shared memory, and the docker shows in
+plain words why when the worker cannot start.
 """
 DOCKER_ID = "posecore_pose_docker"
 

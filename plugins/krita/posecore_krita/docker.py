@@ -1,119 +1,112 @@
-"""The "Pose" docker: Qt widgets over a :class:`~.controller.Controller`.
+"""The "Pose" docker: the controls (parts, modes, fill, Apply) over a :class:`~.posing.Posing`.
 
-:class:`PosePanel` is the whole docker content (a plain QWidget, so it can be
-shown or grabbed on its own); :class:`PoseDocker` is the Krita DockWidget
-that holds it and follows the active document.
+The posing itself happens on Krita's canvas (:mod:`.overlay`); the docker holds the buttons, the
+parts list, a progress bar and a message area of fixed size, so nothing moves when a message
+or the progress appears.  A timer collects the worker's results, follows undo and redo of an
+Apply, keeps the overlay on the active view and saves the rig into the document when it changed.
 """
 from __future__ import annotations
 
-from . import env
 from .errors import UserError
-from .qt import (QCheckBox, QComboBox, QHBoxLayout, QLabel, QListWidget, QProgressBar,
-                 QPushButton, QTimer, QVBoxLayout, QWidget, QButtonGroup, QRadioButton)
+from .qt import (QButtonGroup, QCheckBox, QComboBox, QHBoxLayout, QLabel, QListWidget, QProgressBar,
+                 QPushButton, QRadioButton, QSizePolicy, QTimer, QVBoxLayout, QWidget)
 
 TITLE = "Pose"
-kritadoc = None  # imported once posecore is known to load (it needs numpy)
+HELP = ("Select a body part with any Krita selection tool and press 'Use selection'. Click its "
+        "joints on the canvas, root first, press 'Rig', drag the joints, press 'Apply'.")
+DRAG_MODES = (("fk", "FK", "Rotate the bone about its parent joint, carrying the rest of the chain"),
+              ("ik", "IK", "Move the joint by 2-bone IK (or hold Shift while dragging)"),
+              ("free", "Free", "Move only this joint"))
 
 
 class PosePanel(QWidget):
-    def __init__(self, parent=None, status: env.Status | None = None):
+    def __init__(self, parent=None, service=None):
         super().__init__(parent)
-        self.status = status or env.load()
-        self.controller: Controller | None = None
-        self.document = None
-        self.node = None
-        self._apply_future = None
-        self._last_saved = -1
+        from .posing import Posing
+        from .service import Service
+        self.service = service or Service()
+        self.posing = Posing(self.service)
+        self.overlay = None
+        self._fills_known = False
         root = QVBoxLayout(self)
         root.setContentsMargins(4, 4, 4, 4)
-        self.info = QLabel()
-        self.info.setWordWrap(True)
-        if not self.status.ok:
-            self.info.setText(self.status.message)
-            root.addWidget(self.info)
-            root.addStretch(1)
-            self.canvas = None
-            return
-        # only now that posecore loaded: these need numpy
-        global kritadoc
-        from . import kritadoc
-        from .canvas import PoseCanvas
-        from .controller import Controller
-        self.controller = Controller(self.status.posecore)
 
         row = QHBoxLayout()
         self.use_button = self._button(row, "Use selection", self.use_selection,
                                        "Start a part from Krita's selection on the active layer")
-        self.rig_button = self._button(row, "Rig", self.rig, "Build the cage and weights from the joints")
-        self._button(row, "Undo joint", self._guard(lambda: self.controller.undo_joint()))
-        self._button(row, "Reset joints", self._guard(lambda: self.controller.reset_joints()))
+        self.rig_button = self._button(row, "Rig", lambda: self.posing.rig_part(),
+                                       "Build the cage and weights from the joints")
+        self._button(row, "Undo joint", lambda: self.posing.rig.undo_joint())
+        self._button(row, "Reset joints", lambda: self.posing.reset_joints())
         root.addLayout(row)
-
-        self.canvas = PoseCanvas(self)
-        root.addWidget(self.canvas, 1)
 
         row = QHBoxLayout()
         row.addWidget(QLabel("Drag:"))
         self.drag_group = QButtonGroup(self)
-        for i, (mode, label, tip) in enumerate((
-                ("fk", "FK", "Rotate the bone about its parent joint, carrying the rest of the chain"),
-                ("ik", "IK", "Move the joint by 2-bone IK (or hold Shift while dragging)"),
-                ("free", "Free", "Move only this joint"))):
+        for i, (mode, label, tip) in enumerate(DRAG_MODES):
             b = QRadioButton(label)
             b.setToolTip(tip)
             b.setChecked(mode == "fk")
-            b.toggled.connect(self._guard(lambda on, m=mode: on and self.controller.set_drag_mode(m)))
+            b.toggled.connect(self._guard(lambda on, m=mode: on and setattr(self.posing.rig, "drag_mode", m)))
             self.drag_group.addButton(b, i)
             row.addWidget(b)
         self.translate_box = QCheckBox("Translate")
-        self.translate_box.setToolTip("Mode translate: bones move without rotating the part (else natural)")
-        self.translate_box.toggled.connect(self._guard(
-            lambda on: self.controller.part and self.controller.set_mode("translate" if on else "natural")))
+        self.translate_box.setToolTip("Bones move without rotating the part (else: natural)")
+        self.translate_box.toggled.connect(self._guard(self._set_mode))
         row.addWidget(self.translate_box)
         row.addStretch(1)
         root.addLayout(row)
 
         row = QHBoxLayout()
         self.parts_list = QListWidget()
-        self.parts_list.setMaximumHeight(80)
+        self.parts_list.setFixedHeight(72)
         self.parts_list.currentRowChanged.connect(self._guard(self._pick_part))
         row.addWidget(self.parts_list, 1)
         col = QVBoxLayout()
-        self._button(col, "Up", self._guard(lambda: self._move(-1)), "Raise the part (z-order)")
-        self._button(col, "Down", self._guard(lambda: self._move(+1)), "Lower the part (z-order)")
-        self._button(col, "Remove", self._guard(self._remove))
+        self._button(col, "Up", lambda: self._move(-1), "Raise the part (z-order)")
+        self._button(col, "Down", lambda: self._move(+1), "Lower the part (z-order)")
+        self._button(col, "Remove", self._remove)
         row.addLayout(col)
         root.addLayout(row)
 
         row = QHBoxLayout()
         row.addWidget(QLabel("Fill:"))
         self.fill_box = QComboBox()
-        self.fill_box.currentTextChanged.connect(self._guard(lambda t: t and self.controller.set_fill(t)))
+        self.fill_box.currentTextChanged.connect(self._guard(lambda t: t and setattr(self.posing.rig, "fill", t)))
         row.addWidget(self.fill_box, 1)
-        self._button(row, "Reset pose", self._guard(lambda: self.controller.reset_pose()))
-        self.apply_button = self._button(row, "Apply", self.apply, "Render the pose into new layers")
-        self.revert_button = self._button(row, "Revert", self._guard(self._revert),
-                                          "Remove the layers of the last Apply and show the source again")
+        self._button(row, "Reset pose", lambda: self.posing.reset_pose())
+        self.apply_button = self._button(row, "Apply", lambda: self.posing.apply(),
+                                         "Render the pose into new layers (one undo step)")
+        self.revert_button = self._button(row, "Revert", lambda: self.posing.revert(),
+                                          "Remove the last Apply's layers and show the source again")
         root.addLayout(row)
 
         self.progress = QProgressBar()
-        self.progress.setVisible(False)
+        self.progress.setRange(0, 1000)
+        self.progress.setTextVisible(True)
+        self.progress.setFormat("")
         root.addWidget(self.progress)
+        self.info = QLabel(HELP)
+        self.info.setWordWrap(True)
+        self.info.setSizePolicy(QSizePolicy.Policy.Preferred if hasattr(QSizePolicy, "Policy") else
+                                QSizePolicy.Preferred,
+                                QSizePolicy.Policy.Fixed if hasattr(QSizePolicy, "Policy") else QSizePolicy.Fixed)
+        self.info.setFixedHeight(self.info.fontMetrics().lineSpacing() * 5 + 6)
         root.addWidget(self.info)
-        self._fill_strategies()
+        root.addStretch(1)
 
+        self._seen = -1
         self.timer = QTimer(self)
-        self.timer.setInterval(40)
+        self.timer.setInterval(30)
         self.timer.timeout.connect(self.tick)
         self.timer.start()
-        self.refresh()
 
-    # ---------------------------------------------------------------- helpers
+    # ------------------------------------------------------------------ helpers
     def _button(self, layout, text, slot, tip=""):
         b = QPushButton(text)
         if tip:
             b.setToolTip(tip)
-        b.clicked.connect(lambda _=False: slot())
+        b.clicked.connect(lambda _=False: self._guard(slot)())
         layout.addWidget(b)
         return b
 
@@ -122,257 +115,143 @@ class PosePanel(QWidget):
             try:
                 fn(*args)
             except UserError as exc:
-                self.say(str(exc))
+                self.posing.say(str(exc))
             except Exception as exc:  # never a traceback in the user's face
-                self.say(f"posecore: {_one_line(exc)}")
+                self.posing.say(f"posecore: {_one_line(exc)}")
             self.refresh()
         return run
 
-    def say(self, text: str) -> None:
-        if self.controller is not None:
-            self.controller.message = text
-        self.info.setText(text)
+    def _set_mode(self, on):
+        part = self.posing.rig.part
+        if part is not None and part.mode != ("translate" if on else "natural"):
+            part.mode = "translate" if on else "natural"
+            self.posing.request_preview()
 
-    def empty_text(self) -> str:
-        return ("Select a body part with any Krita selection tool, then press 'Use selection'.\n"
-                "Click its joints root first, press 'Rig', drag the joints, press 'Apply'.")
+    def _pick_part(self, row):
+        if 0 <= row < len(self.posing.rig.parts):
+            self.posing.rig.active = row
+            self.posing.changed()
 
-    def _fill_strategies(self):
-        try:
-            names = self.controller.fill_strategies()
-        except Exception as exc:
-            self.say(f"posecore: {_one_line(exc)}")
-            names = ["auto"]
-        self.fill_box.blockSignals(True)
-        self.fill_box.clear()
-        self.fill_box.addItems(names)
-        if self.controller.fill in names:
-            self.fill_box.setCurrentText(self.controller.fill)
-        self.fill_box.blockSignals(False)
+    def _move(self, delta):
+        rig = self.posing.rig
+        rig.move_part(rig.active, delta)
+        self.posing.request_preview()
 
-    # ------------------------------------------------------------- documents
-    def attach(self, document, node=None) -> None:
-        """Follow ``document`` (a Krita Document); ``node`` defaults to its active layer."""
-        if self.controller is None:
-            return
-        self._save()
-        self.document = document
-        self.node = None
-        if document is None:
-            self.controller.pixels = None
-            self.refresh()
-            return
-        node = node or document.activeNode()
-        try:
-            self._load_source(node)
-        except UserError as exc:
-            self.say(str(exc))
-        saved = kritadoc.load_rig(document)
-        if saved and self.controller.pixels is not None and saved.get("layer_id") in ("", self.controller.layer_id):
-            try:
-                self.controller.load_json(saved)
-                self.say(f"Restored the rig of {len(self.controller.parts)} part(s).")
-            except UserError as exc:
-                self.say(f"saved rig not restored: {exc}")
-        self._fill_strategies()
+    def _remove(self):
+        rig = self.posing.rig
+        if rig.part is not None:
+            rig.remove_part(rig.active)
+            self.posing.request_preview()
+
+    # ------------------------------------------------------------------ actions
+    def use_selection(self):
+        from krita import Krita
+        self.posing.use_selection(Krita.instance().activeDocument())
+        self._follow_view()
+
+    def press(self, x, y, radius):
+        self._guard(lambda: self.posing.press(x, y, radius))()
+
+    def drag(self, x, y, ik=False):
+        self._guard(lambda: self.posing.drag(x, y, ik))()
+
+    def release(self):
+        self._guard(self.posing.release)()
+
+    def attach(self, doc):
+        self.posing.attach(doc)
+        self._follow_view()
         self.refresh()
 
-    def _load_source(self, node) -> None:
-        pixels = kritadoc.read_layer(self.document, node)
-        self.node = node
-        self.controller.set_source(pixels, node.name(), kritadoc.node_id(node))
-        if self.canvas:
-            self.canvas.source_changed()
-
-    def _save(self) -> None:
-        c = self.controller
-        if c is None or self.document is None or c.pixels is None:
-            return
-        if c.revision == self._last_saved:
-            return
-        data = c.to_json()
-        try:
-            kritadoc.save_rig(self.document, data)
-        except Exception as exc:
-            self.say(f"the rig could not be saved in the document: {_one_line(exc)}")
-        self._last_saved = c.revision
-
-    # --------------------------------------------------------------- actions
-    def use_selection(self) -> None:
-        self._guard(self._use_selection)()
-
-    def _use_selection(self):
+    # ------------------------------------------------------------------ refreshing
+    def _follow_view(self):
+        """Keep the overlay on the active view's canvas (when it shows this document)."""
         from krita import Krita
-        doc = self.document or Krita.instance().activeDocument()
-        if doc is None:
-            raise UserError("open an image first")
-        if not _same_doc(doc, self.document):
-            self.attach(doc)
-        node = doc.activeNode() or self.node
-        if self.node is None or (node is not None and kritadoc.node_id(node) != self.controller.layer_id):
-            kritadoc.check_layer(node)
-            if self.controller.parts and self.node is not None:
-                self.say("The active layer changed: the rig now follows it.")
-            self._load_source(node)
-        cov = kritadoc.read_selection(doc)
-        if cov is None:
-            raise UserError("nothing is selected: select the body part with a Krita selection tool first")
-        self.controller.use_selection(cov)
-        self.canvas.source_changed()
+        from .overlay import CanvasOverlay, canvas_widget
+        window = Krita.instance().activeWindow()
+        view = window.activeView() if window is not None else None
+        widget = canvas_widget(window) if view is not None else None
+        same = view is not None and self.posing.doc is not None and _same_doc(view.document(), self.posing.doc)
+        if self.overlay is not None and (not same or self.overlay.parentWidget() is not widget):
+            self.overlay.detach()
+            self.overlay = None
+        if self.overlay is None and same and widget is not None:
+            self.overlay = CanvasOverlay(self, widget, view)
 
-    def rig(self) -> None:
-        self._guard(lambda: self.controller.rig())()
-
-    def press(self, x, y, radius) -> None:
-        c = self.controller
-        part = c.part
-        if part is None:
-            return self.say("Select a body part in Krita and press 'Use selection' first.")
-        if part.status == "placing":
-            return self._guard(lambda: c.add_joint(x, y))()
-        if part.ready:
-            k = c.hit(x, y, radius)
-            if k is not None:
-                c.begin_drag(k)
-        elif part.status == "building":
-            self.say("Still computing the weights…")
-
-    def drag(self, x, y, ik=False) -> None:
-        self._guard(lambda: self.controller.drag_to(x, y, ik=ik))()
-
-    def release(self) -> None:
-        c = self.controller
-        if c is not None and c.dragging:
-            c.end_drag()
-            self._save()
-
-    def apply(self, wait: bool = False):
-        """Start Apply; with ``wait`` block until the layers are in the document (tests)."""
-        self._guard(self._apply)()
-        if wait and self._apply_future is not None:
-            try:
-                self._apply_future.result(1800)
-            except Exception:
-                pass
-            self.tick()
-        return self.controller.applied_ids if self.controller else []
-
-    def _apply(self):
-        c = self.controller
-        if self.document is None or self.node is None:
-            raise UserError("no layer: press 'Use selection' on the layer that holds the character")
-        if self._apply_future is not None:
-            raise UserError("Apply is already running")
-        c.spec()  # validation errors now, not in the worker
-        self._apply_future = c.apply_async()
-        self.progress.setVisible(True)
-        self.progress.setRange(0, 0)
-        self.say("Applying…")
-
-    def revert(self) -> None:
-        self._guard(self._revert)()
-
-    def _revert(self):
-        c = self.controller
-        if self.document is None or self.node is None or not c.applied_ids:
-            raise UserError("nothing to revert: Apply first")
-        n = kritadoc.revert(self.document, self.node, c.applied_ids)
-        c.applied_ids = []
-        c.revision += 1
-        self._save()
-        self.say(f"Reverted: removed {n} layer(s), '{self.node.name()}' is visible again. The rig is kept.")
-
-    def _finish_apply(self, fut):
-        self._apply_future = None
-        self.progress.setVisible(False)
-        c = self.controller
+    def tick(self):
         try:
-            composition = fut.result()
-        except Exception as exc:
-            return self.say(f"Apply failed: {_one_line(exc)}")
-        try:
-            ids = kritadoc.write_result(self.document, self.node, composition, c.applied_ids)
-        except UserError as exc:
-            return self.say(str(exc))
-        c.applied_ids = ids
-        c.revision += 1
-        self._save()
-        self.say(f"Applied: {len(ids)} new layer(s) above '{self.node.name()}', which is now hidden. "
-                 "Delete them (or undo) to go back.")
+            posing = self.posing
+            if not self._fills_known and self.service.ready.is_set():
+                self._fills_known = True
+                self._fill_choices()
+            changed = posing.tick()
+            self._follow_view()
+            if self.overlay is not None:
+                frame = self.overlay.take_frame()
+                if frame or self.overlay.view_changed() or changed:
+                    self.overlay.update()
+            if changed or posing.revision != self._seen:
+                self.refresh()
+                posing.persist()
+        except Exception as exc:  # never a traceback in the user's face
+            self.posing.say(f"posecore: {_one_line(exc)}")
 
-    # ------------------------------------------------------------ refreshing
-    def tick(self) -> None:
-        c = self.controller
-        if c is None:
-            return
-        try:
-            changed = c.poll()
-        except Exception as exc:
-            changed = True
-            self.say(f"posecore: {_one_line(exc)}")
-        fut = self._apply_future
-        if fut is not None:
-            prog = c.progress
-            if prog and prog[0] >= 0:
-                self.progress.setRange(0, 1000)
-                self.progress.setValue(int(1000 * min(max(prog[0], 0.0), 1.0)))
-                if prog[1]:
-                    self.progress.setFormat(f"{prog[1]} %p%")
-            if fut.done():
-                try:
-                    self._finish_apply(fut)
-                except Exception as exc:  # never a traceback in the user's face
-                    self._apply_future = None
-                    self.progress.setVisible(False)
-                    self.say(f"Apply failed: {_one_line(exc)}")
-                changed = True
-        if changed:
-            self._save()
-            self.refresh()
+    def _fill_choices(self):
+        info = self.service.info
+        if not info:
+            return self.posing.say(f"posecore cannot run: {self.service.error}")
+        self.fill_box.blockSignals(True)
+        self.fill_box.clear()
+        self.fill_box.addItems(info.get("fills", []))
+        self.fill_box.setCurrentText(self.posing.rig.fill or info.get("default_fill", ""))
+        self.fill_box.blockSignals(False)
 
-    def refresh(self) -> None:
-        c = self.controller
-        if c is None:
-            return
+    def refresh(self):
+        posing, rig = self.posing, self.posing.rig
+        self._seen = posing.revision
         self.parts_list.blockSignals(True)
         self.parts_list.clear()
-        for p in c.parts:
+        for p in rig.parts:
             state = {"placing": f"{len(p.bones)} joints", "building": "computing…",
                      "ready": p.mode, "error": "error"}[p.status]
             self.parts_list.addItem(f"{p.name} — {state}")
-        if 0 <= c.active < len(c.parts):
-            self.parts_list.setCurrentRow(c.active)
+        if 0 <= rig.active < len(rig.parts):
+            self.parts_list.setCurrentRow(rig.active)
         self.parts_list.blockSignals(False)
-        part = c.part
+        part = rig.part
         self.translate_box.blockSignals(True)
         self.translate_box.setChecked(bool(part and part.mode == "translate"))
         self.translate_box.blockSignals(False)
-        building = any(p.status == "building" for p in c.parts)
-        if self._apply_future is None:
-            self.progress.setVisible(building)
-            if building:
-                self.progress.setRange(0, 0)
+        if rig.fill and self.fill_box.currentText() != rig.fill:
+            self.fill_box.setCurrentText(rig.fill)
+        applying = posing.jobs.busy("apply")
+        if posing.progress is not None:
+            frac, text = posing.progress
+            self.progress.setValue(int(1000 * min(max(frac, 0.0), 1.0)))
+            self.progress.setFormat(f"{text} %p%" if text else "%p%")
+        elif posing.jobs.busy("rig"):
+            self.progress.setValue(0)
+            self.progress.setFormat("computing the weights…")
+        else:
+            self.progress.setValue(0)
+            self.progress.setFormat("")
         self.rig_button.setEnabled(bool(part and part.status in ("placing", "error") and len(part.bones) >= 2))
-        self.apply_button.setEnabled(self._apply_future is None and any(p.ready for p in c.parts))
-        self.revert_button.setEnabled(self._apply_future is None and bool(c.applied_ids))
-        self.info.setText(c.message or self.empty_text())
-        if self.canvas:
-            self.canvas.update()
+        self.apply_button.setEnabled(not applying and any(p.ready for p in rig.parts))
+        self.revert_button.setEnabled(not applying and posing.result is not None and posing.result.present)
+        self.info.setText(posing.message or (self.service.error and f"posecore cannot run: {self.service.error}")
+                          or HELP)
+        if self.overlay is not None:
+            self.overlay.sync_input()
+            self.overlay.update()
 
-    def _pick_part(self, row):
-        if row >= 0:
-            self.controller.select_part(row)
-
-    def _move(self, delta):
-        self.controller.move_part(self.controller.active, delta)
-
-    def _remove(self):
-        if self.controller.part is not None:
-            self.controller.remove_part(self.controller.active)
-
-    def closeEvent(self, event):
-        self._save()
-        super().closeEvent(event)
+    def shutdown(self):
+        self.timer.stop()
+        try:
+            self.posing.persist()
+        except Exception:
+            pass
+        self.posing.close()
+        self.service.close()
 
 
 def _same_doc(a, b) -> bool:
@@ -392,7 +271,7 @@ def _one_line(exc: BaseException) -> str:
 
 def make_docker_class():
     """The DockWidget class (needs Krita's ``krita`` module)."""
-    from krita import DockWidget
+    from krita import DockWidget, Krita
 
     class PoseDocker(DockWidget):
         def __init__(self):
@@ -400,18 +279,14 @@ def make_docker_class():
             self.setWindowTitle(TITLE)
             self.panel = PosePanel(self)
             self.setWidget(self.panel)
+            Krita.instance().notifier().applicationClosing.connect(self.panel.shutdown)
 
         def canvasChanged(self, canvas):
             try:
-                from krita import Krita
                 doc = Krita.instance().activeDocument()
-                if not _same_doc(doc, self.panel.document):
+                if not _same_doc(doc, self.panel.posing.doc):
                     self.panel.attach(doc)
             except Exception as exc:
-                self.panel.say(f"posecore: {_one_line(exc)}")
-
-        def closeEvent(self, event):
-            self.panel._save()
-            super().closeEvent(event)
+                self.panel.posing.say(f"posecore: {_one_line(exc)}")
 
     return PoseDocker

@@ -19,13 +19,19 @@ QT_MAJOR = _qt_major()
 
 if QT_MAJOR >= 6:  # pragma: no cover - exercised only by a Qt6 Krita
     from PyQt6 import QtCore, QtGui, QtWidgets  # noqa: F401
-    from PyQt6.QtCore import QByteArray, QBuffer, QIODevice, QObject, QPointF, QRectF, QSize, Qt, QTimer, pyqtSignal  # noqa: F401
+    from PyQt6.QtCore import QEvent, QByteArray, QBuffer, QIODevice, QObject, QPointF, QRectF, QSize, Qt, QTimer, pyqtSignal  # noqa: F401
     from PyQt6.QtGui import QColor, QImage, QPainter, QPainterPath, QPen, QBrush, QPolygonF, QTransform  # noqa: F401
     from PyQt6.QtWidgets import (QApplication, QCheckBox, QComboBox, QHBoxLayout, QLabel, QListWidget,  # noqa: F401
                                  QListWidgetItem, QProgressBar, QPushButton, QSizePolicy, QVBoxLayout,
-                                 QWidget, QButtonGroup, QRadioButton, QToolButton, QGridLayout)
+                                 QWidget, QButtonGroup, QRadioButton, QToolButton, QGridLayout,
+                                 QAbstractScrollArea, QMdiArea)
     FORMAT_RGBA8888_PREMULTIPLIED = QImage.Format.Format_RGBA8888_Premultiplied
     FORMAT_ARGB32 = QImage.Format.Format_ARGB32
+    FORMAT_RGBA64 = QImage.Format.Format_RGBA64
+    TRANSPARENT_MOUSE = Qt.WidgetAttribute.WA_TransparentForMouseEvents
+    NO_SYSTEM_BG = Qt.WidgetAttribute.WA_NoSystemBackground
+    EV_PAINT, EV_RESIZE = QEvent.Type.Paint, QEvent.Type.Resize
+    SOURCE_MODE = QPainter.CompositionMode.CompositionMode_Source
     LEFT_BUTTON = Qt.MouseButton.LeftButton
     RIGHT_BUTTON = Qt.MouseButton.RightButton
     SHIFT = Qt.KeyboardModifier.ShiftModifier
@@ -43,13 +49,19 @@ if QT_MAJOR >= 6:  # pragma: no cover - exercised only by a Qt6 Krita
         return event.angleDelta().y()
 else:
     from PyQt5 import QtCore, QtGui, QtWidgets  # noqa: F401
-    from PyQt5.QtCore import QByteArray, QBuffer, QIODevice, QObject, QPointF, QRectF, QSize, Qt, QTimer, pyqtSignal  # noqa: F401
+    from PyQt5.QtCore import QEvent, QByteArray, QBuffer, QIODevice, QObject, QPointF, QRectF, QSize, Qt, QTimer, pyqtSignal  # noqa: F401
     from PyQt5.QtGui import QColor, QImage, QPainter, QPainterPath, QPen, QBrush, QPolygonF, QTransform  # noqa: F401
     from PyQt5.QtWidgets import (QApplication, QCheckBox, QComboBox, QHBoxLayout, QLabel, QListWidget,  # noqa: F401
                                  QListWidgetItem, QProgressBar, QPushButton, QSizePolicy, QVBoxLayout,
-                                 QWidget, QButtonGroup, QRadioButton, QToolButton, QGridLayout)
+                                 QWidget, QButtonGroup, QRadioButton, QToolButton, QGridLayout,
+                                 QAbstractScrollArea, QMdiArea)
     FORMAT_RGBA8888_PREMULTIPLIED = QImage.Format_RGBA8888_Premultiplied
     FORMAT_ARGB32 = QImage.Format_ARGB32
+    FORMAT_RGBA64 = QImage.Format_RGBA64
+    TRANSPARENT_MOUSE = Qt.WA_TransparentForMouseEvents
+    NO_SYSTEM_BG = Qt.WA_NoSystemBackground
+    EV_PAINT, EV_RESIZE = QEvent.Paint, QEvent.Resize
+    SOURCE_MODE = QPainter.CompositionMode_Source
     LEFT_BUTTON = Qt.LeftButton
     RIGHT_BUTTON = Qt.RightButton
     SHIFT = Qt.ShiftModifier
