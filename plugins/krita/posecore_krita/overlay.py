@@ -10,9 +10,9 @@ as a checkerboard), updated in place, drawn at the view's transform.
 """
 from __future__ import annotations
 
-from .qt import (ANTIALIAS, EV_RESIZE, FORMAT_ARGB32, FORMAT_RGBA64, LEFT_BUTTON, NO_BRUSH,
-                 NO_SYSTEM_BG, SHIFT, SMOOTH, TRANSPARENT_MOUSE, QAbstractScrollArea, QBrush,
-                 QColor, QImage, QMdiArea, QObject, QPainter, QPen, QPointF, QPolygonF, QRectF,
+from .qt import (ANTIALIAS, EV_RESIZE, FORMAT_ARGB32, FORMAT_RGBA64, LEFT_BUTTON, NO_BRUSH, NO_PEN,
+                 NO_SYSTEM_BG, SHIFT, SMOOTH, SOURCE_MODE, TRANSPARENT_MOUSE, QAbstractScrollArea,
+                 QBrush, QColor, QImage, QMdiArea, QObject, QPainter, QPen, QPointF, QPolygonF, QRectF,
                  QTransform, QWidget, event_pos)
 
 JOINT_RADIUS = 7.0  # screen pixels
@@ -68,12 +68,13 @@ def frame_image(rect, pixels, fmt):
     return img.copy()  # owns its pixels
 
 
-def checker() -> QBrush:
-    tile = QImage(16, 16, FORMAT_ARGB32)
+def checker(square: int = 32) -> QBrush:
+    """Krita's transparency checkerboard (screen-sized squares)."""
+    tile = QImage(2 * square, 2 * square, FORMAT_ARGB32)
     tile.fill(QColor(255, 255, 255))
     p = QPainter(tile)
-    p.fillRect(0, 0, 8, 8, QColor(205, 205, 205))
-    p.fillRect(8, 8, 8, 8, QColor(205, 205, 205))
+    p.fillRect(0, 0, square, square, QColor(220, 220, 220))
+    p.fillRect(square, square, square, square, QColor(220, 220, 220))
     p.end()
     return QBrush(tile)
 
@@ -160,13 +161,12 @@ class CanvasOverlay(QWidget):
                 grown = QImage(box[2], box[3], FORMAT_ARGB32)
                 grown.fill(0)
                 p = QPainter(grown)
-                p.fillRect(0, 0, box[2], box[3], self._checker)  # the vacated area, until Apply fills it
                 if self._image is not None:
                     p.drawImage(self._rect[0] - box[0], self._rect[1] - box[1], self._image)
                 p.end()
                 self._image, self._rect = grown, box
             p = QPainter(self._image)
-            p.fillRect(rect[0] - self._rect[0], rect[1] - self._rect[1], rect[2], rect[3], self._checker)
+            p.setCompositionMode(SOURCE_MODE)
             p.drawImage(rect[0] - self._rect[0], rect[1] - self._rect[1], img)
             p.end()
         return bool(pieces) or fresh
@@ -180,8 +180,22 @@ class CanvasOverlay(QWidget):
         return True
 
     def _draw_frame(self, painter, posing):
-        if self._image is not None:
-            painter.drawImage(QPointF(self._rect[0], self._rect[1]), self._image)
+        """The live result over its window; under it Krita's checkerboard hides the picture
+        there (the vacated area shows as transparent until Apply fills it)."""
+        if self._image is None:
+            return
+        t = painter.transform()
+        painter.resetTransform()
+        origin = t.map(QPointF(0, 0))
+        self._checker.setTransform(QTransform.fromTranslate(origin.x(), origin.y()))
+        painter.setBrush(self._checker)
+        painter.setPen(QPen(NO_PEN))
+        painter.drawPolygon(t.map(QPolygonF(QRectF(*self._rect))))
+        painter.setTransform(t)
+        painter.setRenderHint(SMOOTH, False)
+        painter.setRenderHint(ANTIALIAS, False)
+        painter.drawImage(QPointF(self._rect[0], self._rect[1]), self._image)
+        painter.setRenderHint(ANTIALIAS)
 
     def _draw_part(self, painter, t, part, active):
         cage = part.cage

@@ -39,6 +39,7 @@ if QT_MAJOR >= 6:  # pragma: no cover - exercised only by a Qt6 Krita
     ANTIALIAS = QPainter.RenderHint.Antialiasing
     SMOOTH = QPainter.RenderHint.SmoothPixmapTransform
     NO_BRUSH = Qt.BrushStyle.NoBrush
+    NO_PEN = Qt.PenStyle.NoPen
     DASH_LINE = Qt.PenStyle.DashLine
     EXPANDING = QSizePolicy.Policy.Expanding
 
@@ -69,6 +70,7 @@ else:
     ANTIALIAS = QPainter.Antialiasing
     SMOOTH = QPainter.SmoothPixmapTransform
     NO_BRUSH = Qt.NoBrush
+    NO_PEN = Qt.NoPen
     DASH_LINE = Qt.DashLine
     EXPANDING = QSizePolicy.Expanding
 

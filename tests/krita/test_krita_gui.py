@@ -1,0 +1,355 @@
+"""The Pose docker in the real Krita GUI (``krita``, not kritarunner) under Xvfb, driven by xdotool.
+
+A user's session, step by step: the arm of the sample selected, its joints clicked on Krita's
+canvas, Rig, a drag (the live result on the canvas), Apply, Ctrl+Z, redo, Revert, re-apply, save
+as .kra, quit, reopen.  At each step the layers, the pixels of Krita's projection and a
+screenshot (``artifacts/krita/gui-*.png``) are kept; Krita's own Python never imports numpy,
+scipy, numba or OpenImageIO.  The live preview rate while dragging is measured and written to
+``artifacts/krita/gui-rates.json`` (reported, never asserted).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gui_harness import KRITA, XDOTOOL, XVFB, KritaGUI
+from krita_harness import ARTIFACTS, REPO
+
+pytestmark = [pytest.mark.krita, pytest.mark.slow]
+
+SAMPLE = REPO / "posecore" / "samples" / "kid_01.png"
+SPEC = json.loads((REPO / "posecore" / "samples" / "kid_01.pose.json").read_text())
+ARM = SPEC["parts"][0]
+HEAVY = ("numpy", "scipy", "numba", "OpenImageIO", "posecore")
+TOL = 3 / 255  # Krita's 8-bit compositing of the group against posecore's own
+
+PANEL = '''
+from PyQt5.QtWidgets import QDockWidget, QPushButton
+_qw = Krita.instance().activeWindow().qwindow()
+_dock = [d for d in _qw.findChildren(QDockWidget) if d.windowTitle() == "Pose"][0]
+panel = _dock.panel
+posing = panel.posing
+doc = Krita.instance().activeDocument()
+'''
+
+TREE = PANEL + '''
+def _tree(n, depth=0):
+    out = [[depth, n.name(), n.type(), bool(n.visible())]]
+    for c in n.childNodes():
+        out += _tree(c, depth + 1)
+    return out
+result = {"tree": [t for n in doc.topLevelNodes() for t in _tree(n)], "message": posing.message,
+          "modified": bool(doc.modified()),
+          "result": None if posing.result is None else [posing.result.present, posing.result.group_id]}
+'''
+
+
+def _mask(size):
+    from PIL import Image, ImageDraw
+    im = Image.new("L", size, 0)
+    ImageDraw.Draw(im).polygon([tuple(p) for p in ARM["selection"][0]["polygon"]], fill=255)
+    a = np.asarray(im)
+    ys, xs = np.nonzero(a)
+    x0, y0, x1, y1 = xs.min(), ys.min(), xs.max() + 1, ys.max() + 1
+    return (int(x0), int(y0), int(x1 - x0), int(y1 - y0)), np.ascontiguousarray(a[y0:y1, x0:x1])
+
+
+class Session:
+    def __init__(self, gui: KritaGUI, shots: Path):
+        self.gui, self.shots, self.n = gui, shots, 0
+
+    def run(self, code, timeout=300):
+        return self.gui.run(code, timeout)
+
+    def shot(self, name):
+        self.n += 1
+        path = self.shots / f"gui-{self.n}-{name}.png"
+        time.sleep(0.4)
+        return self.gui.screenshot(path)
+
+    def tree(self):
+        return self.run(TREE)
+
+    def projection(self, path: Path):
+        """Krita's composite of the document (what the canvas shows), as RGBA uint8."""
+        self.run(PANEL + f'''
+doc.waitForDone()
+data = bytes(doc.projectionPixelData(0, 0, doc.width(), doc.height()))
+open({str(path)!r}, "wb").write(data)
+result = [doc.width(), doc.height(), doc.colorDepth()]
+''')
+        w, h = self.run(PANEL + "result = [doc.width(), doc.height()]")
+        px = np.frombuffer(path.read_bytes(), np.uint8).reshape(h, w, 4)
+        return px[..., [2, 1, 0, 3]].copy()
+
+    def button(self, text):
+        pos = self.run(PANEL + f'''
+b = [b for b in _dock.findChildren(QPushButton) if b.text() == {text!r}][0]
+p = b.mapToGlobal(b.rect().center())
+result = [p.x(), p.y(), b.isEnabled()]
+''')
+        assert pos[2], f"the docker's {text!r} button is disabled"
+        self.gui.click(pos[0], pos[1])
+
+    def to_screen(self, points):
+        """Image pixels -> screen pixels through the overlay's view transform."""
+        return self.run(PANEL + f'''
+from PyQt5.QtCore import QPointF
+from posecore_krita.overlay import canvas_widget, view_transform
+_cw = canvas_widget(Krita.instance().activeWindow())
+_t = view_transform(Krita.instance().activeWindow().activeView().canvas(), (doc.width(), doc.height()), _cw)
+_g = _cw.mapToGlobal(_cw.rect().topLeft())
+result = [[_t.map(QPointF(x, y)).x() + _g.x(), _t.map(QPointF(x, y)).y() + _g.y()] for x, y in {points!r}]
+''')
+
+    def modules(self):
+        return self.run(f"import sys\nresult = sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r})")
+
+    def wait(self, expr, timeout=300):
+        self.gui.wait_for(f"(lambda: ({expr}))()" if False else expr.replace("\n", " "), timeout)
+
+
+def _layout(session):
+    session.run(PANEL + '''
+_qw.setGeometry(0, 0, 1600, 1000)
+_qw.showMaximized()
+for d in _qw.findChildren(QDockWidget):
+    d.setVisible(d.windowTitle() in ("Pose", "Layers"))
+_dock.raise_()
+view = Krita.instance().activeWindow().activeView()
+view.canvas().setZoomLevel(0.6)
+result = True
+''')
+    time.sleep(1.0)
+
+
+def _ready(session, timeout=300):
+    session.gui.wait_for(PANEL.replace("\n", "; ").strip("; ") and
+                         "__import__('builtins') and (lambda d: d.panel.service.ready.is_set())("
+                         "[d for d in Krita.instance().activeWindow().qwindow().findChildren("
+                         "__import__('PyQt5.QtWidgets', fromlist=['QDockWidget']).QDockWidget) "
+                         "if d.windowTitle() == 'Pose'][0])", timeout)
+
+
+def _panel_expr(body):
+    return ("(lambda posing: " + body + ")([d for d in Krita.instance().activeWindow().qwindow().findChildren("
+            "__import__('PyQt5.QtWidgets', fromlist=['QDockWidget']).QDockWidget) "
+            "if d.windowTitle() == 'Pose'][0].panel.posing)")
+
+
+def _strays(tree, source="Background"):
+    """Layers that are neither the source, Krita's selection mask, nor inside the result group."""
+    out, in_group = [], False
+    for depth, name, kind, _visible in tree:
+        if depth == 0:
+            in_group = name == f"{source} (posed)"
+            if name not in (source, f"{source} (posed)") and kind != "selectionmask":
+                out.append(name)
+        elif not in_group:
+            out.append(name)
+    groups = [name for depth, name, kind, _v in tree if depth == 0 and kind == "grouplayer"]
+    return out + groups[1:]
+
+
+def _cli_composite(work: Path, bones, pose, box, mask, size):
+    """posecore's CLI on the same spec (the selection Krita had, as a mask): the flat picture."""
+    from PIL import Image
+    full = np.zeros((size[1], size[0]), np.uint8)
+    x, y, w, h = box
+    full[y:y + h, x:x + w] = mask
+    Image.fromarray(full).save(work / "sel.png")
+    spec = {"version": 1, "parts": [{"name": "part 1", "mode": "natural",
+                                     "selection": [{"op": "add", "mask": "sel.png"}],
+                                     "bones": bones, "pose": pose}]}
+    (work / "spec.json").write_text(json.dumps(spec))
+    exe = Path(sys.executable).with_name("posecore")
+    out = subprocess.run([str(exe), "pose", str(SAMPLE), "-s", "spec.json", "-o", "ref.png"], cwd=work,
+                         capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert out.returncode == 0, out.stderr
+    return np.asarray(Image.open(work / "ref.png").convert("RGBA"))
+
+
+def _premul(px):
+    f = px.astype(np.float64) / 255.0
+    return np.concatenate([f[..., :3] * f[..., 3:], f[..., 3:]], axis=-1)
+
+
+@pytest.mark.skipif(not (KRITA and XVFB and XDOTOOL) and not os.environ.get("CI"),
+                    reason="krita, Xvfb or xdotool missing (.ci/setup-krita.sh installs them)")
+def test_pose_on_the_canvas_apply_undo_save_reopen(tmp_path):
+    assert KRITA and XVFB and XDOTOOL, "krita, Xvfb and xdotool are needed (.ci/setup-krita.sh)"
+    shots = ARTIFACTS
+    shots.mkdir(parents=True, exist_ok=True)
+    for old in shots.glob("gui-*.png"):
+        old.unlink()
+    work = tmp_path / "work"
+    work.mkdir()
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    image = work / "kid.png"
+    shutil.copy(SAMPLE, image)
+    box, mask = _mask((794, 1123))
+    (work / "sel.bin").write_bytes(mask.tobytes())
+    gui = KritaGUI(tmp_path / "krita", extra_env={"TMPDIR": str(temp)})
+    record = {}
+    try:
+        gui.start(image)
+        s = Session(gui, shots)
+        _layout(s)
+        gui.wait_for(_panel_expr("posing.service.ready.is_set()"), 300)
+        assert s.run(PANEL + "result = panel.service.error") == ""
+        original = s.projection(work / "p0.bin")
+        assert s.modules() == [], "Krita's own Python imported the engine's modules"
+        s.shot("opened")
+
+        # ---- the arm selected (what a selection tool leaves), Use selection, joints on the canvas
+        s.run(PANEL + f'''
+from krita import Selection
+_s = Selection()
+_s.setPixelData(open({str(work / "sel.bin")!r}, "rb").read(), *{list(box)!r})
+doc.setSelection(_s)
+result = True
+''')
+        s.button("Use selection")
+        gui.wait_for(_panel_expr("len(posing.rig.parts) == 1"), 30)
+        bones = ARM["bones"]
+        for x, y in s.to_screen(bones):
+            gui.click(x, y)
+            time.sleep(0.25)
+        placed = s.run(PANEL + "result = posing.rig.parts[0].bones")
+        assert np.abs(np.array(placed) - np.array(bones)).max() <= 1.5, placed
+        s.button("Rig")
+        gui.wait_for(_panel_expr("posing.rig.parts[0].status != 'building' and not posing.jobs.busy()"), 300)
+        state = s.run(PANEL + "result = [posing.rig.parts[0].status, posing.message]")
+        assert state[0] == "ready", state
+        s.shot("rigged")
+
+        # ---- drag the elbow down (FK): the live result in the canvas while the button is held
+        elbow, wrist = s.to_screen([bones[1], ARM["pose"][1]])
+        s.run(PANEL + "posing.preview_times.clear()\nresult = True")
+        gui.xdo("mousemove", "--sync", round(elbow[0]), round(elbow[1]))
+        gui.xdo("mousedown", 1)
+        steps = 60
+        chainargs = []
+        for i in range(1, steps + 1):
+            t = i / steps
+            chainargs += ["mousemove", round(elbow[0] + t * (wrist[0] - elbow[0])),
+                          round(elbow[1] + t * (wrist[1] - elbow[1])), "sleep", "0.02"]
+        t0 = time.monotonic()
+        gui.xdo(*chainargs)
+        held = time.monotonic() - t0
+        s.shot("dragging")
+        gui.xdo("mouseup", 1)
+        gui.wait_for(_panel_expr("not posing.jobs.busy()"), 120)
+        live = s.run(PANEL + "result = [len(posing.preview_times), posing.preview_times[-1] - posing.preview_times[0] if posing.preview_times else 0, posing.message]")
+        record["drag"] = {"frames": live[0], "seconds": live[1], "held_s": held,
+                          "rate_per_s": (live[0] - 1) / live[1] if live[1] > 0 else 0.0}
+        pose = s.run(PANEL + "result = posing.rig.parts[0].pose")
+        assert np.abs(np.array(pose[1]) - np.array(bones[1])).max() > 20, "the drag did not move the elbow"
+        np.testing.assert_allclose(pose[0], bones[0], atol=1e-6)  # FK: the root stays
+        s.shot("dragged")
+
+        # ---- Apply: one group above the hidden source; the picture equals posecore's CLI
+        s.button("Apply")
+        gui.wait_for(_panel_expr("posing.result is not None and not posing.jobs.busy()"), 600)
+        tree = s.tree()
+        assert tree["result"][0] is True, tree
+        assert [t[:2] for t in tree["tree"] if t[2] != "selectionmask"] == [
+            [0, "Background"], [0, "Background (posed)"], [1, "Background (filled)"], [1, "Background: part 1"]], tree
+        assert [t[3] for t in tree["tree"] if t[0] == 0 and t[2] != "selectionmask"] == [False, True]
+        assert "Traceback" not in tree["message"] and "Applied" in tree["message"], tree["message"]
+        applied = s.projection(work / "p1.bin")
+        ref = _cli_composite(work, bones, pose, box, mask, (794, 1123))
+        record["apply_vs_cli_max"] = float(np.abs(_premul(applied) - _premul(ref)).max() * 255)
+        assert np.abs(_premul(applied) - _premul(ref)).max() <= TOL, record
+        assert np.abs(_premul(applied) - _premul(original)).max() > 0.5  # the arm really moved
+        s.shot("applied")
+
+        # ---- Ctrl+Z: the picture exactly as before, the source visible, no new layer left
+        canvas_spot = s.to_screen([[700, 1000]])[0]
+        gui.xdo("mousemove", "--sync", round(canvas_spot[0]), round(canvas_spot[1]))
+        gui.key("ctrl+z")
+        gui.wait_for(_panel_expr("posing.result is not None and not posing.result.present"), 30)
+        tree = s.tree()
+        assert [t[:2] for t in tree["tree"] if t[2] != "selectionmask"] == [[0, "Background"]], tree
+        assert tree["tree"][0][3] is True
+        undone = s.projection(work / "p2.bin")
+        record["undo_max_diff"] = int(np.abs(undone.astype(int) - original.astype(int)).max())
+        assert record["undo_max_diff"] == 0
+        s.shot("undone")
+
+        # ---- redo brings the result back (source hidden again); Revert; undo / redo in any order
+        gui.key("ctrl+shift+z")
+        gui.wait_for(_panel_expr("posing.result.present"), 30)
+        assert np.array_equal(s.projection(work / "p3.bin"), applied)
+        s.button("Revert")
+        gui.wait_for(_panel_expr("not posing.result.present"), 30)
+        assert np.array_equal(s.projection(work / "p4.bin"), original)
+        assert _strays(s.tree()["tree"]) == []
+        gui.key("ctrl+z")  # undoes the Revert
+        gui.wait_for(_panel_expr("posing.result.present"), 30)
+        assert np.array_equal(s.projection(work / "p5.bin"), applied)
+        s.button("Apply")  # re-apply over a present result: still one group
+        gui.wait_for(_panel_expr("not posing.jobs.busy() and posing.result.present"), 600)
+        time.sleep(0.5)
+        tree = s.tree()
+        assert _strays(tree["tree"]) == [], tree
+        assert sum(1 for t in tree["tree"] if t[2] == "grouplayer") == 1, tree
+        for _ in range(3):
+            gui.key("ctrl+z")
+            time.sleep(0.8)
+        gui.wait_for(_panel_expr("True"), 5)
+        time.sleep(0.5)
+        tree = s.tree()
+        assert _strays(tree["tree"]) == [], tree
+        visible_source = [t[3] for t in tree["tree"] if t[1] == "Background"][0]
+        has_group = any(t[2] == "grouplayer" for t in tree["tree"])
+        assert visible_source is (not has_group), tree
+        if not has_group:
+            assert np.array_equal(s.projection(work / "p6.bin"), original)
+        for _ in range(3):
+            gui.key("ctrl+shift+z")
+            time.sleep(0.8)
+        gui.wait_for(_panel_expr("posing.result is not None and posing.result.present"), 30)
+        tree = s.tree()
+        assert _strays(tree["tree"]) == [] and tree["tree"][0][3] is False, tree
+        assert np.array_equal(s.projection(work / "p7.bin"), applied)
+        s.shot("reapplied")
+        record["modules_after_run"] = s.modules()
+        assert record["modules_after_run"] == []
+
+        # ---- save as .kra, quit, reopen: layers, rig and an unmodified document
+        kra = work / "kid.kra"
+        s.run(PANEL + f"doc.setBatchmode(True)\nresult = bool(doc.saveAs({str(kra)!r}))\ndoc.setBatchmode(False)")
+        assert kra.is_file()
+        s.run("Krita.instance().action('file_quit').trigger()\nresult = True")
+        gui.krita.wait(120)
+        assert [p.name for p in temp.iterdir()] == [], "temporary files left behind"
+        gui.start(kra)
+        _layout(s)
+        gui.wait_for(_panel_expr("posing.service.ready.is_set() and len(posing.rig.parts) == 1 "
+                                 "and posing.rig.parts[0].status == 'ready' and not posing.jobs.busy()"), 300)
+        time.sleep(1.0)
+        tree = s.tree()
+        assert tree["modified"] is False, "reopening the .kra marked it modified"
+        assert [t[:2] for t in tree["tree"] if t[2] != "selectionmask"] == [
+            [0, "Background"], [0, "Background (posed)"], [1, "Background (filled)"], [1, "Background: part 1"]], tree
+        assert tree["result"][0] is True
+        reopened = s.projection(work / "p8.bin")
+        assert np.abs(reopened.astype(int) - applied.astype(int)).max() <= 1
+        assert np.abs(np.array(s.run(PANEL + "result = posing.rig.parts[0].pose")) - np.array(pose)).max() < 1e-6
+        s.shot("reopened")
+        assert s.modules() == []
+    finally:
+        (ARTIFACTS / "gui-rates.json").write_text(json.dumps(record, indent=1))
+        log = gui.log_tail(20000)
+        (ARTIFACTS / "gui-krita.log").write_text(log)
+        gui.close()
