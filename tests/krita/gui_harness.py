@@ -73,6 +73,8 @@ class KritaGUI:
         self.krita = None
 
     def start(self, *files, timeout=240):
+        for old in self.cmd_dir.iterdir():  # a restarted driver must not run old commands
+            old.unlink()
         with open(self.log, "ab") as fh:
             self.krita = subprocess.Popen([KRITA, "--nosplash", *map(str, files)], env=self.env,
                                           stdin=subprocess.DEVNULL, stdout=fh, stderr=subprocess.STDOUT,

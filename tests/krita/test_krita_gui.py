@@ -82,7 +82,7 @@ class Session:
         """Krita's composite of the document (what the canvas shows), as RGBA uint8."""
         self.run(PANEL + f'''
 doc.waitForDone()
-data = bytes(doc.projectionPixelData(0, 0, doc.width(), doc.height()))
+data = bytes(doc.pixelData(0, 0, doc.width(), doc.height()))
 open({str(path)!r}, "wb").write(data)
 result = [doc.width(), doc.height(), doc.colorDepth()]
 ''')
@@ -113,11 +113,10 @@ result = [[_t.map(QPointF(x, y)).x() + _g.x(), _t.map(QPointF(x, y)).y() + _g.y(
     def modules(self):
         return self.run(f"import sys\nresult = sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r})")
 
-    def wait(self, expr, timeout=300):
-        self.gui.wait_for(f"(lambda: ({expr}))()" if False else expr.replace("\n", " "), timeout)
-
 
 def _layout(session):
+    session.gui.wait_for("Krita.instance().activeWindow().activeView() is not None and "
+                         "Krita.instance().activeDocument() is not None", 120)
     session.run(PANEL + '''
 _qw.setGeometry(0, 0, 1600, 1000)
 _qw.showMaximized()
@@ -129,14 +128,6 @@ view.canvas().setZoomLevel(0.6)
 result = True
 ''')
     time.sleep(1.0)
-
-
-def _ready(session, timeout=300):
-    session.gui.wait_for(PANEL.replace("\n", "; ").strip("; ") and
-                         "__import__('builtins') and (lambda d: d.panel.service.ready.is_set())("
-                         "[d for d in Krita.instance().activeWindow().qwindow().findChildren("
-                         "__import__('PyQt5.QtWidgets', fromlist=['QDockWidget']).QDockWidget) "
-                         "if d.windowTitle() == 'Pose'][0])", timeout)
 
 
 def _panel_expr(body):
@@ -220,7 +211,7 @@ result = True
 ''')
         s.button("Use selection")
         gui.wait_for(_panel_expr("len(posing.rig.parts) == 1"), 30)
-        bones = ARM["bones"]
+        bones = ARM["bones"]  # where the user clicks
         for x, y in s.to_screen(bones):
             gui.click(x, y)
             time.sleep(0.25)
@@ -254,7 +245,7 @@ result = True
                           "rate_per_s": (live[0] - 1) / live[1] if live[1] > 0 else 0.0}
         pose = s.run(PANEL + "result = posing.rig.parts[0].pose")
         assert np.abs(np.array(pose[1]) - np.array(bones[1])).max() > 20, "the drag did not move the elbow"
-        np.testing.assert_allclose(pose[0], bones[0], atol=1e-6)  # FK: the root stays
+        np.testing.assert_allclose(pose[0], placed[0], atol=1e-6)  # FK: the root stays
         s.shot("dragged")
 
         # ---- Apply: one group above the hidden source; the picture equals posecore's CLI
@@ -267,7 +258,7 @@ result = True
         assert [t[3] for t in tree["tree"] if t[0] == 0 and t[2] != "selectionmask"] == [False, True]
         assert "Traceback" not in tree["message"] and "Applied" in tree["message"], tree["message"]
         applied = s.projection(work / "p1.bin")
-        ref = _cli_composite(work, bones, pose, box, mask, (794, 1123))
+        ref = _cli_composite(work, placed, pose, box, mask, (794, 1123))
         record["apply_vs_cli_max"] = float(np.abs(_premul(applied) - _premul(ref)).max() * 255)
         assert np.abs(_premul(applied) - _premul(ref)).max() <= TOL, record
         assert np.abs(_premul(applied) - _premul(original)).max() > 0.5  # the arm really moved
