@@ -1,13 +1,15 @@
-"""The Pose docker in the real Krita (Debian's krita 5, kritarunner, offscreen).
+"""The Pose docker's session in the real Krita (Debian's krita 5, kritarunner, offscreen).
 
-No fake ``krita`` module here: each test starts Krita, which imports the plugin as installed
-by ``posecore install krita`` into a throw-away resource folder.
+No fake ``krita`` module: each test starts Krita, which imports the plugin as installed by
+``posecore install krita`` into a throw-away resource folder; the engine runs in posecore's
+worker process (the plugin imports no numpy).  The on-canvas GUI is ``test_krita_gui.py``.
 """
 from __future__ import annotations
 
 import json
-import shutil
+import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -23,125 +25,103 @@ DTYPES = {"U8": np.uint8, "U16": np.uint16, "F32": np.float32}
 FORMATS = {"U8": "uint8", "U16": "uint16", "F32": "float"}
 
 
-def _working(stored, depth):
+def _working(raw: bytes, depth, size):
     from posecore.data import PixelFormat
     from posecore.pixels import to_working
-    return to_working(stored, PixelFormat(FORMATS[depth], 4, True))
+    w, h = size
+    stored = np.frombuffer(raw, DTYPES[depth]).reshape(h, w, 4)
+    if depth in ("U8", "U16"):
+        stored = stored[..., [2, 1, 0, 3]]
+    return to_working(np.ascontiguousarray(stored), PixelFormat(FORMATS[depth], 4, True))
 
 
-def test_kritarunner_runs_the_installed_plugin_with_posecore(krita):
+def test_the_plugin_starts_posecores_worker_without_importing_it(krita):
     res = krita.run("probe", {})
     assert res["krita"].startswith("5."), res
-    assert res["python"].startswith(f"{sys.version_info[0]}.{sys.version_info[1]}."), res
-    assert res["posecore_ok"], res["message"]
+    assert res["error"] == "", res
+    from posecore import plugins
+    assert res["fills"] == list(plugins.registry().names("hole_fillers"))
+    assert res["heavy_before"] == [] and res["heavy_after"] == [], res
     config = json.loads((krita.pykrita / "posecore_krita" / "config.json").read_text())
-    assert venv_site() in config["site_packages"]
-    assert (krita.pykrita / "posecore_krita.desktop").is_file()
+    assert config["python"] == sys.executable
+    assert (krita.pykrita / "posecore_krita" / "posecore_client.py").is_file()
     assert "enable_posecore_krita=true" in (krita.config / "kritarc").read_text()
 
 
-def test_missing_dependencies_show_a_message_not_a_traceback(krita, artifacts):
-    res = krita.run("missing_dependencies", {"dir": str(krita.root), "configs": {
-        "missing": {"python_version": f"{sys.version_info[0]}.{sys.version_info[1]}",
-                    "site_packages": [str(krita.root / "no-such-env")]},
-        "other_python": {"python_version": "3.9", "site_packages": [venv_site()]},
+def test_a_missing_engine_gives_a_message_not_a_traceback(krita):
+    res = krita.run("missing_python", {"dir": str(krita.root), "configs": {
+        "gone": {"python": str(krita.root / "no-such-env" / "bin" / "python")},
+        "none": {},
     }})
-    for case, got in res.items():
-        if case == "ok":
-            continue
+    for case in ("gone", "none"):
+        got = res[case]
         assert got["ok"] is False, case
-        assert not got["has_canvas"], case
-        text = got["message"]
-        assert "Traceback" not in text and "posecore install krita" in text, (case, text)
-        shutil.copy(got["shot"], artifacts / f"missing-{case}.png")
-    assert "numpy" in res["missing"]["message"] or "posecore" in res["missing"]["message"]
-    assert "3.9" in res["other_python"]["message"]
+        assert "Traceback" not in got["message"] and "posecore install krita" in got["message"], got
+
+
+def test_install_zip_for_krita_import_python_plugin(tmp_path):
+    out = tmp_path / "posecore_krita.zip"
+    r = subprocess.run([sys.executable, "-m", "posecore", "install", "krita", "--zip", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "Import Python Plugin from File" in r.stdout
+    names = zipfile.ZipFile(out).namelist()
+    assert "posecore_krita.desktop" in names  # Krita's importer wants the .desktop at the top
+    for name in ("__init__.py", "posecore_client.py", "config.json", "docker.py", "overlay.py"):
+        assert f"posecore_krita/{name}" in names, names
+    config = json.loads(zipfile.ZipFile(out).read("posecore_krita/config.json"))
+    assert config["python"] == sys.executable
+    # the plugin's own code imports only the standard library and Qt (any Krita 5 Python, 3.8+)
+    for name in names:
+        if name.endswith(".py"):
+            src = zipfile.ZipFile(out).read(name).decode()
+            for heavy in ("import numpy", "import scipy", "from posecore ", "import posecore\n"):
+                assert heavy not in src, (name, heavy)
+    bad = subprocess.run([sys.executable, "-m", "posecore", "install", "krita", "--zip",
+                          str(tmp_path / "no" / "such" / "dir" / "x.zip")], capture_output=True, text=True)
+    assert bad.returncode == 2 and bad.stderr.startswith("posecore: error:") and "Traceback" not in bad.stderr
+
+
+def _masks(tmp_path, spec):
+    from PIL import Image, ImageDraw
+    paths = []
+    for i, part in enumerate(spec["parts"]):
+        im = Image.new("L", (794, 1123), 0)
+        ImageDraw.Draw(im).polygon([tuple(p) for p in part["selection"][0]["polygon"]], fill=255)
+        paths.append(tmp_path / f"mask-{i}.png")
+        im.save(paths[-1])
+    return paths
 
 
 @pytest.mark.parametrize("depth", ["U8", "U16", "F32"])
-def test_pose_both_arms_in_krita_matches_the_cli(krita, artifacts, depth, tmp_path):
+def test_pose_both_arms_in_krita_matches_the_cli(krita, depth, tmp_path):
+    spec = json.loads(SPEC.read_text())
+    masks = _masks(tmp_path, spec)
     out = tmp_path / "out"
-    shot = artifacts / f"docker-{depth}.png"
     res = krita.run("pose_document", {"depth": depth, "sample": str(SAMPLE), "spec": str(SPEC),
-                                      "out": str(out), "screenshot": str(shot)})
-    assert res["depth"] == depth
-
-    # the docker built both rigs and showed cages and a preview
-    assert res["parts_top_first"] == ["right arm", "left arm"]
-    assert all(n and n >= 8 for n in res["cages"]), res["cages"]
-    assert res["preview"]
-    assert shot.stat().st_size > 10_000
-    # FK: the dragged bone turned about its parent, carrying the chain rigidly
-    assert res["fk"]["moved"] > 20 and res["fk"]["max_error"] < 1e-6, res["fk"]
-    ik = res["ik"]  # Shift-drag: 2-bone IK
-    assert ik["root"] < 1e-9 and ik["tip_error"] < 1e-6 and ik["length_error"] < 1e-6, ik
-    assert ik["elbow_moved"] > 0.5, ik
-    # the fill strategies come from posecore's registry
-    from posecore import plugins
-    assert res["fills"] == list(plugins.registry().names("hole_fillers"))
-
-    # new layers above the source, source hidden and bit-identical
-    names = [(n, v) for n, v, _ in res["nodes_after"] if n != "Selection Mask"]
-    assert names == [("right arm", True), ("left arm", True), ("kid (filled)", True), ("kid", False)], names
-    assert res["source_same"] and not res["source_visible"]
-    assert res["progress_last"] == [1.0, "done"]  # posecore's progress reached the docker
-    assert {v["depth"] for v in res["layers"].values()} == {depth}
-
-    # the same spec through the CLI
-    spec = json.loads((out / "spec.json").read_text())
-    assert [p["name"] for p in spec["parts"]] == ["left arm", "right arm"]
-    expected_spec = json.loads(SPEC.read_text())
-    for got, want in zip(spec["parts"], expected_spec["parts"]):
-        assert got["mode"] == want["mode"]
-        assert np.allclose(got["bones"], want["bones"], atol=1e-6)
-        assert np.allclose(got["pose"], want["pose"], atol=1e-6)
-    cli_png = out / "cli.png"
-    r = posecore_cli("pose", str(SAMPLE), "-s", str(out / "spec.json"), "-o", str(cli_png), cwd=out)
+                                      "out": str(out), "masks": [str(m) for m in masks],
+                                      "site": venv_site()})
+    size = res["size"]
+    assert res["modes"] == {p["name"]: p["mode"] for p in spec["parts"]}
+    names = [(n, v) for n, v, _ in res["nodes"] if n != "Selection Mask"]
+    assert names == [("kid (posed)", True), ("kid", False)], names  # one group above the hidden source
+    assert res["source_same"] and {v["depth"] for v in res["layers"].values()} == {depth}
+    assert list(res["layers"]) == ["kid (filled)", "kid: left arm", "kid: right arm"]  # bottom first
+    # the CLI on the same spec, with the selections Krita had
+    cli_spec = {"version": 1, "parts": [
+        {"name": p["name"], "mode": res["modes"][p["name"]], "selection": [{"op": "add", "mask": str(m)}],
+         "bones": res["bones"][p["name"]], "pose": res["poses"][p["name"]]}
+        for p, m in zip(spec["parts"], masks)]}
+    (out / "cli-spec.json").write_text(json.dumps(cli_spec))
+    r = posecore_cli("pose", str(SAMPLE), "-s", str(out / "cli-spec.json"), "-o", str(out / "cli.png"), cwd=out)
     assert r.returncode == 0, r.stderr
     import posecore
-    cli = posecore.read_document(cli_png).composite()
-    krita_composite = _working(np.load(res["projection"]), depth)
-    # Krita flattens the stored layers itself: at 8 bits each layer was rounded (<= 0.5/255)
-    # and Krita's own 8-bit blend rounds once more, so its composite may be 1.5/255 off the
-    # CLI's float composite; the layers themselves are held to 1/255 below
-    tolerance = 1.5 / 255 if depth == "U8" else 1 / 255
-    assert np.abs(krita_composite - cli).max() <= tolerance + 1e-6
-    # the result moved the arms (not an unposed copy)
+    cli = posecore.read_document(out / "cli.png").composite()
+    mine = _working(Path(res["projection"]).read_bytes(), depth, size)
+    tolerance = 1.5 / 255 if depth == "U8" else 1 / 255  # Krita's own 8-bit blend rounds once more
+    assert np.abs(mine - cli).max() <= tolerance + 1e-6
     source = posecore.read_document(SAMPLE).composite()
-    assert (np.abs(cli - source).max(axis=2) > 0.1).sum() > 1000
-
-    # layer by layer, against the CLI's layered output when its ORA writer keeps layers
-    cli_ora = out / "cli.ora"
-    r = posecore_cli("pose", str(SAMPLE), "-s", str(out / "spec.json"), "-o", str(cli_ora), cwd=out)
-    assert r.returncode == 0, r.stderr
-    layered = posecore.read_document(cli_ora)
-    compared = 0
-    for name, info in res["layers"].items():
-        ref = layered.find_layer(name)
-        if ref is None and name.endswith(" (filled)"):  # named after the source layer: kid vs the file's
-            ref = next((l for l, *_ in layered.layers() if l.name.endswith(" (filled)")), None)
-        if ref is None:
-            continue
-        mine = _working(np.load(info["path"]), depth)
-        theirs = layered.canvas_pixels(ref)
-        assert np.abs(mine - theirs).max() <= 1 / 255 + 1e-6, name
-        compared += 1
-    if len(list(layered.layers())) > 1:
-        assert compared == 3, "the CLI's layered output lacks some of the docker's layers"
-
-    # the rig survived closing the docker, re-applied to the same pixels, replacing the layers
-    assert all(res["restored_same"].values()), res["restored_same"]
-    assert res["restored_ready"]
-    assert res["reapply"]["ids"] == 3
-    again = [(n, v) for n, v, _ in res["reapply"]["nodes"] if n != "Selection Mask"]
-    assert again == names
-    assert all(res["reapply_same"].values()), res["reapply_same"]
-    # Revert removes exactly the new layers and shows the untouched source
+    assert (np.abs(cli - source).max(axis=2) > 0.1).sum() > 1000  # the arms really moved
     rev = res["reverted"]
-    assert [n for n in rev["nodes"] if n[0] != "Selection Mask"] == \
-        [n for n in res["nodes_before"] if n[0] != "Selection Mask"], rev
+    assert [n[0] for n in rev["nodes"] if n[0] != "Selection Mask"] == ["kid"]
     assert rev["source_visible"] and rev["source_same"]
-    if depth == "U8":
-        docs = REPO / "docs"
-        if docs.is_dir():
-            shutil.copy(shot, docs / "krita-docker.png")

@@ -10,8 +10,8 @@ as a checkerboard), updated in place, drawn at the view's transform.
 """
 from __future__ import annotations
 
-from .qt import (ANTIALIAS, EV_RESIZE, FORMAT_ARGB32, FORMAT_RGBA64, LEFT_BUTTON, NO_BRUSH, NO_PEN,
-                 NO_SYSTEM_BG, SHIFT, SMOOTH, SOURCE_MODE, TRANSPARENT_MOUSE, QAbstractScrollArea,
+from .qt import (ANTIALIAS, EV_RESIZE, FORMAT_ARGB32, FORMAT_RGBA64, LEFT_BUTTON, NO_BRUSH,
+                 NO_SYSTEM_BG, SHIFT, SMOOTH, SOURCE_MODE, SOURCE_OVER, TRANSPARENT_MOUSE, QAbstractScrollArea,
                  QBrush, QColor, QImage, QMdiArea, QObject, QPainter, QPen, QPointF, QPolygonF, QRectF,
                  QTransform, QWidget, event_pos)
 
@@ -68,8 +68,8 @@ def frame_image(rect, pixels, fmt):
     return img.copy()  # owns its pixels
 
 
-def checker(square: int = 32) -> QBrush:
-    """Krita's transparency checkerboard (screen-sized squares)."""
+def checker(square: int = 16) -> QBrush:
+    """A transparency checkerboard like Krita's (in layer pixels)."""
     tile = QImage(2 * square, 2 * square, FORMAT_ARGB32)
     tile.fill(QColor(255, 255, 255))
     p = QPainter(tile)
@@ -166,8 +166,12 @@ class CanvasOverlay(QWidget):
                 p.end()
                 self._image, self._rect = grown, box
             p = QPainter(self._image)
-            p.setCompositionMode(SOURCE_MODE)
-            p.drawImage(rect[0] - self._rect[0], rect[1] - self._rect[1], img)
+            x, y = rect[0] - self._rect[0], rect[1] - self._rect[1]
+            p.setCompositionMode(SOURCE_MODE)  # this window replaces what was there
+            self._checker.setTransform(QTransform.fromTranslate(-self._rect[0], -self._rect[1]))
+            p.fillRect(x, y, rect[2], rect[3], self._checker)  # the vacated area shows as transparent
+            p.setCompositionMode(SOURCE_OVER)
+            p.drawImage(x, y, img)
             p.end()
         return bool(pieces) or fresh
 
@@ -180,18 +184,10 @@ class CanvasOverlay(QWidget):
         return True
 
     def _draw_frame(self, painter, posing):
-        """The live result over its window; under it Krita's checkerboard hides the picture
-        there (the vacated area shows as transparent until Apply fills it)."""
+        """The live result over the windows the worker sent (opaque there: the vacated area
+        shows Krita's checkerboard until Apply fills it); elsewhere the canvas shows through."""
         if self._image is None:
             return
-        t = painter.transform()
-        painter.resetTransform()
-        origin = t.map(QPointF(0, 0))
-        self._checker.setTransform(QTransform.fromTranslate(origin.x(), origin.y()))
-        painter.setBrush(self._checker)
-        painter.setPen(QPen(NO_PEN))
-        painter.drawPolygon(t.map(QPolygonF(QRectF(*self._rect))))
-        painter.setTransform(t)
         painter.setRenderHint(SMOOTH, False)
         painter.setRenderHint(ANTIALIAS, False)
         painter.drawImage(QPointF(self._rect[0], self._rect[1]), self._image)

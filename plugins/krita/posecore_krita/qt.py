@@ -32,6 +32,7 @@ if QT_MAJOR >= 6:  # pragma: no cover - exercised only by a Qt6 Krita
     NO_SYSTEM_BG = Qt.WidgetAttribute.WA_NoSystemBackground
     EV_PAINT, EV_RESIZE = QEvent.Type.Paint, QEvent.Type.Resize
     SOURCE_MODE = QPainter.CompositionMode.CompositionMode_Source
+    SOURCE_OVER = QPainter.CompositionMode.CompositionMode_SourceOver
     LEFT_BUTTON = Qt.MouseButton.LeftButton
     RIGHT_BUTTON = Qt.MouseButton.RightButton
     SHIFT = Qt.KeyboardModifier.ShiftModifier
@@ -63,6 +64,7 @@ else:
     NO_SYSTEM_BG = Qt.WA_NoSystemBackground
     EV_PAINT, EV_RESIZE = QEvent.Paint, QEvent.Resize
     SOURCE_MODE = QPainter.CompositionMode_Source
+    SOURCE_OVER = QPainter.CompositionMode_SourceOver
     LEFT_BUTTON = Qt.LeftButton
     RIGHT_BUTTON = Qt.RightButton
     SHIFT = Qt.ShiftModifier

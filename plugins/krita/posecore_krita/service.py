@@ -19,7 +19,8 @@ REINSTALL = ("Run 'posecore install krita' from the environment posecore is inst
              "then restart Krita.")
 
 
-def read_config(path: Path = CONFIG) -> dict:
+def read_config(path: Path | None = None) -> dict:
+    path = path or CONFIG
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:

@@ -2,8 +2,9 @@
 
 Each reads its payload from ``$POSECORE_TEST_IN`` and writes ``{"ok": ..., ...}`` to
 ``$POSECORE_TEST_OUT``.  They drive the installed plugin (``posecore_krita`` from the test's
-resource folder) the way a user does: a Krita document and selection, clicks on the docker's
-canvas, its buttons.
+resource folder) below its Qt widgets: a Krita document and selection, the docker's posing session
+(:class:`posecore_krita.posing.Posing`) with posecore's worker process behind it.  (The GUI test,
+``test_krita_gui.py``, does the same through Krita's real window with the mouse.)
 """
 from __future__ import annotations
 
@@ -39,47 +40,6 @@ def _process_events(n=5):
     from posecore_krita.qt import QApplication
     for _ in range(n):
         QApplication.processEvents()
-
-
-def _mouse(widget, kind, pos, modifiers=None):
-    from posecore_krita.qt import LEFT_BUTTON, QtCore, QtGui
-    types = {"press": QtCore.QEvent.MouseButtonPress, "move": QtCore.QEvent.MouseMove,
-             "release": QtCore.QEvent.MouseButtonRelease}
-    mods = modifiers if modifiers is not None else QtCore.Qt.NoModifier
-    button = QtCore.Qt.NoButton if kind == "move" else LEFT_BUTTON
-    event = QtGui.QMouseEvent(types[kind], pos, button, LEFT_BUTTON if kind != "release" else QtCore.Qt.NoButton, mods)
-    QtCore.QCoreApplication.sendEvent(widget, event)
-
-
-def click(canvas, x, y):
-    p = canvas.to_screen(x, y)
-    _mouse(canvas, "press", p)
-    _mouse(canvas, "release", p)
-
-
-def drag(canvas, start, end, steps=6, modifiers=None):
-    from posecore_krita.qt import QPointF
-    a, b = canvas.to_screen(*start), canvas.to_screen(*end)
-    _mouse(canvas, "press", a, modifiers)
-    for i in range(1, steps + 1):
-        t = i / steps
-        _mouse(canvas, "move", QPointF(a.x() + (b.x() - a.x()) * t, a.y() + (b.y() - a.y()) * t), modifiers)
-    _mouse(canvas, "release", b, modifiers)
-
-
-def settle(panel):
-    """Let the background work finish and the docker pick it up, as its timer would."""
-    panel.controller.wait()
-    panel.tick()
-    _process_events()
-
-
-def _load_env():
-    from posecore_krita import env
-    status = env.load()
-    if not status.ok:
-        raise RuntimeError(f"the installed plugin cannot load posecore: {status.message}")
-    return status
 
 
 def _sample_document(sample: str, depth: str, name: str):
@@ -122,8 +82,24 @@ def _nodes(doc):
     return [(n.name(), bool(n.visible()), n.uniqueId().toString()) for n in reversed(doc.topLevelNodes())]
 
 
-def _digest(node, doc):
-    return hashlib.sha256(bytes(node.pixelData(0, 0, doc.width(), doc.height()))).hexdigest()
+def _pump(posing, until, timeout=600.0):
+    import time
+    t0 = time.time()
+    while not until():
+        _process_events(2)
+        posing.tick()
+        if time.time() - t0 > timeout:
+            raise TimeoutError("the worker did not answer")
+        time.sleep(0.01)
+    posing.tick()
+
+
+HEAVY = ("numpy", "scipy", "numba", "OpenImageIO", "posecore")
+
+
+def _heavy():
+    import sys
+    return sorted(m for m in sys.modules if m.split(".")[0] in HEAVY)
 
 
 # ---------------------------------------------------------------------- scenarios
@@ -131,201 +107,92 @@ def _digest(node, doc):
 @_scenario
 def probe(payload):
     import sys
-    status = __import__("posecore_krita.env", fromlist=["load"]).load()
-    return {"krita": _app().version(), "python": sys.version.split()[0],
-            "posecore_ok": status.ok, "message": status.message}
+    from posecore_krita.service import Service
+    before = _heavy()
+    service = Service()
+    service.ready.wait(300)
+    info = dict(service.info)
+    service.close()
+    return {"krita": _app().version(), "python": sys.version.split()[0], "error": service.error,
+            "fills": info.get("fills"), "heavy_before": before, "heavy_after": _heavy()}
 
 
 @_scenario
-def missing_dependencies(payload):
-    """The docker, built with a config that cannot provide posecore, shows a message."""
-    from posecore_krita import env
-    from posecore_krita.docker import PosePanel
+def missing_python(payload):
+    import json as _json
+    from posecore_krita import service as svc
     out = {}
     for case, config in payload["configs"].items():
         path = Path(payload["dir"]) / f"{case}.json"
-        path.write_text(json.dumps(config))
-        status = env.load(path, force=True)
-        panel = PosePanel(status=status)
-        panel.resize(420, 200)
-        panel.show()
-        _process_events()
-        shot = Path(payload["dir"]) / f"missing-{case}.png"
-        panel.grab().save(str(shot))
-        out[case] = {"ok": status.ok, "message": panel.info.text(), "visible": panel.info.isVisible(),
-                     "has_canvas": panel.canvas is not None, "shot": str(shot)}
-        panel.close()
+        path.write_text(_json.dumps(config))
+        svc.CONFIG = path
+        s = svc.Service()
+        s.ready.wait(120)
+        out[case] = {"ok": s.client is not None, "message": s.error}
+        s.close()
     return out
 
 
 @_scenario
 def pose_document(payload):
-    """A user poses both arms of the sample in a Krita document of the given depth."""
-    _load_env()
+    """Both arms of the sample posed through the docker's session at a bit depth; layers saved."""
+    import site
+    site.addsitedir(payload["site"])  # the test's own numpy / Pillow (the plugin imports neither)
     import numpy as np
-    from posecore import load_spec
-    from posecore.selection import select
-    from posecore_krita import kritadoc
-    from posecore_krita.docker import make_docker_class
-    from posecore_krita.chain import DRAG_MODES
-
-    depth = payload["depth"]
-    outdir = Path(payload["out"])
-    outdir.mkdir(parents=True, exist_ok=True)
-    spec = load_spec(payload["spec"])
-    doc, source = _sample_document(payload["sample"], depth, "kid")
-    w, h = doc.width(), doc.height()
-    before = _digest(source, doc)
-    layer = kritadoc.read_layer(doc, source)
-    result = {"depth": source.colorDepth(), "nodes_before": _nodes(doc)}
-
-    PoseDocker = make_docker_class()
-    dock = PoseDocker()
-    dock.resize(*payload.get("size", (760, 980)))
-    dock.show()
-    panel = dock.panel
-    panel.attach(doc, source)
-    _process_events()
-    canvas = panel.canvas
-
-    fk_check = ik_check = None
-    for part in spec.parts:  # spec order = bottom first: each new part goes on top
-        cov = select(layer, part.selection).coverage
+    from PIL import Image
+    from posecore_krita import document as kdoc
+    from posecore_krita.posing import Posing
+    from posecore_krita.service import Service
+    depth, out = payload["depth"], Path(payload["out"])
+    out.mkdir(parents=True, exist_ok=True)
+    doc, node = _sample_document(payload["sample"], depth, "kid")
+    spec = json.loads(Path(payload["spec"]).read_text())
+    posing = Posing(Service())
+    posing.service.ready.wait(300)
+    posing.attach(doc, node)
+    _pump(posing, lambda: not posing.jobs.busy())
+    before = _digest(node, doc)
+    for raw, mask in zip(spec["parts"], payload["masks"]):  # bottom first; the docker adds on top
+        cov = np.asarray(Image.open(mask).convert("L"), np.float32) / 255.0
         _set_selection(doc, cov)
-        got = kritadoc.read_selection(doc)
-        assert got is not None and np.abs(got - np.rint(cov * 255) / 255).max() < 1e-6, "Krita lost the selection"
-        panel.use_button.click()
-        c = panel.controller
-        assert c.part is not None and c.part.status == "placing", c.message
-        c.rename_part(c.active, part.name)
-        for x, y in part.bones:
-            click(canvas, x, y)
-        assert len(c.part.bones) == len(part.bones), f"{len(c.part.bones)} joints placed: {c.message}"
-        panel.rig_button.click()
-        assert c.part.status == "building", c.message
-        settle(panel)
-        assert c.part.ready, f"rig failed: {c.message}"
-        if part.mode == "translate":
-            panel.translate_box.click()
-        assert c.part.mode == part.mode
-        bones = [tuple(b) for b in c.part.pose]
-        if fk_check is None and len(bones) >= 3:
-            # FK: drag joint 1 round joint 0 by 30 degrees: the chain below turns rigidly
-            panel.drag_group.button(DRAG_MODES.index("fk")).click()
-            j0, j1 = np.array(bones[0]), np.array(bones[1])
-            a = np.deg2rad(30)
-            rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-            target = j0 + rot @ (j1 - j0)
-            drag(canvas, bones[1], tuple(target))
-            after = np.array(c.part.pose)
-            expect = j0 + (np.array(bones) - j0) @ rot.T
-            fk_check = {"max_error": float(np.abs(after - expect).max()),
-                        "moved": float(np.abs(after - np.array(bones)).max())}
-            settle(panel)
-        elif ik_check is None and len(bones) >= 3:
-            # Shift-drag: 2-bone IK on joint 2 (root fixed, bone lengths kept, joint 2 on target)
-            from posecore_krita.qt import SHIFT
-            panel.drag_group.button(DRAG_MODES.index("fk")).click()
-            target = (bones[2][0] - 12.0, bones[2][1] + 18.0)
-            drag(canvas, bones[2], target, modifiers=SHIFT)
-            after = np.array(c.part.pose)
-            def lens(p):
-                return np.hypot(*np.diff(np.asarray(p), axis=0).T)
-            ik_check = {"root": float(np.abs(after[0] - np.array(bones[0])).max()),
-                        "tip_error": float(np.hypot(*(after[2] - np.array(target)))),
-                        "length_error": float(np.abs(lens(after) - lens(bones)).max()),
-                        "elbow_moved": float(np.hypot(*(after[1] - np.array(bones[1]))))}
-            settle(panel)
-        # free: put each joint exactly where the spec wants it
-        panel.drag_group.button(DRAG_MODES.index("free")).click()
-        for k in range(1, len(part.pose)):
-            drag(canvas, c.part.pose[k], part.pose[k], steps=3)
-        settle(panel)
-        result.setdefault("poses", {})[part.name] = [list(map(float, p)) for p in c.part.pose]
-    result["fk"] = fk_check
-    result["ik"] = ik_check
-    c = panel.controller
-    result["parts_top_first"] = [p.name for p in c.parts]
-    result["preview"] = c.preview() is not None
-    result["cages"] = [None if c.cage(i) is None else len(c.cage(i)) for i in range(len(c.parts))]
-
-    # the docker as the user sees it: cage and posed preview
-    if payload.get("screenshot"):
-        _process_events()
-        canvas.repaint()
-        dock.grab().save(payload["screenshot"])
-        result["screenshot"] = payload["screenshot"]
-
-    # the spec the docker would run, with its masks kept for the CLI comparison
-    spec_json = c.spec_json()
-    for i, p in enumerate(spec_json["parts"]):
-        for step in p["selection"]:
-            src = Path(c._tmp) / step["mask"] if not Path(step["mask"]).is_absolute() else Path(step["mask"])
-            dst = outdir / f"mask-{i}.png"
-            dst.write_bytes(src.read_bytes())
-            step["mask"] = dst.name
-    (outdir / "spec.json").write_text(json.dumps(spec_json, indent=1))
-
-    # Apply, then what landed in the document
-    fill = payload.get("fill")
-    if fill:
-        panel.fill_box.setCurrentText(fill)
-    result["fills"] = [panel.fill_box.itemText(i) for i in range(panel.fill_box.count())]
-    ids = panel.apply(wait=True)
-    assert ids, f"Apply made no layers: {c.message}"
-    result["message"] = c.message
-    result["progress_last"] = list(c.progress) if c.progress else None
-    result["nodes_after"] = _nodes(doc)
-    result["source_visible"] = bool(source.visible())
-    result["source_same"] = _digest(source, doc) == before
+        posing.use_selection(doc)
+        part = posing.rig.part
+        part.name = raw["name"]
+        for x, y in raw["bones"]:
+            posing.rig.add_joint(x, y)
+        posing.rig_part()
+        _pump(posing, lambda: part.status != "building" and not posing.jobs.busy())
+        assert part.status == "ready", posing.message
+        part.pose = [tuple(p) for p in raw["pose"]]
+        part.mode = raw.get("mode", "natural")
+    posing.request_preview()
+    _pump(posing, lambda: not posing.jobs.busy())
+    posing.apply()
+    _pump(posing, lambda: posing.result is not None and not posing.jobs.busy())
+    group = kdoc.find_node(doc, posing.result.group_id)
     layers = {}
-    for i, node_id in enumerate(ids):
-        node = kritadoc.find_node(doc, node_id)
-        path = outdir / f"layer-{i}.npy"
-        np.save(path, kritadoc.stored_pixels(doc, node))
-        layers[node.name()] = {"path": str(path), "depth": node.colorDepth()}
-    result["layers"] = layers
+    for child in group.childNodes():
+        raw = bytes(child.pixelData(0, 0, doc.width(), doc.height()))
+        path = out / f"layer-{len(layers)}.bin"
+        path.write_bytes(raw)
+        layers[child.name()] = {"path": str(path), "depth": child.colorDepth()}
+    proj = out / "projection.bin"
     doc.refreshProjection()
     doc.waitForDone()
-    proj = np.frombuffer(bytes(doc.pixelData(0, 0, w, h)), dtype=kritadoc.DEPTHS[depth][0]).reshape(h, w, 4)
-    if depth in ("U8", "U16"):
-        proj = proj[..., [2, 1, 0, 3]]
-    np.save(outdir / "projection.npy", proj)
-    result["projection"] = str(outdir / "projection.npy")
-
-    # the rig survives closing the docker, and can be applied again
-    saved = c.to_json()
-    dock.close()
-    dock.deleteLater()
-    _process_events()
-    dock2 = PoseDocker()
-    dock2.resize(600, 800)
-    dock2.show()
-    dock2.panel.attach(doc, source)
-    c2 = dock2.panel.controller
-    restored = c2.to_json()
-    result["restored_same"] = {
-        "names": [p["name"] for p in restored["parts"]] == [p["name"] for p in saved["parts"]],
-        "bones": [p["bones"] for p in restored["parts"]] == [p["bones"] for p in saved["parts"]],
-        "pose": [p["pose"] for p in restored["parts"]] == [p["pose"] for p in saved["parts"]],
-        "mode": [p["mode"] for p in restored["parts"]] == [p["mode"] for p in saved["parts"]],
-        "selection": [p["selection"] for p in restored["parts"]] == [p["selection"] for p in saved["parts"]],
-        "applied": restored["applied"] == saved["applied"],
-    }
-    settle(dock2.panel)
-    result["restored_ready"] = all(p.ready for p in c2.parts)
-    ids2 = dock2.panel.apply(wait=True)
-    result["reapply"] = {"ids": len(ids2), "nodes": _nodes(doc), "message": c2.message}
-    for i, node_id in enumerate(ids2):
-        node = kritadoc.find_node(doc, node_id)
-        first = layers.get(node.name())
-        if first:
-            again = kritadoc.stored_pixels(doc, node)
-            result.setdefault("reapply_same", {})[node.name()] = bool(
-                (again == np.load(first["path"])).all())
-    # Revert: the document is as it was before Apply
-    dock2.panel.revert_button.click()
-    result["reverted"] = {"nodes": _nodes(doc), "source_visible": bool(source.visible()),
-                          "source_same": _digest(source, doc) == before, "message": c2.message}
-    dock2.close()
+    proj.write_bytes(bytes(doc.pixelData(0, 0, doc.width(), doc.height())))
+    result = {"depth": depth, "layers": layers, "projection": str(proj), "message": posing.message,
+              "nodes": _nodes(doc), "source_same": _digest(node, doc) == before,
+              "source_visible": bool(node.visible()), "size": [doc.width(), doc.height()],
+              "poses": {p.name: [list(j) for j in p.pose] for p in posing.rig.parts},
+              "bones": {p.name: [list(j) for j in p.bones] for p in posing.rig.parts},
+              "modes": {p.name: p.mode for p in posing.rig.parts}}
+    posing.revert()
+    result["reverted"] = {"nodes": _nodes(doc), "source_visible": bool(node.visible()),
+                          "source_same": _digest(node, doc) == before}
+    posing.close()
+    posing.service.close()
     return result
+
+
+def _digest(node, doc):
+    return hashlib.sha256(bytes(node.pixelData(0, 0, doc.width(), doc.height()))).hexdigest()
