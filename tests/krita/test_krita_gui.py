@@ -110,6 +110,19 @@ _g = _cw.mapToGlobal(_cw.rect().topLeft())
 result = [[_t.map(QPointF(x, y)).x() + _g.x(), _t.map(QPointF(x, y)).y() + _g.y()] for x, y in {points!r}]
 ''')
 
+    def use_selection(self, path: Path, box):
+        """Krita's selection set to the coverage bytes in ``path`` over ``box`` (what a selection
+        tool leaves), then the docker's Use selection button clicked."""
+        self.run(PANEL + f'''
+from krita import Selection
+_s = Selection()
+_s.setPixelData(open({str(path)!r}, "rb").read(), *{list(box)!r})
+doc.setSelection(_s)
+result = True
+''')
+        self.button("Use selection")
+        self.gui.wait_for(_panel_expr("len(posing.rig.parts) == 1"), 30)
+
     def modules(self):
         return self.run(f"import sys\nresult = sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r})")
 
@@ -202,15 +215,7 @@ def test_pose_on_the_canvas_apply_undo_save_reopen(tmp_path):
         s.shot("opened")
 
         # ---- the arm selected (what a selection tool leaves), Use selection, joints on the canvas
-        s.run(PANEL + f'''
-from krita import Selection
-_s = Selection()
-_s.setPixelData(open({str(work / "sel.bin")!r}, "rb").read(), *{list(box)!r})
-doc.setSelection(_s)
-result = True
-''')
-        s.button("Use selection")
-        gui.wait_for(_panel_expr("len(posing.rig.parts) == 1"), 30)
+        s.use_selection(work / "sel.bin", box)
         bones = ARM["bones"]  # where the user clicks
         for x, y in s.to_screen(bones):
             gui.click(x, y)
@@ -237,7 +242,8 @@ result = True
         t0 = time.monotonic()
         gui.xdo(*chainargs)
         held = time.monotonic() - t0
-        s.shot("dragging")
+        dragging = s.shot("dragging")
+        shutil.copy(dragging, REPO / "docs" / "krita-canvas.png")  # the README's picture
         gui.xdo("mouseup", 1)
         gui.wait_for(_panel_expr("not posing.jobs.busy()"), 120)
         live = s.run(PANEL + "result = [len(posing.preview_times), posing.preview_times[-1] - posing.preview_times[0] if posing.preview_times else 0, posing.message]")
@@ -343,4 +349,71 @@ result = True
         (ARTIFACTS / "gui-rates.json").write_text(json.dumps(record, indent=1))
         log = gui.log_tail(20000)
         (ARTIFACTS / "gui-krita.log").write_text(log)
+        gui.close()
+
+
+def _drag_rate(s, gui, start, end, steps=150, pause=0.02):
+    """Hold the button on ``start`` and move to ``end`` in ``steps`` (one xdotool run, ~50 Hz);
+    the preview frames that reached the docker per second while the button was held."""
+    s.run(PANEL + "posing.preview_times.clear()\nresult = True")
+    gui.xdo("mousemove", "--sync", round(start[0]), round(start[1]))
+    gui.xdo("mousedown", 1)
+    args = []
+    for i in range(1, steps + 1):
+        t = i / steps
+        args += ["mousemove", round(start[0] + t * (end[0] - start[0])),
+                 round(start[1] + t * (end[1] - start[1])), "sleep", str(pause)]
+    gui.xdo(*args)
+    held = s.run(PANEL + "import time\nresult = [list(posing.preview_times), time.monotonic()]")
+    gui.xdo("mouseup", 1)
+    times = held[0]
+    return {"frames": len(times), "seconds": times[-1] - times[0] if len(times) > 1 else 0.0,
+            "rate_per_s": (len(times) - 1) / (times[-1] - times[0]) if len(times) > 2 else 0.0}
+
+
+@pytest.mark.skipif(not (KRITA and XVFB and XDOTOOL) and not os.environ.get("CI"),
+                    reason="krita, Xvfb or xdotool missing (.ci/setup-krita.sh installs them)")
+def test_live_preview_rate_of_a_1mp_part(tmp_path):
+    """The sample at 1.7x with the whole upper body as one part (~1 MP box), dragged on the
+    canvas: the live preview rate is recorded in artifacts/krita/gui-rates-1mp.json."""
+    from PIL import Image
+    assert KRITA and XVFB and XDOTOOL
+    k = 1.7
+    src = Image.open(SAMPLE).convert("RGBA")
+    size = (round(src.width * k), round(src.height * k))
+    work = tmp_path / "work"
+    work.mkdir()
+    image = work / "kid-large.png"
+    src.resize(size, Image.LANCZOS).save(image)
+    poly = [(74, 240), (612, 240), (612, 900), (74, 900)]
+    box = (round(74 * k), round(240 * k), round(538 * k), round(660 * k))
+    mask = np.full((box[3], box[2]), 255, np.uint8)
+    (work / "sel.bin").write_bytes(mask.tobytes())
+    spine = [[337 * k, 880 * k], [337 * k, 560 * k], [337 * k, 420 * k], [337 * k, 280 * k]]
+    gui = KritaGUI(tmp_path / "krita")
+    record = {"part_box_px": box[2] * box[3], "canvas": list(size), "polygon_1x": poly}
+    try:
+        gui.start(image)
+        s = Session(gui, ARTIFACTS)
+        _layout(s)
+        s.run(PANEL + "Krita.instance().activeWindow().activeView().canvas().setZoomLevel(0.35)\nresult = True")
+        time.sleep(1.0)
+        gui.wait_for(_panel_expr("posing.service.ready.is_set()"), 300)
+        s.use_selection(work / "sel.bin", box)
+        for x, y in s.to_screen(spine):
+            gui.click(x, y)
+            time.sleep(0.25)
+        t0 = time.monotonic()
+        s.button("Rig")
+        gui.wait_for(_panel_expr("posing.rig.parts[0].status != 'building' and not posing.jobs.busy()"), 600)
+        record["rig_s"] = time.monotonic() - t0
+        assert s.run(PANEL + "result = posing.rig.parts[0].status") == "ready"
+        head, neck = s.to_screen([spine[3], spine[2]])
+        end = [head[0] + 0.8 * (head[1] - neck[1]), neck[1] + 0.2 * (head[1] - neck[1])]
+        record["drag"] = _drag_rate(s, gui, head, end)
+        gui.wait_for(_panel_expr("not posing.jobs.busy()"), 120)
+        s.shot("1mp-dragged")
+        assert record["drag"]["frames"] >= 3, record
+    finally:
+        (ARTIFACTS / "gui-rates-1mp.json").write_text(json.dumps(record, indent=1))
         gui.close()

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .errors import UserError
 from .qt import (QButtonGroup, QCheckBox, QComboBox, QHBoxLayout, QLabel, QListWidget, QProgressBar,
-                 QPushButton, QRadioButton, QSizePolicy, QTimer, QVBoxLayout, QWidget)
+                 QPushButton, QRadioButton, QTimer, QVBoxLayout, QWidget)
 
 TITLE = "Pose"
 HELP = ("Select a body part with any Krita selection tool and press 'Use selection'. Click its "
@@ -88,9 +88,6 @@ class PosePanel(QWidget):
         root.addWidget(self.progress)
         self.info = QLabel(HELP)
         self.info.setWordWrap(True)
-        self.info.setSizePolicy(QSizePolicy.Policy.Preferred if hasattr(QSizePolicy, "Policy") else
-                                QSizePolicy.Preferred,
-                                QSizePolicy.Policy.Fixed if hasattr(QSizePolicy, "Policy") else QSizePolicy.Fixed)
         self.info.setFixedHeight(self.info.fontMetrics().lineSpacing() * 5 + 6)
         root.addWidget(self.info)
         root.addStretch(1)

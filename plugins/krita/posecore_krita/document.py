@@ -9,9 +9,10 @@ into a node that is not in the image yet, nor for a layer's visibility.  So Appl
 whole result - a group holding the filled layer (a copy of the source with the window written
 into it) and the posed parts - *outside* the image, adds an empty group with one
 ``addChildNode`` (the one undo step) and moves the layers into it, which records nothing: undo
-takes the group out with its layers, redo brings both back; the source itself is never written.  The source is hidden beside it; :class:`Result`
-keeps its visibility in step with the group: when the group leaves the document (Ctrl+Z, or
-deleted by hand) the source shows again, when it comes back (redo) the source hides.
+takes the group out with its layers, redo brings both back; the source itself is never written.
+The source is hidden beside it; :class:`Result` keeps its visibility in step with the group: when
+the group leaves the document (Ctrl+Z, or deleted by hand) the source shows again, when it comes
+back (redo) the source hides.
 """
 from __future__ import annotations
 

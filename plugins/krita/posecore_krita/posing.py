@@ -8,6 +8,7 @@ paragraph, plain words) - errors, and the warnings the worker attaches to a resu
 """
 from __future__ import annotations
 
+import json
 import time
 
 from . import document as kdoc
@@ -141,7 +142,6 @@ class Posing:
         if self.doc is None or self.source is None or self.rig.dragging:
             return
         data = self.rig.to_json(self.result)
-        import json
         text = json.dumps(data, sort_keys=True)
         if text != self.saved_text and (self.rig.parts or self.saved_text):
             self.saved_text = kdoc.save_rig(self.doc, data)
