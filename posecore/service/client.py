@@ -333,6 +333,25 @@ class Client:
                 lay["pixels"] = self.fetch(lay)
             return reply
 
+    def animate(self, layer: str, parts, fps: float = 12, loop: bool = True, fill: str | None = None,
+                read_layer=None, on_progress=None, name: str | None = None) -> dict:
+        """Render the keyframed animation of rigged parts; every frame's pixels over one window.
+
+        ``parts``: ``[{"part", "name"?, "keys": [{"t", "joints", "mode"?, "ease"?}]}]``.
+        Returns ``window`` (x, y, w, h), ``frames``: ``[{"t", "duration_ms", "pixels"}]`` (the
+        layer's pixels over ``window`` in each frame) and ``warnings`` (one line each).
+        """
+        items = [{"part": p["part"], **({"name": p["name"]} if p.get("name") else {}),
+                  "keys": [{"t": k["t"], "joints": [list(j) for j in k["joints"]],
+                            "mode": k.get("mode", "natural"), "ease": k.get("ease", "linear")}
+                           for k in p["keys"]]} for p in parts]
+        payload = {"layer": layer, "parts": items, "fps": fps, "loop": loop, "fill": fill, "name": name}
+        with self._lock:
+            reply = self._with_window(layer, "animate", payload, read_layer, on_progress)
+            for frame in reply["frames"]:
+                frame["pixels"] = self.fetch(frame)
+            return reply
+
     def drop(self, part: str | None = None, layer: str | None = None) -> None:
         """Forget a part (and / or a layer) in the worker."""
         with self._lock:

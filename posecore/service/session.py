@@ -22,6 +22,7 @@ from ..document import Document
 from ..errors import PosecoreError, PosecoreWarning
 from ..limits import Limits
 from ..pipeline import apply_spec, build_rig, is_folded, pose_part
+from .animation import op_animate
 from .client import PROTOCOL
 from .frames import compose
 from .specs import choices, ready_spec
@@ -141,7 +142,7 @@ class Session:
         method = getattr(self, f"op_{op}", None) if isinstance(op, str) else None
         if method is None:
             raise PosecoreError(f"unknown request {op!r}")
-        if op == "apply":
+        if op in ("apply", "animate"):
             return method(request, progress)
         return method(request)
 
@@ -370,6 +371,9 @@ class Session:
             if len(self._halves) > 16:
                 self._halves.pop(next(iter(self._halves)))
         return cached[1]
+
+    def op_animate(self, request, progress) -> dict:
+        return op_animate(self, request, progress)
 
     # ------------------------------------------------------------------ apply
     def op_apply(self, request, progress) -> dict:

@@ -32,7 +32,7 @@ def choices() -> dict:
 
 
 def ready_spec(parts, fill: str | None = None, options: dict | None = None) -> Spec:
-    """A validated spec of ``parts`` (``{"name", "bones", "pose", "mode"[, "cage"]}``), ready selections.
+    """A validated spec of ``parts`` (``{"name", "bones", "pose", "mode"[, "cage"][, "keys"]}``), ready selections.
 
     The parts' ``selection`` is empty: pass the selections to ``apply_spec(selections=...)``.
     Bad input raises :class:`~posecore.errors.PosecoreError` naming the field, as for a spec file.
@@ -41,7 +41,9 @@ def ready_spec(parts, fill: str | None = None, options: dict | None = None) -> S
         {"name": p["name"], "mode": p.get("mode") or _default(PartSpec, "mode"),
          "bones": [list(map(float, b)) for b in p["bones"]],
          "pose": [list(map(float, b)) for b in p["pose"]], "selection": _VALIDATE_ONLY,
-         **({"cage": [list(map(float, c)) for c in p["cage"]]} if p.get("cage") is not None else {})}
+         **({"cage": [list(map(float, c)) for c in p["cage"]]} if p.get("cage") is not None else {}),
+         **({"keys": [dict(k, pose=[list(map(float, j)) for j in k["pose"]]) for k in p["keys"]]}
+            if p.get("keys") else {})}
         for p in parts]}
     if fill:
         data["fill"] = fill

@@ -64,6 +64,7 @@ def scenario(sc):
     record = {"status": status.value_nick, "error": error, "before": before, "after": after,
               "n_paths": [n_paths, len(image.get_paths())],
               "dirty": image.is_dirty(), "procedure": proc.get_name(), "seconds": seconds,
+              "returned": [repr(result.index(i)) for i in range(1, result.length())],
               "reads": json.load(open(READS))["reads"] if os.path.exists(READS) else None}
     if sc.get("save_ora"):
         Gimp.file_save(Gimp.RunMode.NONINTERACTIVE, image, Gio.File.new_for_path(f"{WORK}/{sc['save_ora']}"),

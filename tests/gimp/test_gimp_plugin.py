@@ -110,6 +110,7 @@ def test_new_layers_are_named_and_stacked(run):
     assert names == ["Background (posed)", "Background (filled)", "Background"]
     vis = {e["name"]: e["visible"] for e in rec["after"]}
     assert vis == {"Background (posed)": True, "Background (filled)": True, "Background": False}
+    assert rec["returned"] == ["2"]  # the procedure's one return value: the layers it made
 
 
 def test_original_layer_pixels_untouched(run):

@@ -347,3 +347,54 @@ def test_a_split_preview_is_the_parts_alone_and_what_they_left(client):
     # src-over and disjoint-over differ only where a posed part's soft edge meets the rest
     assert (diff > 1.5 / 255).mean() < 0.01 and parts[..., 3].max() == 1.0
     client.drop(layer="split")
+
+
+# ---------------------------------------------------------------------- animation
+
+def test_animate_through_the_service_matches_posecore_animate(client):
+    """Keys set on parts rigged through the service give the frames posecore animate gives."""
+    from posecore import animate
+    fmt = {"dtype": "uint8", "order": "RGBA"}
+    app = App(kid(), fmt)
+    wave = posecore.load_spec(SAMPLES / "kid_01.wave.json")
+    layer = to_working(kid(), PixelFormat("float", 4, True))
+    app.open(client, "anim")
+    items = []
+    for i, part in enumerate(wave.parts):
+        rect, data = selection_bytes(select(layer, part.selection).coverage)
+        client.rig("anim", f"anim{i}", part.name, part.bones, rect, data, app.read)
+        items.append({"part": f"anim{i}", "name": part.name,
+                      "keys": [{"t": k.t, "joints": k.pose, "mode": k.mode, "ease": k.ease} for k in part.keys]})
+    fps = 6
+    reply = client.animate("anim", items, fps=fps, read_layer=app.read, name="kid")
+    ref = animate.prepare(posecore.Document.single(layer, name="kid"), wave, fps)
+    assert len(reply["frames"]) == len(ref) == 12
+    assert [f["duration_ms"] for f in reply["frames"]] == ref.durations()
+    x, y, w, h = reply["window"]
+    whole = app.working(app.stored.tobytes(), (0, 0, *app.size))
+    moved = 0
+    for got, want in zip(reply["frames"], ref.frames()):
+        frame = whole.copy()
+        frame[y:y + h, x:x + w] = app.working(got["pixels"], reply["window"])
+        diff = np.abs(frame - want.composite).max(axis=2)
+        # 8-bit rounding, and the window's mesh differs from the full canvas's in its low bits
+        assert (diff > 1.5 / 255 + 1e-6).mean() < 2e-4, (got["t"], (diff > 1.5 / 255 + 1e-6).sum())
+        moved += (np.abs(frame - whole).max(axis=2) > 0.1).sum()
+    assert moved > 10_000  # the arms wave
+    client.drop(layer="anim")
+
+
+def test_animate_refuses_bad_keys_in_one_line(client):
+    app = App(kid(), {"dtype": "uint8", "order": "RGBA"})
+    items = rig_kid(client, app, key="badkeys")
+    part = kid_spec().parts[0]
+    keys = [{"t": 0.0, "joints": part.bones}, {"t": "soon", "joints": part.pose}]
+    with pytest.raises(ServiceError) as err:
+        client.animate("badkeys", [{"part": items[0]["part"], "name": "left arm", "keys": keys}],
+                       read_layer=app.read)
+    assert "\n" not in str(err.value) and "t" in str(err.value)
+    with pytest.raises(ServiceError) as err:
+        client.animate("badkeys", [{"part": items[0]["part"], "name": "left arm",
+                                    "keys": [{"t": 0.0, "joints": part.bones[:2]}]}], read_layer=app.read)
+    assert "left arm" in str(err.value) and "\n" not in str(err.value)
+    client.drop(layer="badkeys")

@@ -23,6 +23,7 @@ gi.require_version("Gimp", "3.0")
 gi.require_version("Gegl", "0.4")
 from gi.repository import Gegl, Gimp, GLib, GObject  # noqa: E402
 
+import animation  # noqa: E402
 import engine as engine_module  # noqa: E402
 import gimpdoc  # noqa: E402
 import pathpick  # noqa: E402
@@ -99,22 +100,34 @@ def scripted(image, layer, config, client):
 
 
 def run(procedure, run_mode, image, drawables, config, data):
-    client = None
-    try:
-        if len(drawables) != 1 or not isinstance(drawables[0], Gimp.Layer) or drawables[0].is_group():
-            raise UserError("posecore: error: select exactly one paint layer (the one holding the part)")
-        Gegl.init(None)
-        client = engine_module.start()
+    def work(client):
         if run_mode == Gimp.RunMode.INTERACTIVE:
             done = interactive(image, drawables[0], config, client)
             # GIMP stores the settings after an interactive run; it cannot store path objects
             config.set_property("bones-path", None)
             config.set_property("pose-path", None)
             if done is None:
-                return procedure.new_return_values(Gimp.PDBStatusType.CANCEL, GLib.Error())
+                return None
         else:
             done = scripted(image, drawables[0], config, client)
         new_layers, warnings = done
+        return [GObject.Value(GObject.TYPE_INT, len(new_layers))], warnings
+    return guarded(procedure, drawables, work)
+
+
+def guarded(procedure, drawables, work):
+    """Run ``work(client)`` with posecore's worker on the one selected paint layer: its return
+    values (None: cancelled) and warnings shown; every error one line, never a traceback."""
+    client = None
+    try:
+        if len(drawables) != 1 or not isinstance(drawables[0], Gimp.Layer) or drawables[0].is_group():
+            raise UserError("posecore: error: select exactly one paint layer (the one holding the part)")
+        Gegl.init(None)
+        client = engine_module.start()
+        done = work(client)
+        if done is None:
+            return procedure.new_return_values(Gimp.PDBStatusType.CANCEL, GLib.Error())
+        returned, warnings = done
         for message in warnings:
             Gimp.message(f"posecore: warning: {message}")
         Gimp.displays_flush()
@@ -133,7 +146,9 @@ def run(procedure, run_mode, image, drawables, config, data):
         # listens (freed at exit, they would write to a closed pipe: "gimp_flush(): Broken pipe")
         gc.collect()
     values = procedure.new_return_values(Gimp.PDBStatusType.SUCCESS, GLib.Error())
-    values.append(GObject.Value(GObject.TYPE_INT, len(new_layers)))
+    values.truncate(1)   # it comes with every return value at its default: ours replace them
+    for value in returned:
+        values.append(value)
     return values
 
 
@@ -146,13 +161,15 @@ def _choice(pairs):
 
 class PosecorePose(Gimp.PlugIn):
     def do_query_procedures(self):
-        return [PROC_NAME]
+        return [PROC_NAME, animation.PROC_NAME]
 
     def do_set_i18n(self, name):
         return False, None, None
 
     def do_create_procedure(self, name):
         info = engine_module.installed_info()
+        if name == animation.PROC_NAME:
+            return animation.create_procedure(self, name, info, guarded, _choice)
         procedure = Gimp.ImageProcedure.new(self, name, Gimp.PDBProcType.PLUGIN, run, None)
         procedure.set_image_types("RGB*, GRAY*")
         procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)

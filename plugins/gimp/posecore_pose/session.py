@@ -134,6 +134,18 @@ class Session:
             image.undo_group_end()
         return made, list(result.get("warnings", []))
 
+    def animate(self, keys, fps, loop, fill, progress=None):
+        """The frames of ``keys`` (``[{"t", "joints", "mode", "ease"}]``, image pixels) of the part
+        rigged last: (window in image pixels, ``[{"t", "duration_ms", "pixels"}]``, warnings)."""
+        item = {"part": PART, "name": f"{self.name} (posed)",
+                "keys": [dict(k, joints=self._to_layer(k["joints"])) for k in keys]}
+        try:
+            reply = self.client.animate(LAYER, [item], fps, loop, fill, self.read_layer,
+                                        on_progress=progress, name=self.name)
+        except Exception as exc:
+            raise _user_error(exc) from None
+        return self._rect_to_image(reply["window"]), reply["frames"], list(reply.get("warnings", []))
+
     def _new_layers(self, entries):
         image, layer = self.image, self.layer
         made, below = [], layer
