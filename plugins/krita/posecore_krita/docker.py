@@ -81,6 +81,16 @@ class PosePanel(QWidget):
                                           "Remove the last Apply's layers and show the source again")
         root.addLayout(row)
 
+        row = QHBoxLayout()
+        row.addWidget(QLabel("Timeline:"))
+        self._button(row, "Set key", lambda: self.posing.set_key(),
+                     "Keep the parts' pose at the current frame of Krita's timeline")
+        self._button(row, "Clear keys", lambda: self.posing.clear_keys())
+        self.animate_button = self._button(row, "Animate", lambda: self.posing.animate(),
+                                           "Render the keyed poses into an animated paint layer")
+        row.addStretch(1)
+        root.addLayout(row)
+
         self.progress = QProgressBar()
         self.progress.setRange(0, 1000)
         self.progress.setTextVisible(True)
@@ -211,6 +221,8 @@ class PosePanel(QWidget):
         for p in rig.parts:
             state = {"placing": f"{len(p.bones)} joints", "building": "computing…",
                      "ready": p.mode, "error": "error"}[p.status]
+            if p.keys:
+                state += f", {len(p.keys)} key(s)"
             self.parts_list.addItem(f"{p.name} — {state}")
         if 0 <= rig.active < len(rig.parts):
             self.parts_list.setCurrentRow(rig.active)
@@ -234,6 +246,7 @@ class PosePanel(QWidget):
             self.progress.setFormat("")
         self.rig_button.setEnabled(bool(part and part.status in ("placing", "error") and len(part.bones) >= 2))
         self.apply_button.setEnabled(not applying and any(p.ready for p in rig.parts))
+        self.animate_button.setEnabled(not applying and any(len(p.keys) >= 2 for p in rig.parts if p.ready))
         self.revert_button.setEnabled(not applying and posing.result is not None and posing.result.present)
         self.info.setText(posing.message or (self.service.error and f"posecore cannot run: {self.service.error}")
                           or HELP)

@@ -57,6 +57,7 @@ class Posing:
         self.doc = self.source = None
         self.fmt = None
         self.result = None  # document.Result of the last Apply
+        self.animated = None  # document.Result of the last Animate
         self.frame = Frame()
         self.message = ""
         self.progress = None  # (fraction, text) while Apply runs
@@ -287,6 +288,54 @@ class Posing:
         self.say(f"Reverted: the result is removed and '{self.source.name()}' is visible again. "
                  "The rig is kept.")
 
+    # ------------------------------------------------------------------ the timeline
+    def set_key(self) -> None:
+        from . import timeline
+        if self.doc is None:
+            raise UserError("Open an image first.")
+        frame, t = timeline.frame_time(self.doc)
+        n = timeline.set_key(self.rig.parts, t)
+        if not n:
+            raise UserError("Rig a part before setting keys.")
+        self.say(f"Key at frame {frame} for {n} part(s). Move the time slider, pose again and set "
+                 "the next key; then press 'Animate'.")
+
+    def clear_keys(self) -> None:
+        for p in self.rig.parts:
+            p.keys = []
+        self.say("The keys are cleared.")
+
+    def animate(self) -> None:
+        from . import timeline
+        if self.source is None:
+            raise UserError("Nothing to animate: rig a part first.")
+        if self.jobs.busy("apply"):
+            raise UserError("Apply or Animate is already running.")
+        parts, key, fill = timeline.requests(self.rig.parts), self.layer_key(), self.rig.fill or None
+        fps = self.doc.framesPerSecond() or 24
+        name, source, doc, fmt = self.source.name(), self.source, self.doc, dict(self.fmt)
+        timeline.check_format(fmt)
+
+        def progress(fraction, text=""):
+            self.progress = (fraction, text)
+
+        def done(job):
+            self.progress = None
+            if job.error is not None:
+                return self.say(f"Animate failed: {_one_line(job.error)}")
+            try:
+                node, count = timeline.add_animation(doc, source, fmt, job.result)
+            except UserError as exc:
+                return self.say(str(exc))
+            self.animated = kdoc.Result(kdoc.node_id(source), kdoc.node_id(node))
+            self.say(self.warn(job.result, f"Animated: {count} frames at {fps} fps in the layer "
+                                           f"'{node.name()}'; '{name}' is hidden."))
+        self.progress = (0.0, "starting")
+        self.jobs.submit("apply", lambda: self.client.animate(key, parts, fps=fps, loop=False, fill=fill,
+                                                              read_layer=self.read_layer,
+                                                              on_progress=progress, name=name), done)
+        self.say("Rendering the animation…")
+
     # ------------------------------------------------------------------ the timer
     def tick(self) -> bool:
         """Collect finished jobs and follow undo / redo; True when the view should repaint."""
@@ -298,6 +347,8 @@ class Posing:
                 self.say(f"The result is gone (undone or deleted): '{self.source.name()}' is visible again.")
             elif what == "back":
                 self.say(f"The result is back: '{self.source.name()}' is hidden again.")
+        if self.animated is not None and self.doc is not None:
+            self.animated.sync(self.doc)
         return self.revision != before or self.progress is not None
 
     def rate(self, window: float = 2.0) -> float:

@@ -31,6 +31,7 @@ class Part:
     cage: list = field(default_factory=list)  # posed cage (layer pixels)
     folded: bool = False
     error: str = ""
+    keys: list = field(default_factory=list)  # [{"t": seconds, "joints", "mode"}] (the timeline)
 
     @property
     def ready(self) -> bool:
@@ -40,7 +41,7 @@ class Part:
         return {"key": self.key, "name": self.name, "rect": list(self.rect), "mode": self.mode,
                 "selection": base64.b64encode(zlib.compress(self.coverage, 6)).decode("ascii"),
                 "bones": [list(b) for b in self.bones], "pose": [list(b) for b in self.pose],
-                "rigged": self.status in ("ready", "building")}
+                "rigged": self.status in ("ready", "building"), "keys": self.keys}
 
     @classmethod
     def from_json(cls, raw: dict) -> "Part":
@@ -50,7 +51,7 @@ class Part:
             raise UserError("the saved rig's selection is damaged")
         return cls(str(raw["key"]), str(raw["name"]), rect, cov,
                    [tuple(b) for b in raw["bones"]], [tuple(b) for b in raw["pose"]],
-                   raw.get("mode", "natural"))
+                   raw.get("mode", "natural"), keys=list(raw.get("keys", [])))
 
 
 class Rig:

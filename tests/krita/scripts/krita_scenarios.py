@@ -196,3 +196,63 @@ def pose_document(payload):
 
 def _digest(node, doc):
     return hashlib.sha256(bytes(node.pixelData(0, 0, doc.width(), doc.height()))).hexdigest()
+
+
+@_scenario
+def animate_document(payload):
+    """The left arm keyed at two frames of Krita's timeline, rendered into an animated layer."""
+    import site
+    import tempfile
+    site.addsitedir(payload["site"])
+    import numpy as np
+    from PIL import Image
+    from posecore_krita.posing import Posing
+    from posecore_krita.service import Service
+    doc, node = _sample_document(payload["sample"], "U8", "kid")
+    doc.setFramesPerSecond(payload["fps"])
+    spec = json.loads(Path(payload["spec"]).read_text())
+    raw = spec["parts"][0]
+    posing = Posing(Service())
+    posing.service.ready.wait(300)
+    posing.attach(doc, node)
+    _set_selection(doc, np.asarray(Image.open(payload["mask"]).convert("L"), np.float32) / 255.0)
+    posing.use_selection(doc)
+    part = posing.rig.part
+    part.name = raw["name"]
+    for x, y in raw["bones"]:
+        posing.rig.add_joint(x, y)
+    posing.rig_part()
+    _pump(posing, lambda: part.status != "building" and not posing.jobs.busy())
+    doc.setCurrentTime(0)
+    posing.set_key()
+    doc.setCurrentTime(payload["last"])
+    part.pose = [tuple(p) for p in raw["pose"]]
+    posing.set_key()
+    keys = [dict(k) for k in part.keys]
+    posing.animate()
+    _pump(posing, lambda: posing.animated is not None or ("failed" in posing.message) or not posing.jobs.busy())
+    _pump(posing, lambda: not posing.jobs.busy())
+    if posing.animated is None:
+        raise RuntimeError(posing.message)
+    from posecore_krita import document as kdoc
+    layer = kdoc.find_node(doc, posing.animated.group_id)
+    frames = {}
+    for t in range(payload["last"] + 2):
+        doc.setCurrentTime(t)
+        doc.waitForDone()
+        frames[t] = {"key": bool(layer.hasKeyframeAtTime(t)),
+                     "digest": hashlib.sha256(bytes(layer.pixelData(0, 0, doc.width(), doc.height()))).hexdigest()}
+    doc.setCurrentTime(payload["last"])
+    doc.waitForDone()
+    last = Path(payload["out"]) / "last.bin"
+    last.parent.mkdir(parents=True, exist_ok=True)
+    last.write_bytes(bytes(layer.pixelData(0, 0, doc.width(), doc.height())))
+    left = [p.name for p in Path(tempfile.gettempdir()).glob("posecore-krita-*")]
+    out = {"keys": keys, "message": posing.message, "animated": bool(layer.animated()),
+           "name": layer.name(), "frames": {str(k): v for k, v in frames.items()},
+           "source_visible": bool(node.visible()), "left": left, "last": str(last)}
+    posing.persist()
+    out["saved_keys"] = json.loads(bytes(doc.annotation("posecore-rig")).decode())["parts"][0]["keys"]
+    posing.close()
+    posing.service.close()
+    return out
