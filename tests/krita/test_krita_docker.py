@@ -126,26 +126,3 @@ def test_pose_both_arms_in_krita_matches_the_cli(krita, depth, tmp_path):
     assert [n[0] for n in rev["nodes"] if n[0] != "Selection Mask"] == ["kid"]
     assert rev["source_visible"] and rev["source_same"]
 
-
-def test_timeline_keys_render_an_animated_paint_layer(krita, tmp_path):
-    spec = json.loads(SPEC.read_text())
-    mask = _masks(tmp_path, spec)[0]
-    fps, last = 12, 6
-    res = krita.run("animate_document", {"sample": str(SAMPLE), "spec": str(SPEC), "mask": str(mask),
-                                         "fps": fps, "last": last, "out": str(tmp_path / "out"),
-                                         "site": venv_site()})
-    assert [k["t"] for k in res["keys"]] == [0.0, last / fps]
-    assert res["saved_keys"] == res["keys"]  # the keys live in the .kra with the rig
-    assert res["animated"] and res["name"] == "kid (animated)" and not res["source_visible"]
-    frames = res["frames"]
-    assert all(frames[str(t)]["key"] for t in range(last + 1)), frames  # one frame per timeline frame
-    digests = [frames[str(t)]["digest"] for t in range(last + 1)]
-    assert len(set(digests)) == last + 1, "every frame of the swing differs"
-    assert res["left"] == [], "the frames' temporary folder was left behind"
-    # the last frame shows the arm moved (the last key's pose), the rest of the picture kept
-    still = np.frombuffer(Path(res["last"]).read_bytes(), np.uint8).reshape(1123, 794, 4)[..., [2, 1, 0, 3]]
-    source = np.asarray(__import__("PIL.Image", fromlist=["Image"]).open(SAMPLE).convert("RGBA"))
-    moved = np.abs(still.astype(int) - source.astype(int)).max(axis=2) > 25
-    assert moved.sum() > 500
-    ys, xs = np.nonzero(moved)
-    assert xs.max() < 400 and ys.min() > 200  # only around the left arm

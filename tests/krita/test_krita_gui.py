@@ -417,3 +417,66 @@ def test_live_preview_rate_of_a_1mp_part(tmp_path):
     finally:
         (ARTIFACTS / "gui-rates-1mp.json").write_text(json.dumps(record, indent=1))
         gui.close()
+
+
+@pytest.mark.skipif(not (KRITA and XVFB and XDOTOOL) and not os.environ.get("CI"),
+                    reason="krita, Xvfb or xdotool missing (.ci/setup-krita.sh installs them)")
+def test_timeline_keys_render_an_animated_paint_layer(tmp_path):
+    """Two keys on Krita's timeline (frame 0 at rest, frame 6 after a drag on the canvas), then
+    Animate: one animated paint layer with a keyframe on every timeline frame, every frame different."""
+    assert KRITA and XVFB and XDOTOOL
+    work = tmp_path / "work"
+    work.mkdir()
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    image = work / "kid.png"
+    shutil.copy(SAMPLE, image)
+    box, mask = _mask((794, 1123))
+    (work / "sel.bin").write_bytes(mask.tobytes())
+    gui = KritaGUI(tmp_path / "krita", extra_env={"TMPDIR": str(temp)})
+    last = 6
+    try:
+        gui.start(image)
+        s = Session(gui, ARTIFACTS)
+        _layout(s)
+        gui.wait_for(_panel_expr("posing.service.ready.is_set()"), 300)
+        s.run(PANEL + "doc.setFramesPerSecond(12)\ndoc.setCurrentTime(0)\nresult = True")
+        s.use_selection(work / "sel.bin", box)
+        for x, y in s.to_screen(ARM["bones"]):
+            gui.click(x, y)
+            time.sleep(0.25)
+        s.button("Rig")
+        gui.wait_for(_panel_expr("posing.rig.parts[0].status == 'ready' and not posing.jobs.busy()"), 300)
+        s.button("Set key")
+        s.run(PANEL + f"doc.setCurrentTime({last})\nresult = True")  # the time slider
+        elbow, target = s.to_screen([ARM["bones"][1], ARM["pose"][1]])
+        gui.drag(elbow, target, steps=15)
+        gui.wait_for(_panel_expr("not posing.jobs.busy()"), 120)
+        s.button("Set key")
+        keys = s.run(PANEL + "result = posing.rig.parts[0].keys")
+        assert [k["t"] for k in keys] == [0.0, last / 12], keys
+        s.button("Animate")
+        gui.wait_for(_panel_expr("posing.animated is not None or 'failed' in posing.message"), 600)
+        gui.wait_for(_panel_expr("not posing.jobs.busy()"), 60)
+        out = s.run(PANEL + f'''
+import hashlib
+from posecore_krita import document as kdoc
+layer = kdoc.find_node(doc, posing.animated.group_id)
+frames = []
+for t in range({last + 1}):
+    doc.setCurrentTime(t)
+    doc.waitForDone()
+    frames.append([bool(layer.hasKeyframeAtTime(t)),
+                   hashlib.sha256(bytes(layer.pixelData(0, 0, doc.width(), doc.height()))).hexdigest()])
+result = {{"message": posing.message, "animated": bool(layer.animated()), "name": layer.name(),
+          "frames": frames, "source_visible": bool(posing.source.visible())}}
+''')
+        assert out["animated"] and out["name"] == "Background (animated)", out
+        assert all(key for key, _ in out["frames"]), out["frames"]
+        assert len({d for _, d in out["frames"]}) == last + 1, "every frame of the swing differs"
+        assert not out["source_visible"] and "Animated" in out["message"], out
+        assert [p.name for p in temp.iterdir() if "posecore" in p.name] == [], "frames left behind"
+        assert s.modules() == []
+        s.shot("animated")
+    finally:
+        gui.close()

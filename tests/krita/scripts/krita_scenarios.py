@@ -198,6 +198,10 @@ def _digest(node, doc):
     return hashlib.sha256(bytes(node.pixelData(0, 0, doc.width(), doc.height()))).hexdigest()
 
 
+def _digest(node, doc):
+    return hashlib.sha256(bytes(node.pixelData(0, 0, doc.width(), doc.height()))).hexdigest()
+
+
 @_scenario
 def animate_document(payload):
     """The left arm keyed at two frames of Krita's timeline, rendered into an animated layer."""
@@ -208,7 +212,10 @@ def animate_document(payload):
     from PIL import Image
     from posecore_krita.posing import Posing
     from posecore_krita.service import Service
+    import sys
+    step = lambda what: print(f"animate_document: {what}", file=sys.stderr, flush=True)  # noqa: E731
     doc, node = _sample_document(payload["sample"], "U8", "kid")
+    step("document")
     doc.setFramesPerSecond(payload["fps"])
     spec = json.loads(Path(payload["spec"]).read_text())
     raw = spec["parts"][0]
@@ -223,17 +230,20 @@ def animate_document(payload):
         posing.rig.add_joint(x, y)
     posing.rig_part()
     _pump(posing, lambda: part.status != "building" and not posing.jobs.busy())
+    step("rigged")
     doc.setCurrentTime(0)
     posing.set_key()
     doc.setCurrentTime(payload["last"])
     part.pose = [tuple(p) for p in raw["pose"]]
     posing.set_key()
     keys = [dict(k) for k in part.keys]
+    step("keys set")
     posing.animate()
     _pump(posing, lambda: posing.animated is not None or ("failed" in posing.message) or not posing.jobs.busy())
     _pump(posing, lambda: not posing.jobs.busy())
     if posing.animated is None:
         raise RuntimeError(posing.message)
+    step("animated")
     from posecore_krita import document as kdoc
     layer = kdoc.find_node(doc, posing.animated.group_id)
     frames = {}
