@@ -60,7 +60,14 @@ def selection(cmd):
     return {"width": w, "height": h, "raw": cmd["dump"]}
 
 
-OPS = {"open": open_image, "layers": layers, "close": close, "selection": selection}
+def all_images(cmd):
+    """Every open image: its name, size, layer names (top first) and whether it is dirty."""
+    return {"images": [{"id": im.get_id(), "width": im.get_width(), "height": im.get_height(),
+                        "layers": [la.get_name() for la in im.get_layers()], "dirty": im.is_dirty()}
+                       for im in Gimp.get_images()]}
+
+
+OPS = {"open": open_image, "layers": layers, "close": close, "selection": selection, "images": all_images}
 
 
 def serve():

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -231,7 +232,37 @@ def story(gimp, tmp_path_factory):
         rec["c_after"] = g.cmd("layers", tag="c", dump="c-after")
         g.cmd("close", tag="c")
 
-        # 4. the live preview's rate for a 1 MP part
+        # 4. Filters > Animation > Pose Animation, found with GIMP's command search ("/"): key
+        #    poses drawn as paths after the rest bones, the dialog's defaults, OK -> a new image
+        rec["e_open"] = g.cmd("open", tag="e", image="man.png", mask="man-mask.png",
+                              paths=[{"name": "bones", "strokes": [rest]}, {"name": "Unnamed", "strokes": [target]}])
+        main = g.wait_window("GIMP$")
+        rec["e_before"] = g.cmd("layers", tag="e", dump="e-before")
+        known = set(g.windows("."))
+        g.keys(main, "slash")                               # Help > Search and Run a Command
+        search = g.wait_window("^Search Actions$")
+        g.x("xdotool", "windowfocus", "--sync", str(search), "type", "--delay", "60", "Pose Animation")
+        time.sleep(1.5)
+        g.keys(search, "Return")
+        win = g.wait_window("^Pose Animation$")
+        g.x("xdotool", "windowmove", str(win), "200", "80")   # no window manager places it
+        time.sleep(1.0)
+        shoot(g, win, "animate-dialog.png")
+        g.keys(win, "alt+o")                                # _OK
+        t0 = time.monotonic()
+        while len(g.cmd("images")["images"]) < 2:
+            if time.monotonic() - t0 > 300:
+                raise TimeoutError("Pose Animation made no image")
+            time.sleep(0.5)
+        time.sleep(2.0)
+        rec["e_images"] = g.cmd("images")["images"]
+        frames_window = [w for w in g.windows("GIMP$") if w not in known and w != main]
+        shot = frames_window[-1] if frames_window else g.wait_window("GIMP$")
+        shoot(g, shot, "animate-frames.png")
+        rec["e_after"] = g.cmd("layers", tag="e", dump="e-after")
+        g.cmd("close", tag="e")
+
+        # 5. the live preview's rate for a 1 MP part
         win, rec["d_open"], _ = open_dialog(g, "d", "big", [("bones", big_rest)])
         drag(g, rec["d_open"], 2, 70, 40, seconds=4.0, steps=80)
         rec["d_dragged"] = wait_state(work, lambda s: s.get("last_rate") and settled(s),
@@ -381,3 +412,19 @@ def test_preview_rate_for_a_1mp_part_is_reported(story):
     print(f"\nGIMP dialog: live preview {rate:.1f} updates/s for a 1 MP part ({frames} frames in "
           f"{seconds:.1f} s); screenshots in {ARTIFACTS}")
     assert frames >= 1
+
+
+def test_pose_animation_from_the_menu_makes_one_layer_per_frame(story):
+    images = story["e_images"]
+    source = next(im for im in images if im["id"] == story["e_open"]["image"])
+    frames = [im for im in images if im["id"] != source["id"]]
+    assert len(frames) == 1, images
+    names = list(reversed(frames[0]["layers"]))          # the first frame is the bottom layer
+    # the dialog's defaults: 2 s at 12 fps, looping
+    assert len(names) == 24 and all(re.fullmatch(rf"Frame {i + 1} \((83|84)ms\) \(replace\)", n)
+                                    for i, n in enumerate(names)), names
+    assert (frames[0]["width"], frames[0]["height"]) == (source["width"], source["height"])
+    # the source image is left as it was: nothing to undo
+    before, after = story["e_before"], story["e_after"]
+    assert [e["sha1"] for e in after["layers"]] == [e["sha1"] for e in before["layers"]]
+    assert after["dirty"] is False
