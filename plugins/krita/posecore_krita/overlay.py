@@ -61,11 +61,11 @@ def frame_image(rect, pixels, fmt):
     w, h = rect[2], rect[3]
     if fmt["dtype"] == "uint8":  # Krita's BGRA bytes are QImage's ARGB32 words (straight alpha)
         img = QImage(pixels, w, h, 4 * w, FORMAT_ARGB32)
-    elif fmt["dtype"] == "uint16":
-        img = QImage(pixels, w, h, 8 * w, FORMAT_RGBA64).rgbSwapped()
-    else:
-        return None
-    return img.copy()  # owns its pixels
+        img._pixels = pixels  # the image reads them in place: keep them alive, no copy
+        return img
+    if fmt["dtype"] == "uint16":
+        return QImage(pixels, w, h, 8 * w, FORMAT_RGBA64).rgbSwapped()  # a new image
+    return None
 
 
 def checker(square: int = 16) -> QBrush:
