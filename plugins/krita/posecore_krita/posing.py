@@ -65,6 +65,7 @@ class Posing:
         self.saved_text = ""  # the rig as last saved in / read from the document
         self.preview_times = []  # when each preview frame arrived (the live rate)
         self._shown_full = False
+        self._live = True  # show the live result (not over an Apply's result the pose matches)
 
     # ------------------------------------------------------------------ plumbing
     @property
@@ -94,7 +95,8 @@ class Posing:
     # ------------------------------------------------------------------ documents
     def attach(self, doc, node=None) -> None:
         """Follow ``doc``; the source is the saved rig's layer, else ``node`` / the active layer."""
-        self.doc, self.source, self.result = doc, None, None
+        self.doc, self.source, self.result, self.animated = doc, None, None, None
+        self._live = True
         self.rig = Rig()
         self.frame.add(None, b"", True)
         self.saved_text = ""
@@ -110,6 +112,7 @@ class Posing:
             try:
                 again = self.rig.load_json(data)
                 self.result = kdoc.Result.from_json(doc, data.get("result"))
+                self._live = self.result is None or not self.result.present
                 self.saved_text = text
                 for part in again:
                     self.rig_part(part)
@@ -188,6 +191,8 @@ class Posing:
     # ------------------------------------------------------------------ posing
     def request_preview(self) -> None:
         parts = self.rig.posed()
+        if not self._live and self.result is not None and self.result.present:
+            parts = []  # the picture shows the applied pose: nothing to preview until a drag
         if not parts or self.source is None:
             self.frame.add(None, b"", True)
             return self.changed()
@@ -227,6 +232,7 @@ class Posing:
             k = self.rig.hit(x, y, radius)
             if k is not None:
                 self.rig.begin_drag(k)
+                self._live = True
         elif part.status == "building":
             self.say("Still computing the weights…")
 
@@ -273,7 +279,7 @@ class Posing:
                 kdoc.remove_result(doc, self.result)
             self.result = kdoc.add_result(doc, source, job.result["layers"])
             self.frame.add(None, b"", True)
-            self._shown_full = False
+            self._shown_full, self._live = False, False
             self.say(self.warn(job.result, f"Applied: the group '{name}{kdoc.RESULT_SUFFIX}' is above "
                                            f"'{name}', which is hidden. Ctrl+Z undoes it in one step."))
         self.progress = (0.0, "starting")
@@ -328,6 +334,8 @@ class Posing:
             except UserError as exc:
                 return self.say(str(exc))
             self.animated = kdoc.Result(kdoc.node_id(source), kdoc.node_id(node))
+            self.frame.add(None, b"", True)
+            self._shown_full = False
             self.say(self.warn(job.result, f"Animated: {count} frames at {fps} fps in the layer "
                                            f"'{node.name()}'; '{name}' is hidden."))
         self.progress = (0.0, "starting")
