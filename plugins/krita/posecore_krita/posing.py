@@ -184,9 +184,18 @@ class Posing:
                 return self.say(f"{part.name}: {part.error}")
             part.status, part.cage = "ready", job.result["cage"]
             self.say(self.warn(job.result, f"{part.name} is rigged: drag its joints on the canvas."))
+            if part.pose != part.bones:  # a restored pose: its cage, posed
+                joints, mode = [list(j) for j in part.pose], part.mode
+                self.jobs.submit("pose", lambda: self.client.pose(part.key, joints, mode),
+                                 lambda j: self._posed_cage(part, j))
             self.request_preview()
         self.jobs.submit("rig", lambda: self.client.rig(key, *args, read_layer=self.read_layer), done)
         self.say(f"Building the cage and weights of {part.name}…")
+
+    def _posed_cage(self, part, job):
+        if job.error is None:
+            part.cage, part.folded = job.result["cage"], bool(job.result.get("folded"))
+            self.changed()
 
     # ------------------------------------------------------------------ posing
     def request_preview(self) -> None:
