@@ -163,6 +163,19 @@ def _strays(tree, source="Background"):
     return out + groups[1:]
 
 
+def _sample_gui(tmp_path):
+    """A copy of the sample, its left arm's selection as bytes, and a Krita (not started) whose
+    TMPDIR is a folder of the test's own."""
+    work, temp = tmp_path / "work", tmp_path / "tmp"
+    work.mkdir()
+    temp.mkdir()
+    image = work / "kid.png"
+    shutil.copy(SAMPLE, image)
+    box, mask = _mask((794, 1123))
+    (work / "sel.bin").write_bytes(mask.tobytes())
+    return work, temp, image, box, mask, KritaGUI(tmp_path / "krita", extra_env={"TMPDIR": str(temp)})
+
+
 def _cli_composite(work: Path, bones, pose, box, mask, size):
     """posecore's CLI on the same spec (the selection Krita had, as a mask): the flat picture."""
     from PIL import Image
@@ -194,15 +207,7 @@ def test_pose_on_the_canvas_apply_undo_save_reopen(tmp_path):
     shots.mkdir(parents=True, exist_ok=True)
     for old in shots.glob("gui-*.png"):
         old.unlink()
-    work = tmp_path / "work"
-    work.mkdir()
-    temp = tmp_path / "tmp"
-    temp.mkdir()
-    image = work / "kid.png"
-    shutil.copy(SAMPLE, image)
-    box, mask = _mask((794, 1123))
-    (work / "sel.bin").write_bytes(mask.tobytes())
-    gui = KritaGUI(tmp_path / "krita", extra_env={"TMPDIR": str(temp)})
+    work, temp, image, box, mask, gui = _sample_gui(tmp_path)
     record = {}
     try:
         gui.start(image)
@@ -425,15 +430,7 @@ def test_timeline_keys_render_an_animated_paint_layer(tmp_path):
     """Two keys on Krita's timeline (frame 0 at rest, frame 6 after a drag on the canvas), then
     Animate: one animated paint layer with a keyframe on every timeline frame, every frame different."""
     assert KRITA and XVFB and XDOTOOL
-    work = tmp_path / "work"
-    work.mkdir()
-    temp = tmp_path / "tmp"
-    temp.mkdir()
-    image = work / "kid.png"
-    shutil.copy(SAMPLE, image)
-    box, mask = _mask((794, 1123))
-    (work / "sel.bin").write_bytes(mask.tobytes())
-    gui = KritaGUI(tmp_path / "krita", extra_env={"TMPDIR": str(temp)})
+    work, temp, image, box, mask, gui = _sample_gui(tmp_path)
     last = 6
     try:
         gui.start(image)
