@@ -126,3 +126,19 @@ def test_pose_both_arms_in_krita_matches_the_cli(krita, depth, tmp_path):
     assert [n[0] for n in rev["nodes"] if n[0] != "Selection Mask"] == ["kid"]
     assert rev["source_visible"] and rev["source_same"]
 
+
+
+def test_apply_reads_the_same_windows_on_a_4k_canvas(krita, tmp_path):
+    """Only the windows the part needs travel: the same pixels are read on a 1K and a 4K canvas
+    (times reported in artifacts/krita/apply-scale.json, not asserted)."""
+    from krita_harness import ARTIFACTS
+    spec = json.loads(SPEC.read_text())
+    mask = _masks(tmp_path, spec)[0]
+    res = krita.run("apply_scale", {"sample": str(SAMPLE), "spec": str(SPEC), "mask": str(mask),
+                                    "sizes": [1200, 4096], "site": venv_site()})
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    (ARTIFACTS / "apply-scale.json").write_text(json.dumps(res, indent=1))
+    small, large = res["1200"], res["4096"]
+    assert "Applied" in small["message"] and "Applied" in large["message"], res
+    assert small["pixels_read"] == large["pixels_read"] > 0, res
+    assert large["pixels_read"] < 0.1 * 1200 * 1200, res

@@ -194,5 +194,56 @@ def pose_document(payload):
     return result
 
 
+
+@_scenario
+def apply_scale(payload):
+    """The left arm applied on the sample and on the sample pasted on a larger canvas: the
+    pixels Krita sends the worker and the Apply's wall time, per canvas."""
+    import site
+    import time
+    site.addsitedir(payload["site"])
+    import numpy as np
+    from PIL import Image
+    from posecore_krita.posing import Posing
+    from posecore_krita.service import Service
+    spec = json.loads(Path(payload["spec"]).read_text())
+    raw = spec["parts"][0]
+    src = np.asarray(Image.open(payload["sample"]).convert("RGBA"))
+    cov = np.asarray(Image.open(payload["mask"]).convert("L"))
+    out = {}
+    service = Service()
+    service.ready.wait(300)
+    for size in payload["sizes"]:
+        doc = _app().createDocument(size, size, f"c{size}", "RGBA", "U8", "", 72.0)
+        node = doc.topLevelNodes()[0]
+        canvas = np.zeros((size, size, 4), np.uint8)
+        canvas[:src.shape[0], :src.shape[1]] = src
+        node.setPixelData(np.ascontiguousarray(canvas[..., [2, 1, 0, 3]]).tobytes(), 0, 0, size, size)
+        sel = np.zeros((size, size), np.float32)
+        sel[:cov.shape[0], :cov.shape[1]] = cov / 255.0
+        _set_selection(doc, sel)
+        posing = Posing(service)
+        posing.attach(doc, node)
+        reads = []
+        plain_read = posing.read_layer
+        posing.read_layer = lambda x, y, w, h: reads.append(w * h) or plain_read(x, y, w, h)
+        posing.use_selection(doc)
+        part = posing.rig.part
+        for x, y in raw["bones"]:
+            posing.rig.add_joint(x, y)
+        posing.rig_part()
+        _pump(posing, lambda: part.status != "building" and not posing.jobs.busy())
+        part.pose = [tuple(p) for p in raw["pose"]]
+        t0 = time.perf_counter()
+        posing.apply()
+        _pump(posing, lambda: posing.result is not None and not posing.jobs.busy())
+        out[str(size)] = {"apply_s": time.perf_counter() - t0, "pixels_read": sum(reads),
+                          "reads": len(reads), "message": posing.message}
+        posing.close()
+        doc.close()
+    service.close()
+    return out
+
+
 def _digest(node, doc):
     return hashlib.sha256(bytes(node.pixelData(0, 0, doc.width(), doc.height()))).hexdigest()
