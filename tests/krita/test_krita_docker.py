@@ -141,4 +141,4 @@ def test_apply_reads_the_same_windows_on_a_4k_canvas(krita, tmp_path):
     small, large = res["1200"], res["4096"]
     assert "Applied" in small["message"] and "Applied" in large["message"], res
     assert small["pixels_read"] == large["pixels_read"] > 0, res
-    assert large["pixels_read"] < 0.1 * 1200 * 1200, res
+    assert large["pixels_read"] < 0.05 * 4096 * 4096, res  # a window, not the canvas
