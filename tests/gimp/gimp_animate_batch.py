@@ -3,10 +3,9 @@
 # Animation non-interactively, and dumps the frames image's layers and the source image's state.
 import json
 import sys
-import traceback
 
 sys.path.insert(0, "/mnt/work")
-from gimp_side import describe, load_with_selection, make_path  # noqa: E402
+from gimp_side import run_scenarios, describe, load_with_selection, make_path  # noqa: E402
 
 import gi  # noqa: E402
 gi.require_version("Gimp", "3.0")
@@ -46,10 +45,4 @@ def scenario(sc):
 
 
 results = {}
-for sc in job["scenarios"]:
-    try:
-        results[sc["name"]] = scenario(sc)
-    except Exception:  # recorded for the test to report, so one scenario cannot hide the others
-        results[sc["name"]] = {"exception": traceback.format_exc()}
-with open(JOB.replace(".job.json", ".result.json"), "w") as f:  # noqa: F821
-    json.dump(results, f)
+run_scenarios(JOB, job["scenarios"], scenario, results)  # noqa: F821 - JOB comes from the -b command

@@ -121,6 +121,17 @@ def write_png16(path: Path, pixels: np.ndarray) -> None:
                      + chunk(b"IDAT", zlib.compress(rows, 3)) + chunk(b"IEND", b""))
 
 
+def write_lasso_mask(path: Path, part, layer: np.ndarray, scale: int = 1) -> None:
+    """The GIMP selection for ``part``: posecore's own coverage of its lasso (scaled), as a PNG's alpha."""
+    import posecore
+    step = part.selection[0]
+    params = tuple((x * scale, y * scale) for x, y in step.params)
+    source = posecore.registry().families["selection_sources"][step.source].strategy
+    cov = source.coverage(params, layer, "test")
+    write_png16(path, np.dstack([np.ones_like(cov), cov]))
+    return cov
+
+
 def read_raw_layer(work: Path, entry: dict) -> np.ndarray:
     """A layer the batch dumped as straight R'G'B'A u16 -> premultiplied float32 (h, w, 4)."""
     raw = np.frombuffer((work / entry["raw"]).read_bytes(), dtype=np.uint16)

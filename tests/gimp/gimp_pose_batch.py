@@ -9,7 +9,7 @@ import time
 import traceback
 
 sys.path.insert(0, "/mnt/work")
-from gimp_side import WORK, describe, load_with_selection, make_path  # noqa: E402
+from gimp_side import run_scenarios, WORK, describe, load_with_selection, make_path  # noqa: E402
 
 import gi  # noqa: E402
 gi.require_version("Gimp", "3.0")
@@ -82,10 +82,4 @@ try:  # what the dialog offers: the choices the procedure registered
     results["menu"] = list(proc.get_menu_paths()) + [proc.get_menu_label()]
 except Exception:
     results["choices"] = {"exception": traceback.format_exc()}
-for sc in job["scenarios"]:
-    try:
-        results[sc["name"]] = scenario(sc)
-    except Exception:  # recorded for the test to report, so one scenario cannot hide the others
-        results[sc["name"]] = {"exception": traceback.format_exc()}
-with open(JOB.replace(".job.json", ".result.json"), "w") as f:  # noqa: F821
-    json.dump(results, f)
+run_scenarios(JOB, job["scenarios"], scenario, results)  # noqa: F821 - JOB comes from the -b command

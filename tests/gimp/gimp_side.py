@@ -59,3 +59,18 @@ def load_with_selection(image_file, mask_file, precision=None):
     image.select_item(Gimp.ChannelOps.REPLACE, mask)
     image.remove_layer(mask)
     return image, layer
+
+
+def run_scenarios(job_file, scenarios, scenario, results=None):
+    """Run ``scenario(sc)`` for each and write the results beside the job file; an exception is
+    recorded for the test to report, so one scenario cannot hide the others."""
+    import json
+    import traceback
+    results = {} if results is None else results
+    for sc in scenarios:
+        try:
+            results[sc["name"]] = scenario(sc)
+        except Exception:
+            results[sc["name"]] = {"exception": traceback.format_exc()}
+    with open(job_file.replace(".job.json", ".result.json"), "w") as f:
+        json.dump(results, f)

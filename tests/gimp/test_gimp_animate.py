@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from gimp_harness import HERE, REPO, read_raw_layer, write_png16
+from gimp_harness import HERE, REPO, read_raw_layer, write_lasso_mask
 
 sys.path.insert(0, str(REPO / "plugins" / "gimp" / "posecore_pose"))
 from timeline import keys_for  # noqa: E402
@@ -31,15 +31,11 @@ def man():
 
 @pytest.fixture(scope="module")
 def run(gimp, man):
-    import posecore
     spec, doc = man
     part = spec.parts[0]
     work = gimp.work
     shutil.copy(SAMPLES / "man_01.png", work / "man_01.png")
-    step = part.selection[0]
-    source = posecore.registry().families["selection_sources"][step.source].strategy
-    cov = source.coverage(step.params, doc.top_visible_layer().pixels, "test")
-    write_png16(work / "mask.png", np.dstack([np.ones_like(cov), cov]))
+    write_lasso_mask(work / "mask.png", part, doc.top_visible_layer().pixels)
     rest = [list(p) for p in part.bones]
     key = [list(p) for p in part.pose]
     job = {"image": "man_01.png", "mask": "mask.png", "scenarios": [
@@ -72,7 +68,6 @@ def test_frames_are_layers_named_by_gimps_animation_convention(run):
 
 
 def test_frames_equal_posecore_animate_on_the_same_keys(run, man):
-    import posecore
     from dataclasses import replace
     from posecore import animate
     from posecore.spec import Key

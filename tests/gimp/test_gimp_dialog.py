@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import shutil
 import subprocess
@@ -27,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gimp_harness import REPO, read_raw_layer, write_png16
+from gimp_harness import REPO, read_raw_layer, write_lasso_mask, write_png16
 from gui_harness import GimpGui
 
 pytestmark = pytest.mark.gimp
@@ -169,11 +168,7 @@ def _sample(work: Path, scale: int, name: str):
         posecore.write_document(work / f"{name}.png", posecore.Document.single(layer, doc.pixel_format))
     else:
         shutil.copy(SAMPLES / "man_01.png", work / f"{name}.png")
-    step = part.selection[0]
-    params = tuple((x * scale, y * scale) for x, y in step.params)     # the lasso's polygon
-    source = posecore.registry().families["selection_sources"][step.source].strategy
-    cov = source.coverage(params, layer, "test")
-    write_png16(work / f"{name}-mask.png", np.dstack([np.ones_like(cov), cov]))
+    cov = write_lasso_mask(work / f"{name}-mask.png", part, layer, scale)
     rest = [[x * scale, y * scale] for x, y in part.bones]
     target = [[x * scale, y * scale] for x, y in part.pose]
     ys, xs = np.nonzero(cov)

@@ -16,7 +16,7 @@ import pytest
 
 from posecore.document import place
 
-from gimp_harness import HERE, REPO, read_raw_layer, write_png16
+from gimp_harness import HERE, REPO, read_raw_layer, write_lasso_mask
 
 pytestmark = pytest.mark.gimp
 
@@ -48,17 +48,12 @@ def sample():
 @pytest.fixture(scope="session")
 def run(gimp, sample):
     """Every scenario in one GIMP session; returns (results, work folder)."""
-    import posecore
     spec, doc = sample
     part = spec.parts[0]
     work = gimp.work
     shutil.copy(SAMPLES / "man_01.png", work / "man_01.png")
     # the GIMP selection = posecore's own coverage of the sample's lasso (alpha of a PNG)
-    layer = doc.top_visible_layer().pixels
-    step = part.selection[0]
-    source = posecore.registry().families["selection_sources"][step.source].strategy
-    cov = source.coverage(step.params, layer, "test")
-    write_png16(work / "mask.png", np.dstack([np.ones_like(cov), cov]))
+    write_lasso_mask(work / "mask.png", part, doc.top_visible_layer().pixels)
     rest = [list(p) for p in part.bones]
     target = [list(p) for p in part.pose]
     job = {"image": "man_01.png", "mask": "mask.png", "scenarios": [

@@ -53,18 +53,10 @@ def run(procedure, run_mode, image, drawables, config, guarded):
                                  config.get_property("mode"), config.get_property("ease"))
         session = Session(image, layer, client)
         session.rig(chains[0])
-        Gimp.progress_init("Pose animation")
-
-        def progress(fraction, message):
-            Gimp.progress_update(max(0.0, min(1.0, fraction)))
-            if message:
-                Gimp.progress_set_text(f"Pose animation: {message}")
-        try:
+        with gimpdoc.progress_bar("Pose animation") as progress:
             window, frames, warnings = session.animate(keys, config.get_property("fps"),
                                                        config.get_property("loop"),
                                                        config.get_property("fill"), progress)
-        finally:
-            Gimp.progress_end()
         new, made = frames_image(image, layer, window, frames, session.babl)
         if run_mode == Gimp.RunMode.INTERACTIVE:
             Gimp.Display.new(new)
@@ -83,7 +75,7 @@ def run(procedure, run_mode, image, drawables, config, guarded):
     return guarded(procedure, drawables, work)
 
 
-def create_procedure(plugin, name, info, guarded, choice):
+def create_procedure(plugin, name, info, guarded, choice, add_mode_and_fill):
     procedure = Gimp.ImageProcedure.new(
         plugin, name, Gimp.PDBProcType.PLUGIN,
         lambda proc, mode, image, drawables, config, data: run(proc, mode, image, drawables, config, guarded),
@@ -113,12 +105,7 @@ def create_procedure(plugin, name, info, guarded, choice):
                                    True, GObject.ParamFlags.READWRITE)
     procedure.add_choice_argument("ease", "Easing", "How the part moves from one key to the next",
                                   choice(EASES), EASES[0][0], GObject.ParamFlags.READWRITE)
-    procedure.add_choice_argument("mode", "Mode", "How the part follows the bones",
-                                  choice([(m, m.capitalize()) for m in info["modes"]]),
-                                  info["modes"][0], GObject.ParamFlags.READWRITE)
-    procedure.add_choice_argument("fill", "Fill", "How the vacated area is filled (posecore's "
-                                  "hole-fillers)", choice([(f, f) for f in info["fills"]]),
-                                  info["default_fill"], GObject.ParamFlags.READWRITE)
+    add_mode_and_fill(procedure, info)
     procedure.add_image_return_value("frames-image", "Frames", "The new image: one layer per frame",
                                      False, GObject.ParamFlags.READWRITE)
     procedure.add_int_return_value("n-frames", "Frames", "How many frames", 0, 100000, 0,

@@ -67,16 +67,8 @@ def interactive(image, layer, config, client):
 
 
 def apply(session, bones, joints, mode, fill, output):
-    Gimp.progress_init("Pose")
-
-    def progress(fraction, message):
-        Gimp.progress_update(max(0.0, min(1.0, fraction)))
-        if message:
-            Gimp.progress_set_text(f"Pose: {message}")
-    try:
+    with gimpdoc.progress_bar("Pose") as progress:
         return session.apply(bones, joints, mode, fill, output, progress)
-    finally:
-        Gimp.progress_end()
 
 
 def scripted(image, layer, config, client):
@@ -152,6 +144,16 @@ def guarded(procedure, drawables, work):
     return values
 
 
+def add_mode_and_fill(procedure, info):
+    """The mode and fill arguments, with the choices posecore's worker offers."""
+    procedure.add_choice_argument("mode", "Mode", "How the part follows the bones",
+                                  _choice([(m, m.capitalize()) for m in info["modes"]]),
+                                  info["modes"][0], GObject.ParamFlags.READWRITE)
+    procedure.add_choice_argument("fill", "Fill", "How the vacated area is filled (posecore's "
+                                  "hole-fillers)", _choice([(f, f) for f in info["fills"]]),
+                                  info["default_fill"], GObject.ParamFlags.READWRITE)
+
+
 def _choice(pairs):
     choice = Gimp.Choice.new()
     for i, (nick, label) in enumerate(pairs):
@@ -169,7 +171,7 @@ class PosecorePose(Gimp.PlugIn):
     def do_create_procedure(self, name):
         info = engine_module.installed_info()
         if name == animation.PROC_NAME:
-            return animation.create_procedure(self, name, info, guarded, _choice)
+            return animation.create_procedure(self, name, info, guarded, _choice, add_mode_and_fill)
         procedure = Gimp.ImageProcedure.new(self, name, Gimp.PDBProcType.PLUGIN, run, None)
         procedure.set_image_types("RGB*, GRAY*")
         procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)
@@ -191,12 +193,7 @@ class PosecorePose(Gimp.PlugIn):
         procedure.add_path_argument("pose-path", "Target pose",
                                     "Path with as many anchors, where the joints go (none: the rest "
                                     "path's second stroke)", True, GObject.ParamFlags.READWRITE)
-        procedure.add_choice_argument("mode", "Mode", "How the part follows the bones",
-                                      _choice([(m, m.capitalize()) for m in info["modes"]]),
-                                      info["modes"][0], GObject.ParamFlags.READWRITE)
-        procedure.add_choice_argument("fill", "Fill", "How the vacated area is filled (posecore's "
-                                      "hole-fillers)", _choice([(f, f) for f in info["fills"]]),
-                                      info["default_fill"], GObject.ParamFlags.READWRITE)
+        add_mode_and_fill(procedure, info)
         procedure.add_choice_argument("output", "Output", "Where the result goes", _choice(OUTPUTS),
                                       "new-layers", GObject.ParamFlags.READWRITE)
         for key, blurb in (("rest-name", "Name of the rest path used last"),
