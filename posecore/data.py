@@ -8,8 +8,14 @@ RGBA with **premultiplied** alpha in ``[0, 1]`` unless a name says ``straight``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from .errors import PosecoreError
+
+if TYPE_CHECKING:  # the Protocol of :attr:`Rig.generator`
+    from .strategies import CageGenerator
 
 
 @dataclass(frozen=True)
@@ -106,7 +112,8 @@ class Rig:
     cage : the rest cage.
     weights : cage coordinates on the cage's mesh.
     generator : the cage generator (to pose the cage).
-    joint_rule : which cage vertices a moved joint rebuilds (``"moved"`` or ``"neighbours"``).
+    joint_rule : which cage vertices a moved joint rebuilds (``"moved"`` or ``"neighbours"``;
+        the spec's, :attr:`posecore.Spec.joint_rule`).
     draw_order : order in which warpers draw the mesh's triangles (later on top).
     """
 
@@ -116,16 +123,22 @@ class Rig:
     part: Patch
     cage: Cage
     weights: Weights
-    generator: object = field(repr=False)
-    joint_rule: str = "moved"
+    generator: "CageGenerator" = field(repr=False)
+    joint_rule: str
     draw_order: np.ndarray | None = field(default=None, repr=False)
 
     def pose_cage(self, joints: np.ndarray, mode: str = "natural",
-                  cage: np.ndarray | None = None) -> np.ndarray:
-        """Posed cage vertices for new joint positions (cheap: no solve)."""
+                  cage: np.ndarray | None = None, where: str | None = None) -> np.ndarray:
+        """Posed cage vertices for new joint positions (cheap: no solve).
+
+        Mode ``cage`` takes ``cage`` as the posed cage: it must have as many vertices as the
+        rig's cage (the one place this is checked; ``where`` names the field in the error).
+        """
         if mode == "cage":
-            if cage is None:
-                raise ValueError("mode 'cage' needs target cage vertices")
+            got = 0 if cage is None else len(cage)
+            if got != len(self.cage.vertices):
+                raise PosecoreError(f"{where or self.name}: mode 'cage' needs {len(self.cage.vertices)} "
+                                    f"cage vertices (as many as the generated cage), got {got}")
             return np.asarray(cage, dtype=np.float64)
         return self.generator.deform(self.cage, self.bones, np.asarray(joints, np.float64),
                                      mode, joint_rule=self.joint_rule)

@@ -117,7 +117,7 @@ def draw_order(weights, bones: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- pose
 
 def pose_part(rig: Rig, joints, mode: str = "natural", cage=None, warper: str = "mesh",
-              canvas: tuple[int, int] | None = None) -> PosedPart:
+              canvas: tuple[int, int] | None = None, where: str | None = None) -> PosedPart:
     """New joint positions -> posed pixels, reusing the rig (the drag loop).
 
     Parameters
@@ -128,15 +128,12 @@ def pose_part(rig: Rig, joints, mode: str = "natural", cage=None, warper: str = 
     cage : target cage vertices, mode ``cage`` only.
     warper : a registered warper's name.
     canvas : (H, W) of the output; defaults to the selection's canvas.
+    where : names the part in errors (default: the rig's name).
     """
     joints = np.asarray(joints, np.float64)
     if mode != "cage" and joints.shape != rig.bones.shape:
         raise PosecoreError(f"{rig.name}: {len(joints)} joints given, the rig has {len(rig.bones)}")
-    if mode == "cage":
-        if cage is None or len(cage) != len(rig.cage.vertices):
-            got = 0 if cage is None else len(cage)
-            raise PosecoreError(f"{rig.name}: mode 'cage' needs {len(rig.cage.vertices)} cage vertices, got {got}")
-    posed_cage = rig.pose_cage(joints, mode, None if cage is None else np.asarray(cage, np.float64))
+    posed_cage = rig.pose_cage(joints, mode, None if cage is None else np.asarray(cage, np.float64), where)
     points = rig.weights.deform(posed_cage)
     folded = is_folded(rig.weights.points, points, rig.weights.triangles)
     canvas = canvas or rig.selection.shape
@@ -256,10 +253,7 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
             cov = rig.selection.coverage[..., None]
             remaining = (remaining * (1.0 - cov)).astype(np.float32)
             report((i + 0.5) / n, f"{part.name}: pose")
-            if part.mode == "cage" and len(part.cage) != len(rig.cage.vertices):
-                raise PosecoreError(f"{where}.cage: mode 'cage' needs {len(rig.cage.vertices)} cage "
-                                    f"vertices (as many as the generated cage), got {len(part.cage)}")
-            p = pose_part(rig, part.pose, part.mode, part.cage, spec.warper, (H, W))
+            p = pose_part(rig, part.pose, part.mode, part.cage, spec.warper, (H, W), f"{where}.cage")
             if p.folded:
                 msg = f"{where} ({part.name}): the pose folds the cage over itself; where the part overlaps itself the part nearer the chain's tip is shown"
                 messages.append(msg)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -35,11 +35,6 @@ JOINT_RULES = ("moved", "neighbours")
 #: coordinates beyond this magnitude are refused as absurd before any geometry runs
 MAX_COORDINATE = 1e6
 
-#: defaults; the paper-faithful configuration is cage_generator "bones" with joint_rule
-#: "moved" — bones-rigid/neighbours wins the ground-truth pose benchmark (benchmarks/pose)
-DEFAULTS = {"solver": "harmonic", "warper": "mesh", "fill": "auto",
-            "cage_generator": "bones-rigid", "joint_rule": "neighbours"}
-TOP_KEYS = {"version", "parts", *DEFAULTS}
 PART_KEYS = {"name", "layer", "selection", "bones", "pose", "mode", "cage", "keys"}
 FAMILY_OF = {"solver": "weight_solvers", "warper": "warpers", "fill": "hole_fillers",
              "cage_generator": "cage_generators"}
@@ -68,6 +63,10 @@ class PartSpec:
 
 @dataclass(frozen=True)
 class Spec:
+    """A validated spec.  Its field defaults are posecore's defaults (:data:`DEFAULTS`): the
+    paper-faithful configuration is cage_generator "bones" with joint_rule "moved";
+    bones-rigid/neighbours wins the ground-truth pose benchmark (benchmarks/pose)."""
+
     parts: tuple[PartSpec, ...]
     solver: str = "harmonic"
     warper: str = "mesh"
@@ -91,6 +90,13 @@ class Spec:
         from dataclasses import replace
         parts = tuple(replace(p, pose=tuple(map(tuple, pose))) for p, pose in zip(self.parts, poses))
         return replace(self, parts=parts)
+
+
+#: the top-level options and their defaults, from :class:`Spec` (the one place they are written)
+DEFAULTS = {f.name: f.default for f in fields(Spec) if f.name in (*FAMILY_OF, "joint_rule")}
+#: a part's mode when the spec gives none
+DEFAULT_MODE = next(f.default for f in fields(PartSpec) if f.name == "mode")
+TOP_KEYS = {"version", "parts", *DEFAULTS}
 
 
 def _part_json(p: PartSpec) -> dict:
@@ -213,7 +219,7 @@ def _parse_part(raw, where, base_dir, limits, reg) -> PartSpec:
     layer = raw.get("layer")
     if layer is not None and not isinstance(layer, str):
         raise PosecoreError(f"{where}.layer: expected a string, got {_kind(layer)}")
-    mode = raw.get("mode", "natural")
+    mode = raw.get("mode", DEFAULT_MODE)
     if not isinstance(mode, str):
         raise PosecoreError(f"{where}.mode: expected a string, got {_kind(mode)}")
     if mode not in MODES:

@@ -2,11 +2,14 @@
 
 Every strategy has a ``name`` (unique in its family).  Pixels are float32
 (H, W, 4) premultiplied RGBA in [0, 1]; coordinates are image pixels, y down.
+posecore checks each strategy against its family's Protocol when it registers
+(a missing method is an error naming the plugin) and checks what its methods
+return (:mod:`posecore.contract`).  The guide: ``docs/plugins.md``.
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Callable, Protocol, TypeVar, Union
 
 import numpy as np
 
@@ -28,14 +31,18 @@ class SelectionSource(Protocol):
 
 
 class CageGenerator(Protocol):
+    """Bones + selection -> a cage (:meth:`build`), posed bones -> posed cage (:meth:`deform`)."""
+
     name: str
 
     def build(self, bones: np.ndarray, selection: Selection) -> Cage:
         """A simple cage polygon containing the selection, hung off the (n, 2) rest bones."""
 
     def deform(self, cage: Cage, bones: np.ndarray, pose: np.ndarray, mode: str,
-               joint_rule: str = "moved") -> np.ndarray:
-        """(K, 2) posed cage vertices for mode ``natural`` or ``translate``."""
+               joint_rule: str) -> np.ndarray:
+        """(K, 2) posed cage vertices for mode ``natural`` or ``translate``; ``joint_rule``
+        (``moved`` or ``neighbours``) comes from the spec.  :class:`posecore.cages.CageBase`
+        provides it from the cage's owners / frames / local coordinates."""
 
 
 class WeightSolver(Protocol):
@@ -65,11 +72,27 @@ class HoleFiller(Protocol):
 class ImageFormat(Protocol):
     name: str
     extensions: tuple[str, ...]
-    can_read: bool
-    can_write: bool
-    layered: bool  # True: write() gets the whole layer stack; else the flat composite
+    can_read: bool = True     # (attributes with a value here are optional)
+    can_write: bool = True
+    layered: bool = False     # True: write() gets the whole layer stack; else the flat composite
 
     def read(self, path: Path, limits: Limits) -> Document: ...
 
     def write(self, path: Path, document: Document) -> None:
         """Write exactly to ``path`` (posecore handles the temp file and rename)."""
+
+
+S = TypeVar("S", contravariant=True)
+#: what a hook receives: call it with each strategy of the family (``register(MyFiller())``)
+Register = Callable[[S], None]
+Strategy = Union[SelectionSource, CageGenerator, WeightSolver, Warper, HoleFiller, ImageFormat]
+
+#: each family's Protocol, in the pipeline's order (the names of posecore.plugins.FAMILIES)
+PROTOCOLS: dict[str, type] = {
+    "selection_sources": SelectionSource,
+    "cage_generators": CageGenerator,
+    "weight_solvers": WeightSolver,
+    "warpers": Warper,
+    "hole_fillers": HoleFiller,
+    "image_formats": ImageFormat,
+}

@@ -26,14 +26,14 @@ def rotate(points, centre, deg):
 def test_unmoved_pose_keeps_the_cage(cage):
     gen = plugins.get("cage_generators", "bones")
     for mode in ("natural", "translate"):
-        assert np.array_equal(gen.deform(cage, BONES, BONES.copy(), mode), cage.vertices)
+        assert np.array_equal(gen.deform(cage, BONES, BONES.copy(), mode, "moved"), cage.vertices)
 
 
 def test_translate_moves_vertices_with_their_joint_keeping_orientation(cage):
     gen = plugins.get("cage_generators", "bones")
     pose = BONES.copy()
     pose[2] += [10, -30]
-    out = gen.deform(cage, BONES, pose, "translate")
+    out = gen.deform(cage, BONES, pose, "translate", "moved")
     moved = cage.owners == 2
     assert np.allclose(out[moved] - cage.vertices[moved], [10, -30])
     assert np.array_equal(out[~moved], cage.vertices[~moved])
@@ -44,7 +44,7 @@ def test_natural_rebuilds_moved_joints_by_the_rule(cage):
     # turn the forearm 60 degrees about the elbow: the hand's vertices turn with it
     pose = BONES.copy()
     pose[2] = rotate(BONES[2:3], BONES[1], 60)[0]
-    out = gen.deform(cage, BONES, pose, "natural")
+    out = gen.deform(cage, BONES, pose, "natural", "moved")
     tip = cage.owners == 2
     assert np.allclose(out[tip], rotate(cage.vertices[tip], BONES[1], 60), atol=1e-9)
     # the root did not move: its vertices stay put (the paper's rule)
@@ -55,7 +55,7 @@ def test_natural_rebuilds_moved_joints_by_the_rule(cage):
 def test_whole_chain_rotation_turns_every_moved_joint(cage):
     gen = plugins.get("cage_generators", "bones")
     pose = rotate(BONES, BONES[0], 30)
-    out = gen.deform(cage, BONES, pose, "natural")
+    out = gen.deform(cage, BONES, pose, "natural", "moved")
     tip = cage.owners == 2
     assert np.allclose(out[tip], rotate(cage.vertices[tip], BONES[0], 30), atol=1e-9)
 

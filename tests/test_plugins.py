@@ -28,19 +28,19 @@ def test_every_family_has_its_builtins_registered_as_plugins():
     for family, names in BUILTINS.items():
         assert names <= set(reg.names(family)), family
         for name in names:
-            assert reg.entry(family, name).plugin in plugins.BUILTIN_MODULES
+            assert reg.entry(family, name).plugin in plugins.builtin_modules()
 
 
 def test_builtins_come_through_the_entry_point_group():
     from importlib import metadata
     eps = {ep.value for ep in metadata.entry_points(group="posecore")}
-    assert set(plugins.BUILTIN_MODULES.values()) <= eps
+    assert set(plugins.builtin_modules().values()) <= eps
 
 
 class Twice:
     @posecore.hookimpl
     def posecore_register_warpers(self, register):
-        register(type("W", (), {"name": "mesh"})())
+        register(type("W", (), {"name": "mesh", "warp": lambda self, *a: None})())
 
 
 def test_duplicate_names_are_an_error():
@@ -50,7 +50,7 @@ def test_duplicate_names_are_an_error():
             plugins.registry()
     finally:
         plugins.unregister_plugin("twice")
-    assert plugins.registry().get("warpers", "mesh").__class__.__name__ == "MeshWarper"
+    assert plugins.registry().entry("warpers", "mesh").strategy.__class__.__name__ == "MeshWarper"
 
 
 PLUGIN = '''

@@ -107,41 +107,39 @@ def bench_weights(quick: bool) -> list[dict]:
     return out
 
 
+#: mesh sizes (vertices) of the libigl comparison: the default-sized part and two larger ones
+IGL_MESH_VERTICES = (3300, 13000, 51000)
+
+
 def bench_weights_igl(quick: bool) -> list[dict]:
-    """Our solve step versus ``igl.harmonic`` on the very same mesh and boundary values."""
+    """posecore's solve step (:func:`posecore.solvers.harmonic.solve_harmonic`) versus a
+    direct ``igl.harmonic`` call on the very same mesh and boundary values, at about 3k, 13k
+    and 51k mesh vertices (the target: ours <= 1.2x libigl's time)."""
+    from posecore.geometry import polygon_area
     from posecore.solvers.boundary import boundary_values
     from posecore.solvers.harmonic import solve_harmonic, triangulate
-    try:
-        import igl
-    except ImportError:  # libigl is a benchmark-only dependency
-        igl = None
-    boxes = (256,) if quick else (256, 512, 1024)
-    sizes = (10,) if quick else (10, 20, 40)
-    runs = 5 if quick else 15
+    import igl
+    sizes = IGL_MESH_VERTICES[:1] if quick else IGL_MESH_VERTICES
     out = []
-    for box in boxes:
-        for k in sizes:
-            C = blob_cage(k, box)
-            if igl is None:
-                out.append(record(f"weights-{box}-{k}", "libigl", None, None, "", None,
-                                  note="libigl not installed (pip install posecore[bench])"))
-                continue
-            P, T, B = triangulate(C)
-            bv = boundary_values(P[B], C)
-            b = np.flatnonzero(B).astype(np.int64)
-            F = np.ascontiguousarray(T, np.int64)
-            ours_solve = lambda: solve_harmonic(P, T, B, bv)  # noqa: E731
-            igl_solve = lambda: igl.harmonic(P, F, b, bv, 1)  # noqa: E731
-            igl_solve()
-            t_o, t_i = interleaved(ours_solve, igl_solve, runs)
-            diff = float(np.abs(ours_solve() - igl_solve()).max())
-            ratio = t_i / t_o
-            out.append(record(f"weights-{box}-{k}", "libigl", t_o, t_i, "ratio >= 1/1.2; max|diff| <= 1e-8",
-                              bool(ratio >= 1 / 1.2 and diff <= 1e-8), max_abs_diff=diff,
-                              mesh_vertices=len(P), mesh_triangles=len(T),
-                              note="solve step only: Laplacian + factorisation + solve, same V, F, b, bc"))
+    C = blob_cage(20, 512)
+    area = abs(polygon_area(C))
+    for vertices in sizes:
+        P, T, B = triangulate(C, area / (1.6 * vertices))
+        bv = boundary_values(P[B], C)
+        b = np.flatnonzero(B).astype(np.int64)
+        F = np.ascontiguousarray(T, np.int64)
+        ours_solve = lambda: solve_harmonic(P, T, B, bv)  # noqa: E731
+        igl_solve = lambda: igl.harmonic(P, F, b, bv, 1)  # noqa: E731
+        igl_solve()
+        runs = (5 if quick else 9) if vertices < 20000 else 3
+        t_o, t_i = interleaved(ours_solve, igl_solve, runs)
+        diff = float(np.abs(ours_solve() - igl_solve()).max())
+        ratio = t_i / t_o
+        out.append(record(f"weights-mesh-{len(P)}", "libigl", t_o, t_i,
+                          "ratio >= 1/1.2; max|diff| <= 1e-8", bool(ratio >= 1 / 1.2 and diff <= 1e-8),
+                          max_abs_diff=diff, mesh_vertices=len(P), mesh_triangles=len(T),
+                          note="solve step: posecore's wrapper of igl.harmonic vs igl.harmonic called directly"))
     return out
-
 
 
 #: (section name, function(quick) -> records), run in this order by `posecore bench`

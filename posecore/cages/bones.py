@@ -22,7 +22,8 @@ Posing (``deform``): ``natural`` rebuilds the vertices of moved joints from the
 moved chain by the same rule (so a hand turns with its bone); ``translate``
 moves them with their joint and keeps their orientation; vertices whose joints
 did not move stay put.  ``joint_rule`` chooses which vertices count as moved
-(see :func:`posecore.cages.frames.rebuild_mask`).
+(see :func:`posecore.cages.frames.rebuild_mask`); the posing is
+:class:`posecore.cages.base.CageBase`'s.
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ from ..data import Cage, Selection
 from ..errors import PosecoreError
 from ..geometry import distance_to_segments, is_simple_polygon, points_in_polygon
 from . import frames as fr
+from .base import CageBase
 
 #: every selected pixel centre lies at least this far inside the cage
 MARGIN = 2.0
@@ -82,7 +84,7 @@ def reach(points: np.ndarray, bones: np.ndarray, owner: int, direction: np.ndarr
     return max(0.0, float((d[near] @ direction).max()))
 
 
-class BonesCage:
+class BonesCage(CageBase):
     """The paper's cage: 3 vertices per chain end, 2 per inner joint, tight offsets."""
 
     name = "bones"
@@ -90,8 +92,6 @@ class BonesCage:
     def build(self, bones: np.ndarray, selection: Selection) -> Cage:
         bones = np.asarray(bones, np.float64)
         pts = selected_points(selection)
-        if len(pts) == 0:
-            raise PosecoreError("the selection is empty: nothing to pose")
         owners, frames, dirs = paper_layout(len(bones))
         tangents = fr.joint_tangents(bones)
         local = np.empty_like(dirs)
@@ -101,25 +101,6 @@ class BonesCage:
             local[i] = dirs[i] * (reach(pts, bones, k, world, t) + TARGET)
         return fit_cage(self.name, bones, pts, owners, frames, local,
                         np.zeros(len(owners), bool))
-
-    def deform(self, cage: Cage, bones: np.ndarray, pose: np.ndarray, mode: str,
-               joint_rule: str = "moved") -> np.ndarray:
-        return deform_cage(cage, bones, pose, mode, joint_rule)
-
-
-def deform_cage(cage: Cage, bones, pose, mode: str, joint_rule: str = "moved") -> np.ndarray:
-    """Posed cage vertices (see the module docstring)."""
-    rebuild, _ = fr.rebuild_mask(bones, pose, cage.owners, cage.frames, joint_rule)
-    out = cage.vertices.copy()
-    if mode == "natural":
-        moved = fr.place(pose, cage.owners, cage.frames, cage.local)
-        out[rebuild] = moved[rebuild]
-    elif mode == "translate":
-        d = fr.translate(bones, pose, cage.owners, cage.frames, cage.local)
-        out = out + d
-    else:
-        raise PosecoreError(f"unknown mode {mode!r}")
-    return out
 
 
 def fit_cage(name, bones, pts, owners, frames, local, extra) -> Cage:

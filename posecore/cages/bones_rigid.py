@@ -34,9 +34,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..data import Cage, Selection
-from ..errors import PosecoreError
 from . import frames as fr
-from .bones import TARGET, deform_cage, fit_cage, paper_layout, reach, selected_points
+from .base import CageBase, deform_cage
+from .bones import TARGET, fit_cage, paper_layout, reach, selected_points
 
 #: a pair sits this many times its side's offset away from an inner joint
 #: (beyond the inner corner of a right-angle bend, so the cage does not fold there)
@@ -161,7 +161,7 @@ def miter_scale(rest: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return np.minimum(c_rest / np.maximum(c_pose, 1e-6), MAX_MITER)
 
 
-class BonesRigidCage:
+class BonesRigidCage(CageBase):
     """The paper's cage plus bone-frame vertex pairs: bones stay straight, joints bend."""
 
     name = "bones-rigid"
@@ -173,13 +173,11 @@ class BonesRigidCage:
         """
         bones = np.asarray(bones, np.float64)
         pts = selected_points(selection)
-        if len(pts) == 0:
-            raise PosecoreError("the selection is empty: nothing to pose")
         owners, frames, local, extra = rigid_layout(bones, pts)
         return fit_cage(self.name, bones, pts, owners, frames, local, extra)
 
     def deform(self, cage: Cage, bones: np.ndarray, pose: np.ndarray, mode: str,
-               joint_rule: str = "neighbours") -> np.ndarray:
+               joint_rule: str) -> np.ndarray:
         """Posed cage vertices (see the module docstring)."""
         out = deform_cage(cage, bones, pose, mode, joint_rule)
         if mode != "natural":

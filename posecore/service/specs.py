@@ -7,10 +7,10 @@ ready coverage to :func:`~posecore.pipeline.apply_spec` (``selections=``) - no m
 """
 from __future__ import annotations
 
-from dataclasses import fields, replace
+from dataclasses import replace
 
 from .. import __version__, plugins
-from ..spec import MODES, PartSpec, Spec, load_spec
+from ..spec import DEFAULT_MODE, DEFAULTS, MODES, Spec, load_spec
 
 #: spec keys an adapter may set besides the parts and the fill
 OPTIONS = ("solver", "warper", "cage_generator", "joint_rule")
@@ -18,17 +18,13 @@ OPTIONS = ("solver", "warper", "cage_generator", "joint_rule")
 _VALIDATE_ONLY = [{"op": "add", "alpha": 1.0}]
 
 
-def _default(cls, name):
-    return next(f.default for f in fields(cls) if f.name == name)
-
-
 def choices() -> dict:
     """What an adapter offers: fills, modes and their defaults, from posecore itself."""
     import platform
     return {"posecore": __version__, "python": platform.python_version(),
             "fills": list(plugins.registry().names("hole_fillers")),
-            "default_fill": _default(Spec, "fill"),
-            "modes": list(MODES), "default_mode": _default(PartSpec, "mode")}
+            "default_fill": DEFAULTS["fill"],
+            "modes": list(MODES), "default_mode": DEFAULT_MODE}
 
 
 def ready_spec(parts, fill: str | None = None, options: dict | None = None) -> Spec:
@@ -38,7 +34,7 @@ def ready_spec(parts, fill: str | None = None, options: dict | None = None) -> S
     Bad input raises :class:`~posecore.errors.PosecoreError` naming the field, as for a spec file.
     """
     data = {"version": 1, "parts": [
-        {"name": p["name"], "mode": p.get("mode") or _default(PartSpec, "mode"),
+        {"name": p["name"], "mode": p.get("mode") or DEFAULT_MODE,
          "bones": [list(map(float, b)) for b in p["bones"]],
          "pose": [list(map(float, b)) for b in p["pose"]], "selection": _VALIDATE_ONLY,
          **({"cage": [list(map(float, c)) for c in p["cage"]]} if p.get("cage") is not None else {})}
