@@ -10,9 +10,13 @@ The public API (see :mod:`posecore.pipeline` for the pipeline, top to bottom)::
     # interactive: build once, pose many times
     rig = posecore.build_rig(layer_pixels, spec.parts[0], spec)
     posed = posecore.pose_part(rig, new_joints)       # posed.patch holds the pixels
+
+Plugins (``docs/plugins.md``): :data:`hookimpl`, the Protocols of
+:mod:`posecore.strategies`, and :class:`CageBase` for cage generators.
 """
 __version__ = "0.1.0"
 
+from .cages.base import CageBase  # noqa: E402
 from .data import Cage, Patch, PixelFormat, Rig, Selection, Weights  # noqa: E402
 from .document import Document, Group, Layer  # noqa: E402
 from .errors import PosecoreError, PosecoreWarning  # noqa: E402
@@ -24,7 +28,7 @@ from .plugins import hookimpl, registry  # noqa: E402
 from .spec import PartSpec, SelectionStep, Spec, load_spec  # noqa: E402
 
 __all__ = [
-    "Cage", "Composition", "Document", "Group", "Layer", "Limits", "PartSpec", "Patch",
+    "Cage", "CageBase", "Composition", "Document", "Group", "Layer", "Limits", "PartSpec", "Patch",
     "PixelFormat", "PosecoreError", "PosecoreWarning", "PosedPart", "Rig", "Selection",
     "SelectionStep", "Spec", "Weights", "apply_spec", "build_rig", "compose", "hookimpl",
     "load_spec", "pose_part", "read_document", "registry", "write_document",

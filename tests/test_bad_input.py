@@ -33,6 +33,7 @@ from typing import Callable
 import numpy as np
 import pytest
 
+from plugin_bad_input import plugin_cases
 from psd_bad_input import psd_cases
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -557,6 +558,7 @@ CASES: list[Case] = [
     *ANIMATE_CASES,
 ]
 CASES += psd_cases(Case, E, GOOD, write_spec, output_ok)  # the PSD rows (tests/psd_bad_input.py)
+CASES += plugin_cases(Case, E, GOOD, write_spec, bar)  # plugin misuse (tests/plugin_bad_input.py)
 
 
 # --------------------------------------------------------------------------- running
