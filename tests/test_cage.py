@@ -95,9 +95,13 @@ def test_selection_touching_the_border_is_fine():
 
 
 def test_empty_selection_is_a_clear_error():
-    sel = Selection(np.zeros((H, W), np.float32))
+    # checked once, before any cage generator runs (posecore.pipeline.build_rig)
+    from posecore import build_rig, load_spec
+    spec = load_spec({"version": 1, "cage_generator": "bones", "parts": [
+        {"selection": [{"op": "add", "alpha": 0.5}], "bones": CHAINS[2], "pose": CHAINS[2]}]})
     with pytest.raises(PosecoreError, match="empty"):
-        plugins.get("cage_generators", "bones").build(np.array(CHAINS[2], float), sel)
+        build_rig(np.zeros((H, W, 4), np.float32), spec.parts[0], spec,
+                  selection=Selection(np.zeros((H, W), np.float32)))
 
 
 def test_no_valid_cage_says_why():
