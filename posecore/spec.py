@@ -164,12 +164,22 @@ def parse_json(text: str) -> Any:
         raise PosecoreError("spec is not valid JSON: a number has too many digits") from None
 
 
-def parse_spec(data: Any, base_dir: Path, limits: Limits) -> Spec:
-    if not isinstance(data, dict):
-        raise PosecoreError(f"spec: expected a JSON object at the top, got {_kind(data)}")
-    unknown = sorted(set(data) - TOP_KEYS)
+def json_object(raw, where: str, allowed, required=(), expected: str = "an object") -> dict:
+    """``raw`` if it is a JSON object of ``allowed`` keys holding every ``required`` one;
+    else a :class:`~posecore.errors.PosecoreError` naming ``where``."""
+    if not isinstance(raw, dict):
+        raise PosecoreError(f"{where}: expected {expected}, got {_kind(raw)}")
+    unknown = sorted(set(raw) - set(allowed))
     if unknown:
-        raise PosecoreError(f"spec: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(TOP_KEYS))})")
+        raise PosecoreError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})")
+    for key in required:
+        if key not in raw:
+            raise PosecoreError(f"{where}: missing key {key!r}")
+    return raw
+
+
+def parse_spec(data: Any, base_dir: Path, limits: Limits) -> Spec:
+    json_object(data, "spec", TOP_KEYS, expected="a JSON object at the top")
     if "version" not in data:
         raise PosecoreError("spec: missing key 'version' (use 1)")
     version = data["version"]
@@ -205,14 +215,8 @@ def parse_spec(data: Any, base_dir: Path, limits: Limits) -> Spec:
 
 
 def _parse_part(raw, where, base_dir, limits, reg) -> PartSpec:
-    if not isinstance(raw, dict):
-        raise PosecoreError(f"{where}: expected an object, got {_kind(raw)}")
-    unknown = sorted(set(raw) - PART_KEYS)
-    if unknown:
-        raise PosecoreError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(PART_KEYS))})")
-    for key in ("selection", "bones") + (() if "keys" in raw else ("pose",)):
-        if key not in raw:
-            raise PosecoreError(f"{where}: missing key {key!r}")
+    required = ("selection", "bones") + (() if isinstance(raw, dict) and "keys" in raw else ("pose",))
+    json_object(raw, where, PART_KEYS, required)
     name = raw.get("name", "part " + str(int(where.rsplit("[", 1)[1].rstrip("]")) + 1))
     if not isinstance(name, str):
         raise PosecoreError(f"{where}.name: expected a string, got {_kind(name)}")
@@ -392,14 +396,7 @@ def parse_keys(raw, where: str, joints: int, mode: str) -> tuple[Key, ...]:
     keys: list[Key] = []
     for i, entry in enumerate(raw):
         here = f"{where}[{i}]"
-        if not isinstance(entry, dict):
-            raise PosecoreError(f"{here}: expected an object {{\"t\": seconds, \"pose\": [...]}}, got {_kind(entry)}")
-        unknown = sorted(set(entry) - KEY_KEYS)
-        if unknown:
-            raise PosecoreError(f"{here}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(KEY_KEYS))})")
-        for key in ("t", "pose"):
-            if key not in entry:
-                raise PosecoreError(f"{here}: missing key {key!r}")
+        json_object(entry, here, KEY_KEYS, ("t", "pose"), 'an object {"t": seconds, "pose": [...]}')
         t = number(entry["t"], f"{here}.t")
         if not 0.0 <= t <= MAX_KEY_TIME:
             raise PosecoreError(f"{here}.t: a key's time must be in [0, {MAX_KEY_TIME:g}] seconds, got {t:g}")

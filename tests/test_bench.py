@@ -9,7 +9,7 @@ import sys
 import pytest
 
 FIELDS = {"case", "baseline", "ours_s", "baseline_s", "ratio"}
-CASE = re.compile(r"^(weights-\d+-\d+|render-\d+|drag-1mp|fill-[\w*-]+|scale-[\w-]+|memory-\d+|animate-1mp-\d+(-webp)?|batch-\d+(-cold)?)$")
+CASE = re.compile(r"^(weights-\d+-\d+|weights-mesh-\d+|render-\d+|drag-1mp|fill-[\w*-]+|scale-[\w-]+|memory-\d+|animate-1mp-\d+(-webp)?|batch-\d+(-cold)?)$")
 BASELINES = {"paper-grid", "libigl", "skimage", "remap", "inpaint-biharmonic", "fit", "limit-2GB", "pose-calls",
              "serial"}
 

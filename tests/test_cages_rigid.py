@@ -133,5 +133,11 @@ def test_pair_positions():
 
 
 def test_empty_selection_is_refused():
+    # checked once, before any cage generator runs (posecore.pipeline.build_rig)
+    from posecore import build_rig, load_spec
+    chain = [list(map(float, j)) for j in bp.ARM]
+    spec = load_spec({"version": 1, "cage_generator": "bones-rigid", "parts": [
+        {"selection": [{"op": "add", "alpha": 0.5}], "bones": chain, "pose": chain}]})
     with pytest.raises(PosecoreError, match="empty"):
-        BonesRigidCage().build(bp.ARM, Selection(np.zeros(bp.CANVAS, np.float32)))
+        build_rig(np.zeros((*bp.CANVAS, 4), np.float32), spec.parts[0], spec,
+                  selection=Selection(np.zeros(bp.CANVAS, np.float32)))

@@ -40,7 +40,8 @@ def run(venv, *argv, env_extra=None):
 def test_the_wheel_holds_posecore_not_the_source_tree(venv):
     proc = subprocess.run([str(venv / "bin" / "python"), "-c", "import posecore; print(posecore.__file__)"],
                           cwd=venv, capture_output=True, text=True, check=True)
-    assert str(venv) in proc.stdout and str(ROOT) not in proc.stdout
+    assert proc.stdout.startswith(str(venv)) and "site-packages" in proc.stdout
+    assert not Path(proc.stdout.strip()).is_relative_to(ROOT / "posecore")
     assert run(venv, "plugins").returncode == 0
 
 

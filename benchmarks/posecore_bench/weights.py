@@ -124,7 +124,7 @@ def bench_weights_igl(quick: bool) -> list[dict]:
     C = blob_cage(20, 512)
     area = abs(polygon_area(C))
     for vertices in sizes:
-        P, T, B = triangulate(C, area / (1.6 * vertices))
+        P, T, B = triangulate(C, area / (1.23 * vertices))
         bv = boundary_values(P[B], C)
         b = np.flatnonzero(B).astype(np.int64)
         F = np.ascontiguousarray(T, np.int64)
