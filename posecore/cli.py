@@ -17,7 +17,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from .errors import PosecoreError, PosecoreWarning
+from .errors import PosecoreError, PosecoreWarning, describe
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,21 +60,16 @@ def main(argv=None) -> int:
             if issubclass(w.category, PosecoreWarning):
                 print(f"posecore: warning: {w.message}", file=sys.stderr)
         return code
-    except PosecoreError as exc:
-        print(f"posecore: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("posecore: error: interrupted", file=sys.stderr)
         return 130
-    except MemoryError:
-        print("posecore: error: out of memory (try a smaller image or part)", file=sys.stderr)
-        return 2
-    except Exception as exc:  # a bug: still one line, unless asked for the traceback
-        if os.environ.get("POSECORE_DEBUG"):
+    except Exception as exc:  # bad input, or a bug: one line (posecore.errors.describe)
+        code, message = describe(exc)
+        if code == 1 and os.environ.get("POSECORE_DEBUG"):
             raise
-        print(f"posecore: error: internal error: {type(exc).__name__}: {exc} "
-              f"(set POSECORE_DEBUG=1 for a traceback)", file=sys.stderr)
-        return 1
+        hint = " (set POSECORE_DEBUG=1 for a traceback)" if code == 1 else ""
+        print(f"posecore: error: {message}{hint}", file=sys.stderr)
+        return code
 
 
 def run(argv) -> int:

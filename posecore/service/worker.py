@@ -1,9 +1,10 @@
 """The worker loop: read a request line, run it, write its reply line (see :mod:`posecore.service`).
 
-:func:`guarded` is the one place where adapters' errors become messages: bad input
-(:class:`~posecore.errors.PosecoreError`) gives its one line, running out of memory says so,
-anything else is reported as an internal error in one line (``POSECORE_DEBUG=1`` adds the
-traceback on stderr); posecore's warnings are collected, one line each, never printed.
+:func:`guarded` is where adapters' errors become messages, by the CLI's rule
+(:func:`posecore.errors.describe`): bad input (:class:`~posecore.errors.PosecoreError`) gives
+its one line, running out of memory says so, anything else is reported as an internal error in
+one line (``POSECORE_DEBUG=1`` adds the traceback on stderr); posecore's warnings are
+collected, one line each, never printed.
 """
 from __future__ import annotations
 
@@ -13,12 +14,7 @@ import sys
 import traceback
 import warnings
 
-from ..errors import PosecoreError, PosecoreWarning
-
-
-def one_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
+from ..errors import PosecoreWarning, describe, one_line
 
 
 def guarded(fn) -> dict:
@@ -27,15 +23,11 @@ def guarded(fn) -> dict:
         warnings.simplefilter("always", PosecoreWarning)
         try:
             reply = {"ok": True, **(fn() or {})}
-        except PosecoreError as exc:
-            reply = {"ok": False, "kind": "input", "error": one_line(exc)}
-        except MemoryError:
-            reply = {"ok": False, "kind": "input", "error": "out of memory (try a smaller layer or part)"}
-        except Exception as exc:  # a bug: one line for the user, the traceback for the log
-            if os.environ.get("POSECORE_DEBUG"):
+        except Exception as exc:  # the CLI's one line (posecore.errors.describe)
+            code, message = describe(exc)
+            if code == 1 and os.environ.get("POSECORE_DEBUG"):  # a bug: the traceback for the log
                 traceback.print_exc(file=sys.stderr)
-            reply = {"ok": False, "kind": "internal",
-                     "error": f"internal error: {type(exc).__name__}: {one_line(exc)}"}
+            reply = {"ok": False, "kind": "input" if code == 2 else "internal", "error": message}
     found = list(reply.pop("warnings", []))
     for w in caught:
         if issubclass(w.category, PosecoreWarning):
