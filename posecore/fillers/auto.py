@@ -9,8 +9,7 @@ that a later, smarter ``auto`` can pick among several without changing its calle
 """
 from __future__ import annotations
 
-import numpy as np
-
+from .base import FillerBase
 from .illustration import IllustrationFiller
 
 
@@ -19,7 +18,7 @@ def choose(layer, hole, avoid):
     return "illustration"
 
 
-class AutoFiller:
+class AutoFiller(FillerBase):
     """The default: fill as :func:`choose` picks (the ``illustration`` filler)."""
 
     name = "auto"
@@ -27,24 +26,6 @@ class AutoFiller:
     def __init__(self):
         self._fillers = {"illustration": IllustrationFiller()}
 
-    def fill(self, layer, hole, avoid):
-        """Fill ``hole`` with the filler :func:`choose` picks.
-
-        Parameters
-        ----------
-        layer : (H, W, 4) float32 ndarray
-            Premultiplied RGBA in [0, 1], the parts already taken off.
-        hole : (H, W) bool ndarray
-            The vacated area to fill.
-        avoid : (H, W) bool ndarray
-            Pixels never to sample (the parts' rest footprints, incl. the hole).
-
-        Returns
-        -------
-        (H, W, 4) float32 ndarray
-            ``layer`` with the hole filled; bit-identical outside the hole.
-        """
-        hole = np.asarray(hole, dtype=bool)
-        if not hole.any():
-            return np.array(layer, dtype=np.float32, copy=True)
+    def fill_hole(self, layer, hole, avoid):
+        """Fill as the filler :func:`choose` picks (after :class:`~posecore.fillers.base.FillerBase`'s checks)."""
         return self._fillers[choose(layer, hole, avoid)].fill(layer, hole, avoid)

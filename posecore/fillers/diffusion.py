@@ -28,6 +28,8 @@ import scipy.sparse as sp
 from scipy import ndimage
 from scipy.sparse.linalg import splu
 
+from .base import FillerBase
+
 from .coverage import bbox, fill_domain, fill_rgba
 
 _OFFSETS = ((0, 1), (1, 0))  # each undirected 4-neighbour edge once
@@ -121,7 +123,7 @@ def weighted_harmonic(domain, known, weights, values, default=0.0):
                 options={"SymmetricMode": True}).solve(rhs)
 
 
-class DiffusionFiller:
+class DiffusionFiller(FillerBase):
     """Smooth fill from the surrounding pixels (weighted harmonic, sparse direct solve).
 
     Good for flat colour and smooth gradients; blurs texture and line work.
@@ -130,32 +132,10 @@ class DiffusionFiller:
 
     name = "diffusion"
 
-    def fill(self, layer, hole, avoid):
-        """Fill ``hole`` of ``layer`` without reading ``avoid``.
-
-        Parameters
-        ----------
-        layer : (H, W, 4) float32 ndarray
-            Premultiplied RGBA in [0, 1], the parts already taken off.
-        hole : (H, W) bool ndarray
-            The vacated area to fill.
-        avoid : (H, W) bool ndarray
-            Pixels never to sample (the parts' rest footprints, incl. the hole).
-
-        Returns
-        -------
-        (H, W, 4) float32 ndarray
-            ``layer`` with the hole filled; bit-identical outside the hole.
-        """
-        layer = np.asarray(layer, dtype=np.float32)
-        hole = np.asarray(hole, dtype=bool)
-        avoid = np.asarray(avoid, dtype=bool) | hole
-        out = layer.copy()
-        if not hole.any():
-            return out
+    def fill_hole(self, layer, hole, avoid):
+        """(:class:`~posecore.fillers.base.FillerBase` normalises the inputs and keeps only the hole.)"""
         domain = fill_domain(hole, avoid)
         box = bbox(domain, 2)
-        rgba = fill_rgba(layer[box], domain[box], ~avoid[box], weighted_harmonic)
-        sub = out[box]
-        sub[hole[box]] = rgba[hole[box]]
+        out = layer.copy()
+        out[box] = fill_rgba(layer[box], domain[box], ~avoid[box], weighted_harmonic)
         return out

@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
+from .base import FillerBase
 from .coverage import bbox, fill_domain, fill_rgba
 from .diffusion import weighted_harmonic
 
@@ -430,7 +431,7 @@ def synthesise(init, known, hole, seed=0, em_coarse=2, em_fine=2, pm_iters=3,
     return pyramid[0].img
 
 
-class ExemplarFiller:
+class ExemplarFiller(FillerBase):
     """Patch-based synthesis (PatchMatch, coarse-to-fine voting) from the rest of the layer.
 
     Good for texture and line work.  Alpha follows the silhouette rule of
@@ -447,29 +448,9 @@ class ExemplarFiller:
     def __init__(self, seed=0):
         self.seed = seed
 
-    def fill(self, layer, hole, avoid):
-        """Fill ``hole`` of ``layer`` from patches outside ``avoid``.
-
-        Parameters
-        ----------
-        layer : (H, W, 4) float32 ndarray
-            Premultiplied RGBA in [0, 1], the parts already taken off.
-        hole : (H, W) bool ndarray
-            The vacated area to fill.
-        avoid : (H, W) bool ndarray
-            Pixels never to sample (the parts' rest footprints, incl. the hole).
-
-        Returns
-        -------
-        (H, W, 4) float32 ndarray
-            ``layer`` with the hole filled; bit-identical outside the hole.
-        """
-        layer = np.asarray(layer, dtype=np.float32)
-        hole = np.asarray(hole, dtype=bool)
-        avoid = np.asarray(avoid, dtype=bool) | hole
+    def fill_hole(self, layer, hole, avoid):
+        """(:class:`~posecore.fillers.base.FillerBase` normalises the inputs and keeps only the hole.)"""
         out = layer.copy()
-        if not hole.any():
-            return out
         domain = fill_domain(hole, avoid)
         box = bbox(domain, 2)
         known_box = ~avoid[box]

@@ -36,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from .base import FillerBase
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
 from .regions import RING, classes, edge_mask, ink_mask, line_ends
@@ -238,7 +239,7 @@ def fill_crop(layer, hole, avoid, seed=0):
     return out
 
 
-class IllustrationFiller:
+class IllustrationFiller(FillerBase):
     """Region-by-region fill that continues ink lines across the hole (see the module docstring).
 
     Parameters
@@ -252,31 +253,10 @@ class IllustrationFiller:
     def __init__(self, seed=0):
         self.seed = seed
 
-    def fill(self, layer, hole, avoid):
-        """Fill ``hole`` of ``layer`` without reading ``avoid``.
+    def box(self, hole, avoid):
+        return crop_box(hole)
 
-        Parameters
-        ----------
-        layer : (H, W, 4) float32 ndarray
-            Premultiplied RGBA in [0, 1], the parts already taken off.
-        hole : (H, W) bool ndarray
-            The vacated area to fill.
-        avoid : (H, W) bool ndarray
-            Pixels never to sample (the parts' rest footprints, incl. the hole).
-
-        Returns
-        -------
-        (H, W, 4) float32 ndarray
-            ``layer`` with the hole filled; bit-identical outside the hole.
-        """
-        layer = np.asarray(layer, dtype=np.float32)
-        hole = np.asarray(hole, dtype=bool)
-        avoid = np.asarray(avoid, dtype=bool) | hole
-        out = layer.copy()
-        if not hole.any():
-            return out
-        box = crop_box(hole)
-        res = fill_crop(layer[box], hole[box], avoid[box], self.seed)
-        sub = out[box]
-        sub[hole[box]] = res[hole[box]]
-        return out
+    def fill_hole(self, layer, hole, avoid):
+        """(:class:`~posecore.fillers.base.FillerBase` normalises the inputs, crops to
+        :meth:`box` and keeps only the hole.)"""
+        return fill_crop(layer, hole, avoid, self.seed)
