@@ -21,6 +21,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+import posecore
+
 #: the OpenCV methods offered, by the suffix of their filler name (``opencv-<method>``)
 METHODS = ("telea", "ns", "fsr", "fsr-best", "shiftmap")
 #: neighbourhood radius of Telea and Navier-Stokes, px
@@ -88,7 +90,7 @@ def inpaint_rgba(rgba, missing, method):
     return np.dstack([np.minimum(rgb, a[..., None]), a]).astype(np.float32)
 
 
-class OpenCVFiller:
+class OpenCVFiller(posecore.FillerBase):
     """A posecore hole-filler running one of OpenCV's inpainting methods.
 
     Parameters
@@ -103,33 +105,12 @@ class OpenCVFiller:
         self.method = method
         self.name = f"opencv-{method}"
 
-    def fill(self, layer, hole, avoid):
-        """``layer`` with ``hole`` inpainted by OpenCV; ``avoid`` is never read.
+    def box(self, hole, avoid):
+        return _box(hole)
 
-        Parameters
-        ----------
-        layer : (H, W, 4) float32 ndarray
-            Premultiplied RGBA in [0, 1], the parts already taken off.
-        hole : (H, W) bool ndarray
-            The vacated area to fill.
-        avoid : (H, W) bool ndarray
-            Pixels never to sample (the parts' rest footprints).
-
-        Returns
-        -------
-        (H, W, 4) float32 ndarray
-            ``layer`` with the hole filled; bit-identical outside the hole.
-        """
-        out = np.array(layer, dtype=np.float32, copy=True)
-        hole = np.asarray(hole, dtype=bool)
-        if not hole.any():
-            return out
-        missing = np.asarray(avoid, dtype=bool) | hole
-        box = _box(hole)
-        if missing[box].all():  # nothing to read: the hole stays clear
-            out[hole] = 0.0
-            return out
-        filled = inpaint_rgba(out[box], missing[box], self.method)
-        sub = out[box]
-        sub[hole[box]] = filled[hole[box]]
-        return out
+    def fill_hole(self, layer, hole, avoid):
+        """The crop with ``hole`` inpainted by OpenCV (``posecore.FillerBase`` crops to :meth:`box`,
+        adds the hole to ``avoid`` and keeps only the hole's pixels); ``avoid`` is never read."""
+        if avoid.all():  # nothing to read: the hole stays clear
+            return np.zeros_like(layer)
+        return inpaint_rgba(layer.copy(), avoid, self.method)
