@@ -53,18 +53,10 @@ def run(procedure, run_mode, image, drawables, config, guarded):
                                  config.get_property("mode"), config.get_property("ease"))
         session = Session(image, layer, client)
         session.rig(chains[0])
-        Gimp.progress_init("Pose animation")
-
-        def progress(fraction, message):
-            Gimp.progress_update(max(0.0, min(1.0, fraction)))
-            if message:
-                Gimp.progress_set_text(f"Pose animation: {message}")
-        try:
+        with gimpdoc.progress_bar("Pose animation") as progress:
             window, frames, warnings = session.animate(keys, config.get_property("fps"),
                                                        config.get_property("loop"),
                                                        config.get_property("fill"), progress)
-        finally:
-            Gimp.progress_end()
         new, made = frames_image(image, layer, window, frames, session.babl)
         if run_mode == Gimp.RunMode.INTERACTIVE:
             Gimp.Display.new(new)

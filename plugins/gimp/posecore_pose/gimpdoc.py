@@ -8,6 +8,8 @@ type and tone curve (8/16/32-bit integer, half, float), so nothing is lost on th
 """
 from __future__ import annotations
 
+import contextlib
+
 import gi
 gi.require_version("Gimp", "3.0")
 gi.require_version("Gegl", "0.4")
@@ -161,3 +163,19 @@ def replace_rect(image, layer, rect: Rect, fmt: str, data) -> None:
             image.remove_channel(saved)
         else:
             Gimp.Selection.none(image)
+
+
+@contextlib.contextmanager
+def progress_bar(title: str):
+    """GIMP's progress bar for one job: yields the ``progress(fraction, message)`` callback the
+    posecore worker's replies drive; the bar ends however the job ends."""
+    Gimp.progress_init(title)
+
+    def progress(fraction, message=""):
+        Gimp.progress_update(max(0.0, min(1.0, fraction)))
+        if message:
+            Gimp.progress_set_text(f"{title}: {message}")
+    try:
+        yield progress
+    finally:
+        Gimp.progress_end()

@@ -67,16 +67,8 @@ def interactive(image, layer, config, client):
 
 
 def apply(session, bones, joints, mode, fill, output):
-    Gimp.progress_init("Pose")
-
-    def progress(fraction, message):
-        Gimp.progress_update(max(0.0, min(1.0, fraction)))
-        if message:
-            Gimp.progress_set_text(f"Pose: {message}")
-    try:
+    with gimpdoc.progress_bar("Pose") as progress:
         return session.apply(bones, joints, mode, fill, output, progress)
-    finally:
-        Gimp.progress_end()
 
 
 def scripted(image, layer, config, client):
