@@ -1,7 +1,7 @@
 """The hooks a posecore plugin can implement (the guide: ``docs/plugins.md``).
 
-Every hook receives one argument, ``register``: call it with each strategy the
-plugin provides.  A strategy is any object with a ``name`` and the methods of its
+Every hook receives one argument, ``register`` (typed ``Register[T]``, ``T`` the family's
+Protocol): call it with each strategy the plugin provides.  A strategy is any object with a ``name`` and the methods of its
 family's Protocol (:mod:`posecore.strategies`); posecore checks that when it
 registers.  Names are unique per family across all installed plugins; a duplicate
 is an error.
@@ -27,60 +27,29 @@ hookspec = pluggy.HookspecMarker("posecore")
 
 @hookspec
 def posecore_register_selection_sources(register: Register[SelectionSource]) -> None:
-    """Register selection sources: the key of a selection entry, e.g. ``{"op": "add", "polygon": ...}``.
-
-    Parameters
-    ----------
-    register : call with each :class:`~posecore.strategies.SelectionSource`.
-    """
+    """Register selection sources: the key of a selection entry, e.g. ``{"op": "add", "polygon": ...}``."""
 
 
 @hookspec
 def posecore_register_cage_generators(register: Register[CageGenerator]) -> None:
-    """Register cage generators (bones -> rest cage, posed bones -> posed cage).
-
-    Parameters
-    ----------
-    register : call with each :class:`~posecore.strategies.CageGenerator`; subclass
-        :class:`posecore.cages.CageBase` to get the posing for free.
-    """
+    """Register cage generators (bones -> rest cage, posed bones -> posed cage; see ``CageBase``)."""
 
 
 @hookspec
 def posecore_register_weight_solvers(register: Register[WeightSolver]) -> None:
-    """Register weight solvers (cage -> mesh with per-vertex cage coordinates).
-
-    Parameters
-    ----------
-    register : call with each :class:`~posecore.strategies.WeightSolver`.
-    """
+    """Register weight solvers (cage -> mesh with per-vertex cage coordinates)."""
 
 
 @hookspec
 def posecore_register_warpers(register: Register[Warper]) -> None:
-    """Register warpers (part pixels + rest/posed mesh -> posed pixels).
-
-    Parameters
-    ----------
-    register : call with each :class:`~posecore.strategies.Warper`.
-    """
+    """Register warpers (part pixels + rest/posed mesh -> posed pixels)."""
 
 
 @hookspec
 def posecore_register_hole_fillers(register: Register[HoleFiller]) -> None:
-    """Register hole-fillers (fill the area a part moved away from).
-
-    Parameters
-    ----------
-    register : call with each :class:`~posecore.strategies.HoleFiller`.
-    """
+    """Register hole-fillers (fill the area a part moved away from; see ``FillerBase``)."""
 
 
 @hookspec
 def posecore_register_image_formats(register: Register[ImageFormat]) -> None:
-    """Register image formats (read and write files by extension).
-
-    Parameters
-    ----------
-    register : call with each :class:`~posecore.strategies.ImageFormat`.
-    """
+    """Register image formats (read and write files by extension)."""

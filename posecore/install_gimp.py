@@ -28,13 +28,13 @@ MAIN_FILE = "posecore_pose.py"
 def plugin_source() -> Path:
     """The folder holding the plug-in's files (``plugins/gimp/posecore_pose`` in a checkout)."""
     here = Path(__file__).resolve().parent
-    candidates = [here / "data" / "gimp" / PLUGIN_NAME,              # packaged copy, if any
+    candidates = [here / "data" / "gimp" / PLUGIN_NAME,              # the wheel's copy (setup.py)
                   here.parent / "plugins" / "gimp" / PLUGIN_NAME]    # source checkout
     for c in candidates:
         if (c / MAIN_FILE).is_file():
             return c
     raise PosecoreError("the GIMP plug-in files are not part of this posecore installation "
-                        "(install posecore from a source checkout: pip install -e .)")
+                        "(reinstall posecore: its wheel ships them as posecore/data/gimp)")
 
 
 def default_plugins_dir() -> Path:
