@@ -130,3 +130,88 @@ def test_out_of_tree_plugin_is_listed_and_selected_by_name_from_a_spec(tmp_path)
     listing = subprocess.run([sys.executable, "-m", "posecore", "plugins"], env=env,
                              capture_output=True, text=True, check=True).stdout
     assert "ellipse" not in listing and "harmonic" in listing
+
+
+# --------------------------------------------------------------------------- the contract
+
+class Square(posecore.CageBase):
+    """A throwaway generator: the selection's box, 6 px out; posing is the base class's."""
+    name = "square"
+
+    def build(self, bones, selection):
+        x0, y0, x1, y1 = selection.bbox()
+        return self.hang(bones, [[x0 - 6, y0 - 6], [x1 + 6, y0 - 6], [x1 + 6, y1 + 6], [x0 - 6, y1 + 6]])
+
+
+class SquarePlugin:
+    @posecore.hookimpl
+    def posecore_register_cage_generators(self, register):
+        register(Square())
+
+
+def test_cage_base_poses_what_build_hangs():
+    bones = np.array([[20.0, 50.0], [60.0, 50.0], [100.0, 50.0]])
+    cov = np.zeros((100, 120), np.float32)
+    cov[40:60, 15:105] = 1.0
+    cage = Square().build(bones, posecore.Selection(cov))
+    assert cage.generator == "square" and len(cage.vertices) == 4
+    assert np.allclose(cage.vertices, [[9, 34], [111, 34], [111, 66], [9, 66]])
+    # the whole chain turned 90 degrees about the root: natural mode turns every vertex with it
+    turn = np.array([[0.0, -1.0], [1.0, 0.0]])
+    pose = (bones - bones[0]) @ turn.T + bones[0]
+    posed = Square().deform(cage, bones, pose, "natural", "moved")
+    assert np.allclose(posed, (cage.vertices - bones[0]) @ turn.T + bones[0])
+    # translate: each vertex moves with its bone's ends, orientation kept
+    shifted = Square().deform(cage, bones, bones + [5.0, -3.0], "translate", "moved")
+    assert np.allclose(shifted, cage.vertices + [5.0, -3.0])
+    with pytest.raises(PosecoreError, match="not a simple polygon"):
+        Square().hang(bones, [[0, 0], [10, 10], [10, 0], [0, 10]])
+
+
+def test_a_runtime_generator_goes_through_the_pipeline_and_its_results_are_checked():
+    plugins.register_plugin(SquarePlugin(), name="square-plugin")
+    try:
+        spec = json.loads((SAMPLES / "man_01.pose.json").read_text())
+        spec["cage_generator"] = "square"
+        spec = posecore.load_spec(spec, base_dir=SAMPLES)
+        layer = posecore.read_document(SAMPLES / "man_01.png").composite()
+        rig = posecore.build_rig(layer, spec.parts[0], spec)
+        assert rig.cage.generator == "square" and len(rig.cage.vertices) == 4
+        posed = posecore.pose_part(rig, spec.parts[0].pose)
+        assert posed.patch.pixels.shape[2] == 4
+        # a result of the wrong shape names the plugin (deform is checked too)
+        with pytest.raises(PosecoreError, match=r"^cage generator 'square' \(plugin 'square-plugin'\): "
+                                                r"deform\(\) returned an array of shape \(3, 2\)"):
+            checked = plugins.get("cage_generators", "square")
+            assert checked.name == "square"           # attributes pass through
+            checked.strategy.deform = lambda *a, **k: np.zeros((3, 2))
+            checked.deform(rig.cage, rig.bones, rig.bones, "natural", "moved")
+    finally:
+        plugins.unregister_plugin("square-plugin")
+
+
+def test_misuse_is_refused_when_the_plugin_registers():
+    class NoFill:
+        name = "nofill"
+
+    class Plugin:
+        @posecore.hookimpl
+        def posecore_register_hole_fillers(self, register):
+            register(NoFill())
+
+    plugins.register_plugin(Plugin(), name="nofill-plugin")
+    try:
+        with pytest.raises(PosecoreError, match=r"^plugin 'nofill-plugin': hole filler 'nofill' has no method 'fill'"):
+            plugins.registry()
+    finally:
+        plugins.unregister_plugin("nofill-plugin")
+
+    class Typo:
+        @posecore.hookimpl
+        def posecore_register_warper(self, register):
+            pass
+
+    with pytest.raises(PosecoreError, match=r"^plugin 'typo': unknown hook 'posecore_register_warper'"):
+        plugins.register_plugin(Typo(), name="typo")
+    assert not plugins.pm.has_plugin("typo")
+    assert "mesh" in plugins.registry().names("warpers")
