@@ -128,6 +128,8 @@ class Checked:
         self.strategy, self.family, self.plugin = strategy, family, plugin
 
     def __getattr__(self, attr: str):
+        if attr in Checked.__slots__ or attr.startswith("__"):  # not set yet (copy, pickle)
+            raise AttributeError(attr)
         value = getattr(self.strategy, attr)
         check = RESULT_CHECKS.get((self.family, attr))
         if check is None:
