@@ -66,7 +66,8 @@ class HoleFiller(Protocol):
 
     def fill(self, layer: np.ndarray, hole: np.ndarray, avoid: np.ndarray) -> np.ndarray:
         """``layer`` with the ``hole`` (bool) filled; never sample ``avoid`` (bool).
-        Only the hole's pixels of the result are used."""
+        Only the hole's pixels of the result are used.  :class:`posecore.FillerBase` provides
+        it around a ``fill_hole`` of the filler's own."""
 
 
 class ImageFormat(Protocol):
