@@ -22,6 +22,7 @@ from ..document import Document
 from ..errors import PosecoreError, PosecoreWarning
 from ..limits import Limits
 from ..pipeline import apply_spec, build_rig, is_folded, pose_part
+from ..spec import DEFAULT_MODE, KEY_MODES
 from .animation import op_animate
 from .client import PROTOCOL
 from .frames import compose
@@ -273,9 +274,9 @@ class Session:
         joints = _points(item.get("joints"), f"{part.name}: joints")
         if len(joints) != len(part.bones):
             raise PosecoreError(f"{part.name}: {len(joints)} joints given, the rig has {len(part.bones)}")
-        mode = item.get("mode") or "natural"
-        if mode not in ("natural", "translate"):
-            raise PosecoreError(f"{part.name}: unknown mode {mode!r} (known: natural, translate)")
+        mode = item.get("mode") or DEFAULT_MODE
+        if mode not in KEY_MODES:  # the modes that move joints (mode 'cage' is for spec files)
+            raise PosecoreError(f"{part.name}: unknown mode {mode!r} (known: {', '.join(KEY_MODES)})")
         return joints, mode
 
     def op_pose(self, request) -> dict:
