@@ -73,7 +73,7 @@ def _array(value, shape: tuple, what: str) -> str | None:
     return None
 
 
-def _cage(result, bones, selection) -> str | None:
+def _cage(result, *_, **__) -> str | None:
     if not isinstance(result, Cage):
         return f"{type(result).__name__}, not a posecore.Cage"
     k = len(result.vertices)
@@ -85,7 +85,7 @@ def _cage(result, bones, selection) -> str | None:
     return problem or _array(np.asarray(result.local), (k, 2), "local (one [u, v] per vertex)")
 
 
-def _weights(result, cage) -> str | None:
+def _weights(result, cage, *_, **__) -> str | None:
     if not isinstance(result, Weights):
         return f"{type(result).__name__}, not posecore.Weights"
     m = len(result.points)
@@ -94,21 +94,22 @@ def _weights(result, cage) -> str | None:
             or _array(result.values, (m, len(cage.vertices)), "values (mesh points x cage vertices)"))
 
 
-def _posed_cage(result, cage, bones, pose, mode, joint_rule=None) -> str | None:
+def _posed_cage(result, cage, *_, **__) -> str | None:
     return _array(result, (len(cage.vertices), 2), "posed cage vertices")
 
 
-def _patch(result, part, rest, posed, triangles, order, canvas) -> str | None:
+def _patch(result, *_, **__) -> str | None:
     if not isinstance(result, Patch):
         return f"{type(result).__name__}, not a posecore.Patch"
     return _array(result.pixels, (None, None, 4), "pixels (h, w, 4)")
 
 
-def _filled(result, layer, hole, avoid) -> str | None:
+def _filled(result, layer, *_, **__) -> str | None:
     return _array(result, layer.shape, "the filled layer")
 
 
-#: (family, method) -> check(result, *args) giving None or what is wrong
+#: (family, method) -> check(result, *the call's arguments) giving None or what is wrong (extra
+#: arguments a strategy takes beyond its Protocol's pass through unchecked)
 RESULT_CHECKS: dict[tuple[str, str], Callable[..., str | None]] = {
     ("cage_generators", "build"): _cage,
     ("cage_generators", "deform"): _posed_cage,
