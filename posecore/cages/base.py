@@ -12,14 +12,8 @@ the base class poses the cage for every mode:
 * ``cage``: the spec gives the posed cage itself (:meth:`posecore.Rig.pose_cage`).
 
 :meth:`CageBase.hang` turns polygon vertices into such a cage (each vertex in the frame
-of its nearest bone), so a generator that only computes a polygon is a few lines::
-
-    class BoxCage(posecore.CageBase):
-        name = "box"
-
-        def build(self, bones, selection):
-            x0, y0, x1, y1 = selection.bbox()
-            return self.hang(bones, [[x0 - 4, y0 - 4], [x1 + 4, y0 - 4], [x1 + 4, y1 + 4], [x0 - 4, y1 + 4]])
+of its nearest bone), so a generator that only computes a polygon is a few lines: see
+``examples/posecore-hull-cage`` and ``docs/plugins.md``.
 """
 from __future__ import annotations
 

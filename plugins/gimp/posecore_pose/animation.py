@@ -76,24 +76,19 @@ def run(procedure, run_mode, image, drawables, config, guarded):
 
 
 def create_procedure(plugin, name, info, guarded, choice):
-    procedure = Gimp.ImageProcedure.new(
-        plugin, name, Gimp.PDBProcType.PLUGIN,
+    procedure = gimpdoc.image_procedure(
+        plugin, name,
         lambda proc, mode, image, drawables, config, data: run(proc, mode, image, drawables, config, guarded),
-        None)
-    procedure.set_image_types("RGB*, GRAY*")
-    procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)
-    procedure.set_menu_label("Pose _Animation...")
-    procedure.add_menu_path("<Image>/Filters/Animation")
-    procedure.set_documentation(
-        "Animate a selected body part through key poses drawn as paths (posecore)",
-        "Select the part; draw the rest bone chain as an open path whose anchors are the joints "
-        "(root first), then one path per key pose with as many anchors, in the order they play (or "
-        "add the key poses as further strokes of the rest path). posecore interpolates every bone's "
-        "angle and length between the keys, renders the frames and fills the area the part leaves "
-        "once for all frames. The frames come as a new image, one layer per frame named "
-        "'Frame N (NNms) (replace)', ready for Filters > Animation > Playback and GIF/WebP export.",
-        name)
-    procedure.set_attribution("posecore", "posecore", "2026")
+        label="Pose _Animation...", menu="<Image>/Filters/Animation",
+        blurb="Animate a selected body part through key poses drawn as paths (posecore)",
+        help_text=(
+            "Select the part; draw the rest bone chain as an open path whose anchors are the joints "
+            "(root first), then one path per key pose with as many anchors, in the order they play (or "
+            "add the key poses as further strokes of the rest path). posecore interpolates every bone's "
+            "angle and length between the keys, renders the frames and fills the area the part leaves "
+            "once for all frames. The frames come as a new image, one layer per frame named "
+            "'Frame N (NNms) (replace)', ready for Filters > Animation > Playback and GIF/WebP export."),
+        year="2026")
     procedure.add_path_argument("bones-path", "Rest bones",
                                 "Open path: one anchor per joint at rest, root first (none: the path "
                                 "named like 'bones', else the oldest)", True, GObject.ParamFlags.READWRITE)

@@ -179,3 +179,16 @@ def progress_bar(title: str):
         yield progress
     finally:
         Gimp.progress_end()
+
+
+def image_procedure(plugin, name: str, run, *, label: str, menu: str, blurb: str, help_text: str,
+                    year: str):
+    """A posecore procedure on an image's drawable: registered, in its menu, documented."""
+    procedure = Gimp.ImageProcedure.new(plugin, name, Gimp.PDBProcType.PLUGIN, run, None)
+    procedure.set_image_types("RGB*, GRAY*")
+    procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)
+    procedure.set_menu_label(label)
+    procedure.add_menu_path(menu)
+    procedure.set_documentation(blurb, help_text, name)
+    procedure.set_attribution("posecore", "posecore", year)
+    return procedure

@@ -162,21 +162,17 @@ class PosecorePose(Gimp.PlugIn):
         info = engine_module.installed_info()
         if name == animation.PROC_NAME:
             return animation.create_procedure(self, name, info, guarded, _choice)
-        procedure = Gimp.ImageProcedure.new(self, name, Gimp.PDBProcType.PLUGIN, run, None)
-        procedure.set_image_types("RGB*, GRAY*")
-        procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)
-        procedure.set_menu_label("_Pose...")
-        procedure.add_menu_path("<Image>/Filters/Distorts")
-        procedure.set_documentation(
-            "Change the pose of a selected body part by its bones (posecore)",
-            "Select the part, draw the rest bone chain as an open path whose anchors are the joints "
-            "(root first) and the target pose as a second path with as many anchors (or as a second "
-            "stroke of the first path); interactively, drag the joints on the dialog's preview "
-            "instead. posecore builds a cage around the selection from the bones, ties the pixels to "
-            "it with harmonic coordinates, renders the posed part and fills the area it left. The "
-            "result comes as new layers (the original kept, hidden) or in place, in one undo step.",
-            name)
-        procedure.set_attribution("posecore", "posecore", "2025")
+        procedure = gimpdoc.image_procedure(
+            self, name, run, label="_Pose...", menu="<Image>/Filters/Distorts",
+            blurb="Change the pose of a selected body part by its bones (posecore)",
+            help_text=(
+                "Select the part, draw the rest bone chain as an open path whose anchors are the joints "
+                "(root first) and the target pose as a second path with as many anchors (or as a second "
+                "stroke of the first path); interactively, drag the joints on the dialog's preview "
+                "instead. posecore builds a cage around the selection from the bones, ties the pixels to "
+                "it with harmonic coordinates, renders the posed part and fills the area it left. The "
+                "result comes as new layers (the original kept, hidden) or in place, in one undo step."),
+            year="2025")
         procedure.add_path_argument("bones-path", "Rest bones",
                                     "Open path: one anchor per joint at rest, root first", True,
                                     GObject.ParamFlags.READWRITE)
