@@ -25,6 +25,7 @@ import numpy as np
 from .blend import SRC_OVER, composite_op, straight
 from .data import PixelFormat
 from .errors import PosecoreError, PosecoreWarning
+from .pixels import CanvasView
 
 
 @dataclass(frozen=True)
@@ -144,7 +145,13 @@ class Document:
         raise KeyError(layer.name)
 
     def composite(self) -> np.ndarray:
-        """Flatten the visible nodes (blend modes, opacity, masks, clipping, groups)."""
+        """Flatten the visible nodes (blend modes, opacity, masks, clipping, groups).
+
+        A document of one plain canvas-sized layer whose pixels are a :class:`CanvasView`
+        (a file read by windows) is its own composite: the view itself is returned."""
+        only = self.root.children[0] if len(self.root.children) == 1 else None
+        if isinstance(only, Layer) and isinstance(only.pixels, CanvasView) and _plain_on_canvas(self, only):
+            return only.pixels
         return _render(self, self.root, self.root.x, self.root.y,
                        np.zeros((self.height, self.width, 4), np.float32))
 
@@ -204,6 +211,15 @@ class Document:
 
     def replace_root(self, root: Group) -> "Document":
         return replace(self, root=root)
+
+
+def _plain_on_canvas(doc: Document, layer: Layer) -> bool:
+    """Whether ``layer`` shows on the canvas exactly as its pixels are (covers it, at 0,0, plainly)."""
+    root = doc.root
+    return (layer.visible and root.visible and layer.x + root.x == 0 and layer.y + root.y == 0
+            and layer.pixels.shape[:2] == (doc.height, doc.width) and layer.opacity >= 1.0
+            and root.opacity >= 1.0 and layer.mask is None and root.mask is None
+            and layer.composite_op == SRC_OVER and root.composite_op == SRC_OVER and not layer.clipping)
 
 
 def _render(doc: Document, group: Group, ox: int, oy: int, backdrop: np.ndarray) -> np.ndarray:

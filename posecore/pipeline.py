@@ -22,7 +22,7 @@ from . import __version__, plugins
 from .data import Patch, Rig, Selection
 from .document import Document, Group, Layer, place
 from .errors import PosecoreError, PosecoreWarning
-from .pixels import disjoint_over, over
+from .pixels import CanvasView, PastedCanvas, TakenCanvas, disjoint_over, over, window_of
 from .selection import capture_fringe, capture_severed, select
 from .spec import PartSpec, Spec, check_against_image
 
@@ -30,6 +30,9 @@ Progress = Callable[[float, str], None]
 RIG_ATTACHMENT = "posecore/rig.json"
 #: a pixel is vacated when the part's alpha there dropped by more than this
 VACATED = 1.0 / 512
+#: context the hole-fillers get around the parts' rest footprints (px): at least what any
+#: built-in filler reads around a hole (``illustration``'s crop margin is at most 64 px)
+FILL_MARGIN = 72
 
 
 @dataclass(frozen=True)
@@ -76,7 +79,8 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
 
     Parameters
     ----------
-    layer : (H, W, 4) premultiplied pixels the part is taken from.
+    layer : (H, W, 4) premultiplied pixels the part is taken from (an array or a
+        :class:`~posecore.pixels.CanvasView`, of which only the part's windows are converted).
     part : the part's spec (selection steps, rest bones).
     spec : the whole spec (names of the cage generator and weight solver).
     selection : a ready selection (e.g. from an application); overrides ``part.selection``.
@@ -99,7 +103,7 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     y0 = max(int(np.floor(cage.vertices[:, 1].min())), 0)
     x1 = min(int(np.ceil(cage.vertices[:, 0].max())) + 1, w)
     y1 = min(int(np.ceil(cage.vertices[:, 1].max())) + 1, h)
-    pixels = layer[y0:y1, x0:x1] * selection.coverage[y0:y1, x0:x1, None]
+    pixels = window_of(layer, y0, max(y1, y0), x0, max(x1, x0)) * selection.coverage[y0:y1, x0:x1, None]
     return Rig(name=part.name, bones=bones, selection=selection,
                part=Patch(pixels.astype(np.float32), x0, y0), cage=cage, weights=weights,
                generator=generator, joint_rule=spec.joint_rule,
@@ -202,11 +206,56 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart]
     return composite.astype(np.float32), under.astype(np.float32), hole
 
 
+def work_window(rigs: Sequence[Rig], posed: Sequence[PosedPart], width: int, height: int,
+                margin: int = FILL_MARGIN) -> tuple[int, int, int, int]:
+    """``(x0, y0, x1, y1)``: all that posing ``rigs`` as ``posed`` can change or read on a layer.
+
+    The parts' rest footprints (the vacated area lies in them) grown by the fill's context
+    ``margin``, joined with the posed parts' boxes, clipped to the canvas."""
+    boxes = [r.selection.bbox() for r in rigs]
+    boxes = [(b[0] - margin, b[1] - margin, b[2] + margin, b[3] + margin) for b in boxes if b is not None]
+    boxes += [(p.patch.x, p.patch.y, p.patch.x + p.patch.pixels.shape[1], p.patch.y + p.patch.pixels.shape[0])
+              for p in posed]
+    if not boxes:
+        return 0, 0, 0, 0
+    x0, y0 = max(min(b[0] for b in boxes), 0), max(min(b[1] for b in boxes), 0)
+    x1, y1 = min(max(b[2] for b in boxes), width), min(max(b[3] for b in boxes), height)
+    return x0, y0, max(x1, x0), max(y1, y0)
+
+
+def compose_window(layer, rigs: Sequence[Rig], posed: Sequence[PosedPart], fill: str):
+    """:func:`compose` on the window posing can change (:func:`work_window`), pasted once.
+
+    Parameters
+    ----------
+    layer : (H, W, 4) the source layer (an array or a :class:`~posecore.pixels.CanvasView`):
+        only the window is converted to working pixels.
+    rigs, posed : the parts taken from this layer and their poses, in z-order.
+    fill : a registered hole-filler's name (it gets the window: the hole and its context).
+
+    Returns
+    -------
+    composite, under : :class:`~posecore.pixels.PastedCanvas` views, ``layer`` outside the
+        window (the same pixels :func:`compose` gives on the whole canvas).
+    hole : the vacated area inside the window.
+    window : ``(x0, y0, x1, y1)``.
+    """
+    h, w = layer.shape[:2]
+    x0, y0, x1, y1 = box = work_window(rigs, posed, w, h)
+    canvas = window_of(layer, y0, y1, x0, x1)
+    remaining = canvas
+    for rig in rigs:  # the parts taken off one after another, as apply_spec takes them
+        remaining = (remaining * (1.0 - rig.selection.coverage[y0:y1, x0:x1, None])).astype(np.float32)
+    moved = [replace(p, patch=Patch(p.patch.pixels, p.patch.x - x0, p.patch.y - y0)) for p in posed]
+    composite, under, hole = compose(canvas, remaining, moved, fill)
+    return PastedCanvas(layer, composite, x0, y0), PastedCanvas(layer, under, x0, y0), hole, box
+
+
 # --------------------------------------------------------------------------- whole spec
 
 def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None,
                progress: Progress | None = None,
-               selections: Sequence[Selection | None] | None = None) -> Composition:
+               selections: Sequence[Selection | None] | None = None, windows: bool = True) -> Composition:
     """Pose every part of ``spec`` on ``document``.
 
     Parts apply in spec order (later parts on top).  A part takes its pixels from
@@ -222,6 +271,9 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     progress : called with (fraction done, message).
     selections : ready selections, one per part or None (e.g. from an application, each of
         the canvas's size); a part's ready selection replaces its ``selection`` steps.
+    windows : work on the window each layer's parts need and paste it once (the default);
+        False runs every stage on whole float canvases (the reference the windows are tested
+        against).  The pixels are the same.
     """
     def report(f, msg):
         if progress:
@@ -243,8 +295,8 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     per_layer = {}
     for key, indices in by_layer.items():
         src = layer_of[key]
-        canvas = shown_pixels(document, src)
-        remaining = canvas.copy()
+        canvas = source_canvas(document, src) if windows else np.asarray(shown_pixels(document, src))
+        remaining = canvas if windows else canvas.copy()
         for i in indices:
             part = spec.parts[i]
             where = f"spec parts[{i}]"
@@ -253,8 +305,10 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
                 ready = selections[i] if selections is not None else None
                 built[i] = build_rig(remaining, part, spec, where=where, selection=ready)
             rig = built[i]
-            cov = rig.selection.coverage[..., None]
-            remaining = (remaining * (1.0 - cov)).astype(np.float32)
+            if windows:
+                remaining = TakenCanvas(remaining, rig.selection.coverage)
+            else:
+                remaining = (remaining * (1.0 - rig.selection.coverage[..., None])).astype(np.float32)
             report((i + 0.5) / n, f"{part.name}: pose")
             if part.mode == "cage" and len(part.cage) != len(rig.cage.vertices):
                 raise PosecoreError(f"{where}.cage: mode 'cage' needs {len(rig.cage.vertices)} cage "
@@ -266,7 +320,11 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
                 warnings.warn(msg, PosecoreWarning, stacklevel=2)
             posed[i] = p
         report(0.95, f"{src.name}: fill and compose")
-        composite_l, under, _ = compose(canvas, remaining, [posed[i] for i in indices], spec.fill)
+        if windows:
+            composite_l, under, *_ = compose_window(canvas, [built[i] for i in indices],
+                                                    [posed[i] for i in indices], spec.fill)
+        else:
+            composite_l, under, _ = compose(canvas, remaining, [posed[i] for i in indices], spec.fill)
         per_layer[key] = (src, indices, composite_l, under)
 
     part_layers = [None] * n
@@ -366,6 +424,19 @@ def shown_pixels(document: Document, layer: Layer) -> np.ndarray:
     if layer.mask is not None and layer.mask.enabled:
         canvas = (canvas * layer.mask.canvas(document.width, document.height)).astype(np.float32)
     return canvas
+
+
+def source_canvas(document: Document, layer: Layer):
+    """The layer on the canvas as it shows, without copying: its own pixels (an array or a
+    :class:`~posecore.pixels.CanvasView`) when they cover the canvas at (0, 0) without a mask,
+    else :func:`shown_pixels`."""
+    for node, ox, oy, _ in document.layers():
+        if node is layer:
+            if (ox, oy) == (0, 0) and layer.pixels.shape[:2] == (document.height, document.width) \
+                    and (layer.mask is None or not layer.mask.enabled):
+                return layer.pixels
+            break
+    return shown_pixels(document, layer)
 
 
 def needs_group(src: Layer, root: Group | None = None) -> bool:

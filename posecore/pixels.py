@@ -66,8 +66,14 @@ def from_working(pixels: np.ndarray, fmt: PixelFormat) -> np.ndarray:
     """Working premultiplied RGBA -> stored pixels in ``fmt`` (straight alpha, same depth).
 
     Images without an alpha channel get the straight colour; fully transparent
-    pixels (a vacated area left unfilled) become black.
+    pixels (a vacated area left unfilled) become black.  A :class:`CanvasView` over a
+    file's own pixels in ``fmt`` gives them back without converting what was not touched.
     """
+    if isinstance(pixels, CanvasView):
+        values = pixels.stored(fmt)
+        if values is not None:
+            return values
+        pixels = np.asarray(pixels, np.float32)
     if fmt.dtype in ("uint8", "uint16") and fmt.channels in (3, 4) and pixels.dtype == np.float32 \
             and pixels.ndim == 3 and pixels.shape[2] == 4:  # the common case, compiled (same values)
         out = np.empty(pixels.shape[:2] + (fmt.channels,), DTYPES[fmt.dtype])
@@ -136,3 +142,147 @@ def _to_stored_integers(pixels, scale, alpha, out):  # pragma: no cover - compil
                     out[y, x, 0] = 0
                     out[y, x, 1] = 0
                     out[y, x, 2] = 0
+
+
+# --------------------------------------------------------------------------- canvases read by windows
+
+#: rows converted at a time when a whole canvas view must become an array
+STRIP = 256
+
+
+class CanvasView:
+    """A canvas-sized image that converts to working pixels only where it is read.
+
+    Subclasses say what a window holds (:meth:`window`); everything else is derived.  Slicing
+    ``view[y0:y1, x0:x1]`` converts that window alone; ``np.asarray(view)`` (and any other use
+    as an array) converts the whole canvas, strip by strip, into one float32 array.
+    """
+
+    dtype = np.dtype(np.float32)
+    ndim = 3
+
+    def __init__(self, height: int, width: int):
+        self.shape = (int(height), int(width), 4)
+
+    def window(self, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+        """Working pixels (premultiplied float32 RGBA) of rows ``y0:y1``, columns ``x0:x1``."""
+        raise NotImplementedError
+
+    def stored(self, fmt: PixelFormat) -> np.ndarray | None:
+        """The stored pixels in ``fmt`` without converting untouched pixels, or None when this
+        view cannot give them (then convert :func:`numpy.asarray` of it)."""
+        return None
+
+    def __len__(self):
+        return self.shape[0]
+
+    def __array__(self, dtype=None, copy=None):
+        h, w = self.shape[:2]
+        out = np.empty((h, w, 4), np.float32)
+        for y in range(0, h, STRIP):
+            out[y:y + STRIP] = self.window(y, min(y + STRIP, h), 0, w)
+        return out if dtype is None else out.astype(dtype)
+
+    def __getitem__(self, key):
+        key = key if isinstance(key, tuple) else (key,)
+        h, w = self.shape[:2]
+        if len(key) == 2 and key[0] is Ellipsis:  # a channel (or a few) of the whole canvas, by strips
+            parts = [self.window(y, min(y + STRIP, h), 0, w)[..., key[1]] for y in range(0, h, STRIP)]
+            return np.concatenate(parts, axis=0)
+        rows = key[0] if key else slice(None)
+        cols = key[1] if len(key) > 1 else slice(None)
+        if _plain(rows) and _plain(cols):  # a window: only it is converted
+            y0, y1, _ = rows.indices(h)
+            x0, x1, _ = cols.indices(w)
+            win = self.window(y0, max(y1, y0), x0, max(x1, x0))
+            return win[(slice(None), slice(None)) + key[2:]] if len(key) > 2 else win
+        return np.asarray(self)[key]
+
+    def __getattr__(self, name):  # an array's methods (copy, astype, sum, ...) on the whole canvas
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(np.asarray(self), name)
+
+
+def _as_array_op(name):
+    def op(self, *other):
+        return getattr(np.asarray(self), name)(*other)
+    op.__name__ = name
+    return op
+
+
+for _name in ("add", "sub", "mul", "truediv", "pow", "lt", "le", "gt", "ge", "and", "or"):
+    for _dunder in (f"__{_name}__", f"__r{_name}__"):
+        setattr(CanvasView, _dunder, _as_array_op(_dunder))
+for _dunder in ("__neg__", "__abs__", "__invert__"):
+    setattr(CanvasView, _dunder, _as_array_op(_dunder))
+
+
+def _plain(key) -> bool:
+    return isinstance(key, slice) and key.step in (None, 1)
+
+
+def window_of(pixels, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+    """Working pixels of a window of a canvas view or of a canvas-sized array."""
+    if isinstance(pixels, CanvasView):
+        return pixels.window(y0, y1, x0, x1)
+    return np.asarray(pixels[y0:y1, x0:x1], np.float32)
+
+
+class StoredCanvas(CanvasView):
+    """A canvas kept as the file stored it (``values`` in ``fmt``: straight alpha, own depth)."""
+
+    def __init__(self, values: np.ndarray, fmt: PixelFormat):
+        super().__init__(*values.shape[:2])
+        self.values = values
+        self.fmt = fmt
+
+    def window(self, y0, y1, x0, x1):
+        return to_working(self.values[y0:y1, x0:x1], self.fmt)
+
+    def stored(self, fmt):
+        if fmt != self.fmt:
+            return None
+        out = self.values.copy()
+        if fmt.alpha and fmt.channels > 1:
+            out[..., :-1][out[..., -1] == 0] = 0  # no colour under a stored alpha of 0 (as from_working)
+        return out
+
+
+class TakenCanvas(CanvasView):
+    """``base`` with a selection taken off: ``base * (1 - coverage)``."""
+
+    def __init__(self, base, coverage: np.ndarray):
+        super().__init__(*coverage.shape[:2])
+        self.base, self.coverage = base, coverage
+
+    def window(self, y0, y1, x0, x1):
+        cov = self.coverage[y0:y1, x0:x1, None]
+        return (window_of(self.base, y0, y1, x0, x1) * (1.0 - cov)).astype(np.float32)
+
+
+class PastedCanvas(CanvasView):
+    """``base`` with working ``pixels`` pasted at ``(x, y)`` (the posed window)."""
+
+    def __init__(self, base, pixels: np.ndarray, x: int, y: int):
+        super().__init__(*base.shape[:2])
+        self.base, self.pixels, self.x, self.y = base, pixels, int(x), int(y)
+
+    def window(self, y0, y1, x0, x1):
+        out = np.array(window_of(self.base, y0, y1, x0, x1), np.float32, copy=True)
+        ph, pw = self.pixels.shape[:2]
+        a0, b0 = max(y0, self.y), max(x0, self.x)
+        a1, b1 = min(y1, self.y + ph), min(x1, self.x + pw)
+        if a1 > a0 and b1 > b0:
+            out[a0 - y0:a1 - y0, b0 - x0:b1 - x0] = self.pixels[a0 - self.y:a1 - self.y, b0 - self.x:b1 - self.x]
+        return out
+
+    def stored(self, fmt):
+        base = self.base.stored(fmt) if isinstance(self.base, CanvasView) else None
+        if base is None:
+            return None
+        ph, pw = self.pixels.shape[:2]
+        target = base[self.y:self.y + ph, self.x:self.x + pw]
+        target[...] = from_working(self.pixels, fmt).reshape(target.shape)
+        return base
+

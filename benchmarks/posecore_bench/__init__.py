@@ -25,7 +25,7 @@ import time
 from .common import machine, single_thread_blas, table
 
 #: the benchmark modules, in the order they run
-MODULES = ("weights", "render", "fill", "scale", "pose", "animate")
+MODULES = ("weights", "render", "fill", "scale", "canvas", "pose", "animate")
 
 
 def sections() -> list[tuple[str, object]]:

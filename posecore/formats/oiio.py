@@ -28,7 +28,7 @@ import OpenImageIO as oiio
 from ..data import PixelFormat
 from ..document import Document, Group, Layer
 from ..errors import PosecoreError
-from ..pixels import DTYPES, SCALE, from_working, to_working, unpremultiply
+from ..pixels import DTYPES, SCALE, StoredCanvas, from_working, to_working, unpremultiply
 
 #: what each writable extension can store; the first entry is the fallback
 _WRITE_TYPES = {
@@ -158,7 +158,7 @@ class OIIOFormat:
         path = Path(path)
         with _Input(path, limits) as inp:
             values, fmt, _ = inp.read(0)
-            composite = Layer(path.stem, to_working(values, fmt))
+            composite = Layer(path.stem, StoredCanvas(values, fmt))  # converted window by window
         return Document(composite.pixels.shape[1], composite.pixels.shape[0],
                         Group(children=(composite,)), fmt)
 

@@ -1,0 +1,110 @@
+"""The pipeline works in windows: same pixels as the whole-canvas path, untouched pixels unread.
+
+``apply_spec(windows=False)`` is the whole-canvas path as it was before windows (every stage on
+float32 canvases); the windowed default must give the same pixels (within 1/255, in fact equal)
+while converting only the window the parts need.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import posecore
+from posecore.data import PixelFormat
+from posecore.formats.oiio import write_flat
+from posecore.pixels import CanvasView, StoredCanvas, from_working, to_working
+
+U8 = PixelFormat("uint8", 4, True)
+
+
+def _on_canvas(samples, tmp_path, size=(1000, 1300), at=(150, 120), fill=None):
+    """kid_01 on a larger transparent-then-white canvas (stored uint8) and its moved spec."""
+    from PIL import Image
+    kid = np.asarray(Image.open(samples / "kid_01.png").convert("RGBA"))
+    w, h = size
+    canvas = np.zeros((h, w, 4), np.uint8)
+    canvas[:40] = (255, 255, 255, 255)  # some paper the parts never reach
+    x, y = at
+    canvas[y:y + kid.shape[0], x:x + kid.shape[1]] = kid
+    spec = json.loads((samples / "kid_01.pose.json").read_text())
+    for part in spec["parts"]:
+        for key in ("bones", "pose"):
+            part[key] = [[p[0] + x, p[1] + y] for p in part[key]]
+        for step in part["selection"]:
+            step["polygon"] = [[p[0] + x, p[1] + y] for p in step["polygon"]]
+    if fill:
+        spec["fill"] = fill
+    src = tmp_path / "big.png"
+    write_flat(src, to_working(canvas, U8), U8)
+    return src, posecore.load_spec(spec), canvas
+
+
+@pytest.mark.parametrize("fill", [None, "diffusion"])
+def test_windowed_pixels_equal_the_whole_canvas_path(samples, tmp_path, fill):
+    src, spec, _ = _on_canvas(samples, tmp_path, fill=fill)
+    doc = posecore.read_document(src)
+    assert isinstance(doc.root.children[0].pixels, StoredCanvas)  # kept as stored
+    new = posecore.apply_spec(doc, spec)
+    old = posecore.apply_spec(doc, spec, windows=False)
+    assert np.abs(np.asarray(new.composite) - old.composite).max() <= 1 / 255
+    assert np.abs(np.asarray(new.filled[0].pixels) - old.filled[0].pixels).max() <= 1 / 255
+    for a, b in zip(new.parts, old.parts):
+        assert (a.x, a.y) == (b.x, b.y) and np.abs(a.pixels - b.pixels).max() <= 1 / 255
+    # and stored: the file the CLI writes
+    diff = np.abs(from_working(new.composite, U8).astype(int) - from_working(old.composite, U8).astype(int))
+    assert diff.max() <= 1
+    assert not np.array_equal(np.asarray(new.composite), np.asarray(doc.composite()))  # it did pose
+
+
+class Counting(CanvasView):
+    """A canvas view that counts the pixels converted."""
+
+    def __init__(self, base):
+        super().__init__(*base.shape[:2])
+        self.base, self.converted = base, 0
+
+    def window(self, y0, y1, x0, x1):
+        self.converted += (y1 - y0) * (x1 - x0)
+        return self.base.window(y0, y1, x0, x1)
+
+
+def test_untouched_pixels_are_never_converted(samples, tmp_path):
+    src, spec, stored = _on_canvas(samples, tmp_path, size=(2400, 3000), at=(1300, 1700))
+    doc = posecore.read_document(src)
+    view = Counting(doc.root.children[0].pixels)
+    layer = doc.root.children[0]
+    from dataclasses import replace
+    doc = replace(doc, root=replace(doc.root, children=(replace(layer, pixels=view),)))
+    result = posecore.apply_spec(doc, spec)
+    h, w = stored.shape[:2]
+    assert 0 < view.converted < 0.2 * h * w  # windows only: the parts, their poses, the fill's context
+    out = tmp_path / "out.png"
+    posecore.write_document(out, result.flat_document())
+    written = posecore.formats.oiio.read_stored(out, posecore.limits.Limits())[0]
+    x0, y0, x1, y1 = posecore.pipeline.work_window(result.rigs, [], w, h, 0)
+    changed = np.any(written != stored, axis=2)
+    rows, cols = np.nonzero(changed)
+    assert rows.size > 0
+    # every changed byte lies in the pasted window; outside it the file's bytes are the input's
+    outside = changed.copy()
+    box = posecore.pipeline.work_window(result.rigs, [
+        posecore.pipeline.PosedPart(None, None, posecore.data.Patch(p.pixels, p.x, p.y)) for p in result.parts],
+        w, h)
+    outside[box[1]:box[3], box[0]:box[2]] = False
+    assert not outside.any()
+
+
+def test_stored_canvas_windows_are_the_converted_file():
+    rng = np.random.default_rng(3)
+    values = rng.integers(0, 256, (70, 50, 4), dtype=np.uint8)
+    values[3, 4, 3] = 0
+    view = StoredCanvas(values, U8)
+    full = to_working(values, U8)
+    assert np.array_equal(np.asarray(view), full)
+    assert np.array_equal(view[10:30, 5:9], full[10:30, 5:9])
+    assert np.array_equal(view[..., 3], full[..., 3])
+    assert np.array_equal(view[2:5, 1:3, 0], full[2:5, 1:3, 0])
+    assert np.array_equal(from_working(view, U8), from_working(full, U8))  # untouched: as stored
+    assert np.array_equal((view * 2), full * 2)
