@@ -179,31 +179,53 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart]
     hole : the vacated area that was filled.
     """
     h, w = layer.shape[:2]
-    parts_all = np.zeros((h, w, 4), np.float32)
+    boxes = [_patch_box(p.patch, w, h) for p in posed]
+    x0, y0 = min([b[0] for b in boxes], default=0), min([b[1] for b in boxes], default=0)
+    x1, y1 = max([b[2] for b in boxes], default=0), max([b[3] for b in boxes], default=0)
+    x1, y1 = max(x1, x0), max(y1, y0)
+    # the parts over each other, on the box they cover (outside it ``over`` keeps the bottom)
+    parts_all = np.zeros((y1 - y0, x1 - x0, 4), np.float32)
     for p in posed:
-        parts_all = over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), parts_all)
-    footprint = (layer[..., 3] - remaining[..., 3]) > 0
+        parts_all = over(place(p.patch.pixels, p.patch.x - x0, p.patch.y - y0, x1 - x0, y1 - y0), parts_all)
     rest_parts_alpha = layer[..., 3] - remaining[..., 3]
-    hole = footprint & (rest_parts_alpha - parts_all[..., 3] > VACATED)
-    filled = remaining
+    footprint = rest_parts_alpha > 0
+    rest_parts_alpha[y0:y1, x0:x1] -= parts_all[..., 3]
+    hole = footprint & (rest_parts_alpha > VACATED)
+    del rest_parts_alpha
     if hole.any():
-        result = plugins.get("hole_fillers", fill).fill(remaining.copy(), hole.copy(), footprint.copy())
-        filled = remaining.copy()
-        filled[hole] = np.asarray(result, np.float32)[hole]
-    composite = filled
-    for p in posed:
-        composite = disjoint_over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), composite)
-    composite = np.clip(composite, 0.0, 1.0)
-    # the layer under the parts, so that src-over of the part layers reproduces the composite
+        given = remaining.view()
+        given.flags.writeable = False  # the filler reads it (and must return a new array)
+        filled = np.array(plugins.get("hole_fillers", fill).fill(given, hole.copy(), footprint.copy()),
+                          np.float32, copy=True)
+        keep = ~hole
+        filled[keep] = remaining[keep]
+        del keep
+    else:
+        filled = remaining
+    composite = np.array(filled, np.float32, copy=True)
+    for p, (bx0, by0, bx1, by1) in zip(posed, boxes):  # disjoint-over on each part's own box
+        top = p.patch.pixels[by0 - p.patch.y:by1 - p.patch.y, bx0 - p.patch.x:bx1 - p.patch.x]
+        composite[by0:by1, bx0:bx1] = disjoint_over(top, composite[by0:by1, bx0:bx1])
+    np.clip(composite, 0.0, 1.0, out=composite)
+    # the layer under the parts, so that src-over of the part layers reproduces the composite;
+    # outside the parts' box (no part there) that is the composite itself
+    under = composite.copy()
+    np.minimum(under[..., :3], under[..., 3:4], out=under[..., :3])
     a = parts_all[..., 3:4]
     open_ = a[..., 0] < 1.0 - 1e-4
-    under = filled.copy()
     with np.errstate(divide="ignore", invalid="ignore"):
-        solved = (composite - parts_all) / (1.0 - a)
+        solved = (composite[y0:y1, x0:x1] - parts_all) / (1.0 - a)
     solved = np.clip(solved, 0.0, 1.0)
     solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
-    under[open_] = solved[open_]
-    return composite.astype(np.float32), under.astype(np.float32), hole
+    under[y0:y1, x0:x1] = np.where(open_[..., None], solved, filled[y0:y1, x0:x1])
+    return composite, under, hole
+
+
+def _patch_box(patch: Patch, width: int, height: int) -> tuple[int, int, int, int]:
+    """``(x0, y0, x1, y1)`` of a patch on the canvas, clipped to it."""
+    ph, pw = patch.pixels.shape[:2]
+    x0, y0 = min(max(patch.x, 0), width), min(max(patch.y, 0), height)
+    return x0, y0, max(min(patch.x + pw, width), x0), max(min(patch.y + ph, height), y0)
 
 
 def work_window(rigs: Sequence[Rig], posed: Sequence[PosedPart], width: int, height: int,

@@ -13,10 +13,50 @@ import pytest
 
 import posecore
 from posecore.data import PixelFormat
+from posecore.document import place
+from posecore.pixels import disjoint_over, over
 from posecore.formats.oiio import write_flat
 from posecore.pixels import CanvasView, StoredCanvas, from_working, to_working
 
 U8 = PixelFormat("uint8", 4, True)
+
+
+def old_compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart], fill: str
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """pipeline.compose as it was before windows (whole float canvases), kept as the reference."""
+    h, w = layer.shape[:2]
+    parts_all = np.zeros((h, w, 4), np.float32)
+    for p in posed:
+        parts_all = over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), parts_all)
+    footprint = (layer[..., 3] - remaining[..., 3]) > 0
+    rest_parts_alpha = layer[..., 3] - remaining[..., 3]
+    hole = footprint & (rest_parts_alpha - parts_all[..., 3] > posecore.pipeline.VACATED)
+    filled = remaining
+    if hole.any():
+        result = posecore.plugins.get("hole_fillers", fill).fill(remaining.copy(), hole.copy(), footprint.copy())
+        filled = remaining.copy()
+        filled[hole] = np.asarray(result, np.float32)[hole]
+    composite = filled
+    for p in posed:
+        composite = disjoint_over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), composite)
+    composite = np.clip(composite, 0.0, 1.0)
+    # the layer under the parts, so that src-over of the part layers reproduces the composite
+    a = parts_all[..., 3:4]
+    open_ = a[..., 0] < 1.0 - 1e-4
+    under = filled.copy()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        solved = (composite - parts_all) / (1.0 - a)
+    solved = np.clip(solved, 0.0, 1.0)
+    solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
+    under[open_] = solved[open_]
+    return composite.astype(np.float32), under.astype(np.float32), hole
+
+
+def whole_canvas(doc, spec, monkeypatch):
+    """The path before windows: whole float canvases, the compose of then."""
+    with monkeypatch.context() as m:
+        m.setattr(posecore.pipeline, "compose", old_compose)
+        return posecore.apply_spec(doc, spec, windows=False)
 
 
 def _on_canvas(samples, tmp_path, size=(1000, 1300), at=(150, 120), fill=None):
@@ -42,12 +82,12 @@ def _on_canvas(samples, tmp_path, size=(1000, 1300), at=(150, 120), fill=None):
 
 
 @pytest.mark.parametrize("fill", [None, "diffusion"])
-def test_windowed_pixels_equal_the_whole_canvas_path(samples, tmp_path, fill):
+def test_windowed_pixels_equal_the_whole_canvas_path(samples, tmp_path, fill, monkeypatch):
     src, spec, _ = _on_canvas(samples, tmp_path, fill=fill)
     doc = posecore.read_document(src)
     assert isinstance(doc.root.children[0].pixels, StoredCanvas)  # kept as stored
     new = posecore.apply_spec(doc, spec)
-    old = posecore.apply_spec(doc, spec, windows=False)
+    old = whole_canvas(doc, spec, monkeypatch)
     assert np.abs(np.asarray(new.composite) - old.composite).max() <= 1 / 255
     assert np.abs(np.asarray(new.filled[0].pixels) - old.filled[0].pixels).max() <= 1 / 255
     for a, b in zip(new.parts, old.parts):
@@ -83,7 +123,6 @@ def test_untouched_pixels_are_never_converted(samples, tmp_path):
     out = tmp_path / "out.png"
     posecore.write_document(out, result.flat_document())
     written = posecore.formats.oiio.read_stored(out, posecore.limits.Limits())[0]
-    x0, y0, x1, y1 = posecore.pipeline.work_window(result.rigs, [], w, h, 0)
     changed = np.any(written != stored, axis=2)
     rows, cols = np.nonzero(changed)
     assert rows.size > 0
@@ -108,3 +147,20 @@ def test_stored_canvas_windows_are_the_converted_file():
     assert np.array_equal(view[2:5, 1:3, 0], full[2:5, 1:3, 0])
     assert np.array_equal(from_working(view, U8), from_working(full, U8))  # untouched: as stored
     assert np.array_equal((view * 2), full * 2)
+
+
+def test_layered_document_windowed_equals_whole_canvas(samples, tmp_path, monkeypatch):
+    """A part on a layer placed off the origin over a paper layer: the same layer stack."""
+    from posecore.document import Document, Group, Layer
+    src, spec, stored = _on_canvas(samples, tmp_path)
+    h, w = stored.shape[:2]
+    art = to_working(stored, U8)
+    paper = np.ones((h, w, 4), np.float32)
+    doc = Document(w + 30, h + 20, Group(children=(Layer("art", art[10:], 0, 10), Layer("paper", paper))))
+    new = posecore.apply_spec(doc, spec)
+    old = whole_canvas(doc, spec, monkeypatch)
+    assert np.abs(np.asarray(new.composite) - old.composite).max() <= 1 / 255
+    for a, b in zip(new.document.layers(), old.document.layers()):
+        assert a[0].name == b[0].name and a[1:] == b[1:]
+        assert np.abs(np.asarray(a[0].pixels) - np.asarray(b[0].pixels)).max() <= 1 / 255
+    assert new.document.find_layer("paper").pixels is paper  # untouched layers are the same arrays

@@ -75,7 +75,7 @@ def a4_size(mp: float) -> tuple[int, int]:
     return w, int(round(w * 2 ** 0.5))
 
 
-def _kid(scale: float) -> tuple[np.ndarray, dict]:
+def _kid(scale: float = 1.0) -> tuple[np.ndarray, dict]:
     from PIL import Image
     import posecore
     folder = Path(posecore.__file__).parent / "samples"
