@@ -74,7 +74,7 @@ class Composition:
 # --------------------------------------------------------------------------- rig
 
 def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selection | None = None,
-              where: str = "part") -> Rig:
+              where: str = "part", windowed: bool = True) -> Rig:
     """Selection -> cage -> weights for one part of a canvas-sized layer.
 
     Parameters
@@ -84,21 +84,34 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     part : the part's spec (selection steps, rest bones).
     spec : the whole spec (names of the cage generator and weight solver).
     selection : a ready selection (e.g. from an application); overrides ``part.selection``.
+    windowed : capture the selection's fringe and severed pieces, build the cage and solve the
+        weights on the selection's window (:func:`selection_window`); False: on the whole layer.
     """
     if selection is None:
         selection = select(layer, part.selection, f"{where}.selection")
-    selection = Selection(capture_severed(layer, capture_fringe(layer, selection.coverage)))
-    box = selection.bbox()
+    h, w = layer.shape[:2]
+    coverage = np.array(selection.coverage, np.float32)  # (a copy: the captures write into it)
+    box = selection_window(coverage) if windowed else (0, 0, w, h)
     if box is None:
         raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
+    # the captures, the cage and the weights see the selection's window (the same result)
+    bx0, by0, bx1, by1 = box
+    near = window_of(layer, by0, by1, bx0, bx1)
+    local = capture_severed(near, capture_fringe(near, coverage[by0:by1, bx0:bx1]))
+    coverage[by0:by1, bx0:bx1] = local
+    selection = Selection(coverage)
+    if Selection(local).bbox() is None:
+        raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
     bones = np.asarray(part.bones, np.float64)
+    origin = np.array([bx0, by0], np.float64)
     generator = plugins.get("cage_generators", spec.cage_generator)
     try:
-        cage = generator.build(bones, selection)
+        cage = generator.build(bones - origin, Selection(np.ascontiguousarray(local)))
     except PosecoreError as exc:
         raise PosecoreError(f"{where} ({part.name}): {exc}") from None
     weights = plugins.get("weight_solvers", spec.solver).solve(cage)
-    h, w = layer.shape[:2]
+    cage = replace(cage, vertices=cage.vertices + origin)  # back on the canvas
+    weights = replace(weights, points=weights.points + origin)
     x0 = max(int(np.floor(cage.vertices[:, 0].min())), 0)
     y0 = max(int(np.floor(cage.vertices[:, 1].min())), 0)
     x1 = min(int(np.ceil(cage.vertices[:, 0].max())) + 1, w)
@@ -108,6 +121,19 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
                part=Patch(pixels.astype(np.float32), x0, y0), cage=cage, weights=weights,
                generator=generator, joint_rule=spec.joint_rule,
                draw_order=draw_order(weights, bones))
+
+
+def selection_window(coverage: np.ndarray) -> tuple[int, int, int, int] | None:
+    """``(x0, y0, x1, y1)``: the selection's box grown by all its fringe and severed-piece captures
+    can look at (:func:`~posecore.selection.capture_severed`), clipped; None when empty."""
+    box = Selection(coverage).bbox()
+    if box is None:
+        return None
+    x0, y0, x1, y1 = box
+    limit = max(int(0.05 * int((coverage[y0:y1, x0:x1] >= 0.5).sum())), 1)
+    pad = 4 * int(np.sqrt(limit)) + 12
+    h, w = coverage.shape[:2]
+    return max(x0 - pad, 0), max(y0 - pad, 0), min(x1 + pad, w), min(y1 + pad, h)
 
 
 def draw_order(weights, bones: np.ndarray) -> np.ndarray:
@@ -325,7 +351,7 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
             if built[i] is None:
                 report(i / n, f"{part.name}: selection, cage, weights")
                 ready = selections[i] if selections is not None else None
-                built[i] = build_rig(remaining, part, spec, where=where, selection=ready)
+                built[i] = build_rig(remaining, part, spec, where=where, selection=ready, windowed=windows)
             rig = built[i]
             if windows:
                 remaining = TakenCanvas(remaining, rig.selection.coverage)
