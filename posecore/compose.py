@@ -1,0 +1,136 @@
+"""Compose: fill the vacated area and put the posed parts back, on the window posing needs.
+
+:func:`compose` works on the arrays it is given (a whole layer, or a window of one);
+:func:`compose_window` cuts the window the parts need out of a canvas (converting only it) and
+pastes the result back once (:class:`~posecore.pixels.PastedCanvas`).
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Sequence
+
+import numpy as np
+
+from . import plugins
+from .data import Patch, Rig
+from .document import place
+from .pixels import PastedCanvas, disjoint_over, over, window_of
+
+#: a pixel is vacated when the part's alpha there dropped by more than this
+VACATED = 1.0 / 512
+#: context the hole-fillers get around the parts' rest footprints (px): at least what any
+#: built-in filler reads around a hole (``illustration``'s crop margin is at most 64 px)
+FILL_MARGIN = 72
+
+
+def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart"], fill: str
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fill the vacated area and put the posed parts back.
+
+    Parameters
+    ----------
+    layer : the source layer, before any part was taken off.
+    remaining : the layer with the parts taken off (``layer * (1 - coverage)``).
+    posed : posed parts from this layer, in z-order (later on top).
+    fill : a registered hole-filler's name.
+
+    Returns
+    -------
+    composite : the layer with the parts posed (disjoint-over, exact when unmoved).
+    under : the layer to stack under the part layers: src-over of the parts on it
+        gives ``composite`` exactly.
+    hole : the vacated area that was filled.
+    """
+    h, w = layer.shape[:2]
+    boxes = [_patch_box(p.patch, w, h) for p in posed]
+    x0, y0 = min([b[0] for b in boxes], default=0), min([b[1] for b in boxes], default=0)
+    x1, y1 = max([b[2] for b in boxes], default=0), max([b[3] for b in boxes], default=0)
+    x1, y1 = max(x1, x0), max(y1, y0)
+    # the parts over each other, on the box they cover (outside it ``over`` keeps the bottom)
+    parts_all = np.zeros((y1 - y0, x1 - x0, 4), np.float32)
+    for p in posed:
+        parts_all = over(place(p.patch.pixels, p.patch.x - x0, p.patch.y - y0, x1 - x0, y1 - y0), parts_all)
+    rest_parts_alpha = layer[..., 3] - remaining[..., 3]
+    footprint = rest_parts_alpha > 0
+    rest_parts_alpha[y0:y1, x0:x1] -= parts_all[..., 3]
+    hole = footprint & (rest_parts_alpha > VACATED)
+    del rest_parts_alpha
+    if hole.any():
+        given = remaining.view()
+        given.flags.writeable = False  # the filler reads it (and must return a new array)
+        filled = np.array(plugins.get("hole_fillers", fill).fill(given, hole.copy(), footprint.copy()),
+                          np.float32, copy=True)
+        keep = ~hole
+        filled[keep] = remaining[keep]
+        del keep
+    else:
+        filled = remaining
+    composite = np.array(filled, np.float32, copy=True)
+    for p, (bx0, by0, bx1, by1) in zip(posed, boxes):  # disjoint-over on each part's own box
+        top = p.patch.pixels[by0 - p.patch.y:by1 - p.patch.y, bx0 - p.patch.x:bx1 - p.patch.x]
+        composite[by0:by1, bx0:bx1] = disjoint_over(top, composite[by0:by1, bx0:bx1])
+    np.clip(composite, 0.0, 1.0, out=composite)
+    # the layer under the parts, so that src-over of the part layers reproduces the composite;
+    # outside the parts' box (no part there) that is the composite itself
+    under = composite.copy()
+    np.minimum(under[..., :3], under[..., 3:4], out=under[..., :3])
+    a = parts_all[..., 3:4]
+    open_ = a[..., 0] < 1.0 - 1e-4
+    with np.errstate(divide="ignore", invalid="ignore"):
+        solved = (composite[y0:y1, x0:x1] - parts_all) / (1.0 - a)
+    solved = np.clip(solved, 0.0, 1.0)
+    solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
+    under[y0:y1, x0:x1] = np.where(open_[..., None], solved, filled[y0:y1, x0:x1])
+    return composite, under, hole
+
+
+def _patch_box(patch: Patch, width: int, height: int) -> tuple[int, int, int, int]:
+    """``(x0, y0, x1, y1)`` of a patch on the canvas, clipped to it."""
+    ph, pw = patch.pixels.shape[:2]
+    x0, y0 = min(max(patch.x, 0), width), min(max(patch.y, 0), height)
+    return x0, y0, max(min(patch.x + pw, width), x0), max(min(patch.y + ph, height), y0)
+
+
+def work_window(rigs: Sequence[Rig], posed: Sequence["PosedPart"], width: int, height: int,
+                margin: int = FILL_MARGIN) -> tuple[int, int, int, int]:
+    """``(x0, y0, x1, y1)``: all that posing ``rigs`` as ``posed`` can change or read on a layer.
+
+    The parts' rest footprints (the vacated area lies in them) grown by the fill's context
+    ``margin``, joined with the posed parts' boxes, clipped to the canvas."""
+    boxes = [r.selection.bbox() for r in rigs]
+    boxes = [(b[0] - margin, b[1] - margin, b[2] + margin, b[3] + margin) for b in boxes if b is not None]
+    boxes += [(p.patch.x, p.patch.y, p.patch.x + p.patch.pixels.shape[1], p.patch.y + p.patch.pixels.shape[0])
+              for p in posed]
+    if not boxes:
+        return 0, 0, 0, 0
+    x0, y0 = max(min(b[0] for b in boxes), 0), max(min(b[1] for b in boxes), 0)
+    x1, y1 = min(max(b[2] for b in boxes), width), min(max(b[3] for b in boxes), height)
+    return x0, y0, max(x1, x0), max(y1, y0)
+
+
+def compose_window(layer, rigs: Sequence[Rig], posed: Sequence["PosedPart"], fill: str):
+    """:func:`compose` on the window posing can change (:func:`work_window`), pasted once.
+
+    Parameters
+    ----------
+    layer : (H, W, 4) the source layer (an array or a :class:`~posecore.pixels.CanvasView`):
+        only the window is converted to working pixels.
+    rigs, posed : the parts taken from this layer and their poses, in z-order.
+    fill : a registered hole-filler's name (it gets the window: the hole and its context).
+
+    Returns
+    -------
+    composite, under : :class:`~posecore.pixels.PastedCanvas` views, ``layer`` outside the
+        window (the same pixels :func:`compose` gives on the whole canvas).
+    hole : the vacated area inside the window.
+    window : ``(x0, y0, x1, y1)``.
+    """
+    h, w = layer.shape[:2]
+    x0, y0, x1, y1 = box = work_window(rigs, posed, w, h)
+    canvas = window_of(layer, y0, y1, x0, x1)
+    remaining = canvas
+    for rig in rigs:  # the parts taken off one after another, as apply_spec takes them
+        remaining = (remaining * (1.0 - rig.selection.coverage[y0:y1, x0:x1, None])).astype(np.float32)
+    moved = [replace(p, patch=Patch(p.patch.pixels, p.patch.x - x0, p.patch.y - y0)) for p in posed]
+    composite, under, hole = compose(canvas, remaining, moved, fill)
+    return PastedCanvas(layer, composite, x0, y0), PastedCanvas(layer, under, x0, y0), hole, box
