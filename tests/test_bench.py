@@ -9,9 +9,10 @@ import sys
 import pytest
 
 FIELDS = {"case", "baseline", "ours_s", "baseline_s", "ratio"}
-CASE = re.compile(r"^(weights-\d+-\d+|render-\d+|drag-1mp|fill-[\w*-]+|scale-[\w-]+|memory-\d+|animate-1mp-\d+(-webp)?|batch-\d+(-cold)?)$")
+CASE = re.compile(r"^(weights-\d+-\d+|render-\d+|drag-1mp|fill-[\w*-]+|scale-[\w-]+|memory-\d+|animate-1mp-\d+(-webp)?|batch-\d+(-cold)?"
+                  r"|pose-canvas-(\d+|fit)|pose-kid-\d+x\d+|pose-part-(\d+|fit))$")
 BASELINES = {"paper-grid", "libigl", "skimage", "remap", "inpaint-biharmonic", "fit", "limit-2GB", "pose-calls",
-             "serial"}
+             "serial", "whole-canvas", "read-write", "fixed-canvas"}
 
 
 @pytest.fixture(scope="module")
@@ -92,3 +93,17 @@ def test_compiled_cholesky_matches_a_direct_solve():
     assert np.abs(W @ C - P).max() < 1e-9          # linear precision
     assert np.abs(W.sum(1) - 1).max() < 1e-12       # partition of unity
     assert W.min() > -1e-12
+
+
+def test_quick_bench_has_canvas_records_side_by_side(quick):
+    """pose-canvas-<MP>: CLI, API, read+write alone (and the whole-canvas path) in one run."""
+    _, records = quick
+    canvas = {r["case"]: r for r in records if r["case"].startswith("pose-canvas-")}
+    assert {"pose-canvas-1", "pose-canvas-2", "pose-canvas-fit"} <= set(canvas), sorted(canvas)
+    for mp in (1, 2):
+        r = canvas[f"pose-canvas-{mp}"]
+        for mode in ("cli", "api", "rw", "full"):
+            assert r[f"{mode}_wall_s"] > 0 and r[f"{mode}_cpu_s"] > 0 and r[f"{mode}_peak_mb"] > 0, mode
+    assert isinstance(canvas["pose-canvas-fit"]["exponent_peak_mb_beyond_rw"], float)
+    parts = [r for r in records if r["case"].startswith("pose-part-")]
+    assert len(parts) == 3 and isinstance(parts[-1]["exponent"], float)

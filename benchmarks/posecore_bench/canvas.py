@@ -1,7 +1,7 @@
 """Canvas scale: a fixed pair of parts on growing canvases, and growing parts on one canvas.
 
 End to end (read, pose, fill, write), each run in its own process so its peak RSS is its own
-(``os.wait4``): the CLI (``posecore pose``), the API (``read_document`` / ``apply_spec`` /
+(GNU ``time``): the CLI (``posecore pose``), the API (``read_document`` / ``apply_spec`` /
 ``write_document``, with its stages timed), the same API on whole float canvases
 (``apply_spec(windows=False)``, the path before windows; small canvases only) and, beside them,
 reading and writing the file alone (what no pose can avoid).  The parts are the sample
@@ -27,7 +27,7 @@ from .common import fit_exponent, record
 
 #: canvas sizes (megapixels) of ``pose-canvas-<MP>``; A4's aspect (the last is A4 at 600 dpi)
 CANVAS_MP = (1, 4, 16, 35)
-QUICK_MP = (1, 4)
+QUICK_MP = (1, 2)
 #: the old whole-canvas path runs up to this size (it needs ~200 bytes a canvas pixel)
 FULL_PATH_MP = 4
 
@@ -54,19 +54,33 @@ print(json.dumps({"import_s": t_import, "read_s": t_read, "pose_s": t_pose, "wri
 """
 
 
+TIME = "/usr/bin/time"
+
+
 def measure(argv: list[str]) -> dict:
-    """``argv`` in a child reaped by ``os.wait4``: wall, CPU and peak RSS of that child alone."""
+    """``argv`` in a child process: wall, CPU (user + sys) and peak RSS (MB) of that child alone.
+
+    Under GNU ``time`` where there is one: a child forked straight from this (large) process
+    would report this process's resident size as its own peak (Linux keeps the high-water mark
+    across ``exec``); ``time`` is small, so its child's peak is the command's."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+    with tempfile.TemporaryDirectory() as tmp:
+        usage = Path(tmp) / "usage"
+        wrapped = [TIME, "-f", "%e %U %S %M", "-o", str(usage)] + argv if os.path.exists(TIME) else argv
+        import resource
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
-        proc = subprocess.Popen(argv, stdout=out, stderr=err, env=env, text=True)
-        _, status, usage = os.wait4(proc.pid, 0)
+        proc = subprocess.run(wrapped, capture_output=True, text=True, env=env)
         wall = time.perf_counter() - t
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        out.seek(0)
-        err.seek(0)
-        return {"wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime, "peak_mb": usage.ru_maxrss / 1024.0,
-                "stdout": out.read(), "stderr": err.read(), "returncode": proc.returncode}
+        res = {"wall_s": wall, "stdout": proc.stdout, "stderr": proc.stderr, "returncode": proc.returncode}
+        if usage.exists():
+            e, u, s_, m = usage.read_text().split()[-4:]
+            res.update(wall_s=float(e), cpu_s=float(u) + float(s_), peak_mb=int(m) / 1024.0)
+        else:  # no GNU time: the children's CPU since, and their largest peak so far
+            ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+            res.update(cpu_s=ru.ru_utime + ru.ru_stime - before.ru_utime - before.ru_stime,
+                       peak_mb=ru.ru_maxrss / 1024.0)
+        return res
 
 
 def a4_size(mp: float) -> tuple[int, int]:
@@ -162,7 +176,7 @@ def bench_canvas(quick: bool, seed: int = 2) -> list[dict]:
             res = run_case(folder, src, spec_path, modes)
             rows.append((size[0] * size[1], res))
             full = res.get("full")
-            out.append(record(f"pose-canvas-{mp}", "whole-canvas path" if full else "read+write only",
+            out.append(record(f"pose-canvas-{mp}", "whole-canvas" if full else "read-write",
                               res["api"]["wall_s"], (full or res["rw"])["wall_s"],
                               "", None, canvas=f"{size[0]}x{size[1]}", peak_mb=res["cli"]["peak_mb"],
                               load=os.getloadavg()[0], **_flat(res),
@@ -208,15 +222,15 @@ def bench_kid_large(quick: bool, seed: int = 2) -> list[dict]:
         src, spec_path = make_case(folder, "kid-2896x4096", picture, spec, picture.shape[1::-1], seed)
         res = run_case(folder, src, spec_path)
     c = res["cli"]
-    return [record("pose-kid-2896x4096", "read+write only", c["wall_s"], res["rw"]["wall_s"],
+    return [record("pose-kid-2896x4096", "read-write", c["wall_s"], res["rw"]["wall_s"],
                    "<= 4 s and <= 1 GB", bool(c["wall_s"] <= 4 and c["peak_mb"] <= 1024),
                    peak_mb=c["peak_mb"], load=os.getloadavg()[0], **_flat(res))]
 
 
 def bench_parts(quick: bool, seed: int = 2) -> list[dict]:
     """``pose-part-<px>``: the kid scaled (its arms grow) on one fixed canvas."""
-    scales = (1.0, 2.0) if quick else (1.0, 2.0, 3.0)
-    size = a4_size(4 if quick else 16)
+    scales = (1.0, 1.5) if quick else (1.0, 2.0, 3.0)
+    size = a4_size(2 if quick else 16)
     out, rows = [], []
     with tempfile.TemporaryDirectory(prefix="posecore-part-") as tmp:
         folder = Path(tmp)
@@ -227,7 +241,7 @@ def bench_parts(quick: bool, seed: int = 2) -> list[dict]:
             src, spec_path = make_case(folder, f"part-{px}", picture, spec, size, seed)
             res = run_case(folder, src, spec_path, ("cli", "api"))
             rows.append((px, res))
-            out.append(record(f"pose-part-{px}", "-", res["api"]["wall_s"], None, "", None,
+            out.append(record(f"pose-part-{px}", "fixed-canvas", res["api"]["wall_s"], None, "", None,
                               canvas=f"{size[0]}x{size[1]}", peak_mb=res["cli"]["peak_mb"],
                               load=os.getloadavg()[0], **_flat(res),
                               note="part width px (left arm's lasso); kid_01 scaled on a fixed canvas"))
