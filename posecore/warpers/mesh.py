@@ -1,14 +1,19 @@
 """``mesh``: the backward-mapping warper (default).
 
-The posed mesh is rasterised; for every output pixel inside it, the rest
-position is interpolated barycentrically from the triangle's rest vertices and
-the part is sampled there bilinearly, in premultiplied alpha.  Every output
-pixel inside the posed part therefore gets a colour: no holes.  The silhouette
-is the part's own (antialiased) alpha carried through the bilinear sample.
+The posed mesh is rasterised once per frame into a per-pixel source map: for every output
+pixel inside it, the rest position, interpolated barycentrically from the triangle's rest
+vertices (:func:`~posecore.warpers.maps.source_map`).  The part is then sampled there
+bilinearly, in premultiplied alpha, by OpenCV's ``remap``
+(:func:`~posecore.warpers.maps.sample_map`).  Every output pixel inside the posed part
+therefore gets a colour: no holes.  The silhouette is the part's own (antialiased) alpha
+carried through the bilinear sample.
 
-Where the posed part folds over itself, the triangle drawn last wins; the
-pipeline draws triangles in order of their rest position along the bone chain,
-so nearer the chain's tip lies on top (a folded hand covers its forearm).
+Where the posed part folds over itself, the triangle drawn last wins; the pipeline draws
+triangles in order of their rest position along the bone chain, so nearer the chain's tip
+lies on top (a folded hand covers its forearm).
+
+:func:`warp_reference` is the first implementation (per-pixel barycentrics and a numba
+bilinear sampler), kept as the reference the tests hold the fast path to.
 """
 from __future__ import annotations
 
@@ -17,6 +22,7 @@ import math
 import numpy as np
 
 from ..data import Patch
+from .maps import sample_map, source_map
 from .raster import rasterize, sample_bilinear
 
 
@@ -36,6 +42,14 @@ class MeshWarper:
         """Posed pixels of ``part`` for mesh vertices moved from ``rest`` to ``posed``."""
         height, width = canvas
         box = posed_box(posed, width, height)
-        coords, hit = rasterize(posed, triangles, order, rest, box)
-        pixels = sample_bilinear(part.pixels, (part.x, part.y), coords, hit)
-        return Patch(pixels, box[0], box[1])
+        where = source_map(posed, triangles, order, rest, box, (part.x, part.y))
+        return Patch(sample_map(part.pixels, where), box[0], box[1])
+
+
+def warp_reference(part: Patch, rest: np.ndarray, posed: np.ndarray, triangles: np.ndarray,
+                   order: np.ndarray, canvas: tuple[int, int]) -> Patch:
+    """:meth:`MeshWarper.warp` the first way: per-pixel barycentrics, numba bilinear sampler."""
+    height, width = canvas
+    box = posed_box(posed, width, height)
+    coords, hit = rasterize(posed, triangles, order, rest, box)
+    return Patch(sample_bilinear(part.pixels, (part.x, part.y), coords, hit), box[0], box[1])
