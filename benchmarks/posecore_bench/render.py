@@ -1,4 +1,9 @@
-"""Render and drag: the mesh warp against scikit-image and a plain bilinear remap."""
+"""Render and drag: the mesh warp against scikit-image, a plain bilinear remap and the limit.
+
+The limit rows: OpenCV's ``cv2.remap`` (bilinear, the same output pixels, channels and dtype,
+at the source coordinates the warp samples, computed beforehand), and the memory-bandwidth
+floor, one ``np.copyto`` of the output.  OpenCV and numba run on one thread on both sides.
+"""
 from __future__ import annotations
 
 import math
@@ -41,6 +46,65 @@ def remap_fn(img: np.ndarray, coords: np.ndarray):
     return run
 
 
+def limit_fns(img: np.ndarray, coords: np.ndarray, hit: np.ndarray):
+    """``cv2.remap`` of ``img`` at ``coords`` (rest positions; unhit: outside) and a copy of its output."""
+    import cv2
+
+    from posecore.warpers.maps import OUTSIDE
+    where = np.ascontiguousarray(coords - 0.5, np.float32)
+    where[~hit] = OUTSIDE
+    src = np.ascontiguousarray(img, np.float32)
+
+    def remap():
+        return cv2.remap(src, where, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    out = remap()
+    dst = np.empty_like(out)
+    return remap, (lambda: np.copyto(dst, out))
+
+
+def one_thread() -> None:
+    """OpenCV and numba on one thread (the kernels compared run on one)."""
+    import cv2
+    import numba
+    cv2.setNumThreads(1)
+    numba.set_num_threads(1)
+
+
+def paired(ours, baseline, runs: int) -> tuple[np.ndarray, np.ndarray]:
+    """Seconds of ``runs`` pairs (ours, then the baseline), after one warm-up of each."""
+    import time
+    ours(), baseline()
+    t = np.empty((runs, 2))
+    for i in range(runs):
+        for j, fn in enumerate((ours, baseline)):
+            t0 = time.perf_counter()
+            fn()
+            t[i, j] = time.perf_counter() - t0
+    return t[:, 0], t[:, 1]
+
+
+def limit_records(case: str, ours, img, coords, hit, target: float, runs: int = 15, **common) -> list[dict]:
+    """The ``cv2.remap`` row (``ours`` within ``target`` times of it) and the ``np.copyto`` floor.
+
+    The times are the fastest of ``runs`` interleaved pairs: on a shared 2-core machine a run
+    of a few milliseconds is often preempted for tens of milliseconds, more often the longer
+    it runs, which skews medians against the slower side.  min / p10 / median of both sides
+    are in the note.
+    """
+    out = []
+    remap, copy = limit_fns(img, coords, hit)
+    for name, fn, note in (("cv2.remap", remap, "the limit: cv2.remap bilinear, same output pixels, 4 ch float32, 1 thread"),
+                           ("copyto", copy, "memory-bandwidth floor: one np.copyto of the output")):
+        t_o, t_b = paired(ours, fn, runs)
+        spread = "; ".join(f"{side} min / p10 / median {t.min() * 1e3:.3g} / {np.percentile(t, 10) * 1e3:.3g} / "
+                           f"{np.median(t) * 1e3:.3g} ms" for side, t in (("ours", t_o), (name, t_b)))
+        met = bool(t_b.min() / t_o.min() >= 1 / target) if name == "cv2.remap" else None
+        out.append(record(case, name, float(t_o.min()), float(t_b.min()),
+                          f"ratio >= 1/{target:g}" if met is not None else "", met,
+                          note=f"{note}; fastest of {runs} pairs; {spread}", **common))
+    return out
+
+
 def skimage_fn(img, rest, posed, bx):
     """scikit-image's piecewise-affine backward warp from the posed to the rest mesh."""
     import warnings
@@ -65,6 +129,7 @@ def skimage_fn(img, rest, posed, bx):
 
 def bench_render(quick: bool) -> list[dict]:
     from posecore.warpers.mesh import MeshWarper
+    one_thread()
     warper = MeshWarper()
     out = []
     boxes = (256,) if quick else (512, 1024, 2048)
@@ -85,6 +150,8 @@ def bench_render(quick: bool) -> list[dict]:
                           **common))
         out.append(record(f"render-{box}", "remap", t_o2, t_r, "ratio >= 0.5", bool(t_r / t_o2 >= 0.5),
                           note="map_coordinates order 1, 4 channels, at our rest coordinates", **common))
+        out += limit_records(f"render-{box}", ours, part.pixels, coords - np.array([part.x, part.y]), hit, 2.0,
+                             **common)
     return out
 
 
@@ -105,9 +172,17 @@ def drag_setup(side: int = 1024):
 
 
 def bench_drag(quick: bool) -> list[dict]:
+    one_thread()
+    out = []
+    for name, side in ((("drag-1mp", 512),) if quick else (("drag-1mp", 1024), ("drag-4mp", 2048))):
+        out += drag_records(name, side, quick)
+    return out
+
+
+def drag_records(name: str, side: int, quick: bool) -> list[dict]:
     from posecore.pipeline import pose_part
     from posecore.warpers.raster import rasterize
-    rig, bones, canvas = drag_setup(512 if quick else 1024)
+    rig, bones, canvas = drag_setup(side)
     poses = []
     for deg in (25.0, 30.0):  # alternate: every drag moves to new pixels
         a = math.radians(deg)
@@ -125,14 +200,12 @@ def bench_drag(quick: bool) -> list[dict]:
     box = (p.patch.x, p.patch.y, p.patch.x + p.patch.pixels.shape[1], p.patch.y + p.patch.pixels.shape[0])
     coords, hit = rasterize(p.points, rig.weights.triangles, rig.draw_order, rig.weights.points, box)
     coords = coords - np.array([rig.part.x, rig.part.y])
-    t_o, t_r = interleaved(ours, remap_fn(rig.part.pixels, coords), 9)
+    t_o, t_r = interleaved(ours, remap_fn(rig.part.pixels, coords), 5)
     px = p.patch.pixels.shape[0] * p.patch.pixels.shape[1]
-    name = "drag-1mp" if not quick else "drag-1mp"
-    return [record(name, "remap", t_o, t_r, "ratio >= 1/3", bool(t_r / t_o >= 1 / 3), output_pixels=px,
-                   mesh_vertices=len(rig.weights.points), cage_vertices=len(rig.cage.vertices),
-                   note=("quick: a 512 px part, not 1 MP; " if quick else "")
-                   + "pose_part: cage update + deform + fold check + mesh warp")]
-
+    common = dict(output_pixels=px, mesh_vertices=len(rig.weights.points), cage_vertices=len(rig.cage.vertices))
+    note = ("quick: a 512 px part, not 1 MP; " if quick else "") + "pose_part: cage update + deform + fold check + mesh warp"
+    return [record(name, "remap", t_o, t_r, "ratio >= 1/3", bool(t_r / t_o >= 1 / 3), note=note, **common),
+            *limit_records(name, ours, rig.part.pixels, coords, hit, 3.0, **common)]
 
 
 #: (section name, function(quick) -> records), run in this order by `posecore bench`

@@ -14,6 +14,7 @@ folds over itself the triangle drawn last wins.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from numba import njit
@@ -120,10 +121,39 @@ def source_map(screen: np.ndarray, triangles: np.ndarray, order: np.ndarray, att
     x0, y0, x1, y1 = box
     h, w = max(y1 - y0, 0), max(x1 - x0, 0)
     out = np.full((h, w, 2), OUTSIDE, np.float32)
-    if h and w and len(order):
-        _source_map(np.ascontiguousarray(screen, np.float64), np.ascontiguousarray(triangles, np.int64),
-                    np.ascontiguousarray(order, np.int64), np.ascontiguousarray(attr, np.float64),
-                    x0, y0, h, w, float(origin[0]) + 0.5, float(origin[1]) + 0.5, out)
+    fill_source_map(screen, triangles, order, attr, box, origin, out)
+    return out
+
+
+def fill_source_map(screen, triangles, order, attr, box, origin, out: np.ndarray) -> None:
+    """:func:`source_map` into ``out`` ((h, w, 2) float32, C-contiguous, already :data:`OUTSIDE`)."""
+    if out.size and len(order):
+        _source_map(np.ascontiguousarray(screen, np.float64), _indices(triangles), _indices(order),
+                    np.ascontiguousarray(attr, np.float64), box[0], box[1], out.shape[0], out.shape[1],
+                    float(origin[0]) + 0.5, float(origin[1]) + 0.5, out)
+
+
+def _indices(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a)
+    return np.ascontiguousarray(a, a.dtype if a.dtype in (np.int32, np.int64) else np.int64)
+
+
+_scratch = threading.local()
+
+
+def scratch_map(h: int, w: int) -> np.ndarray:
+    """A (h, w, 2) float32 map filled with :data:`OUTSIDE`, in memory this thread reuses.
+
+    A frame's map is dropped as soon as it is sampled; reusing its memory spares the page
+    faults of a fresh allocation (a millisecond per megapixel on a busy machine).  Valid
+    until the thread's next call.
+    """
+    n = h * w * 2
+    buf = getattr(_scratch, "buf", None)
+    if buf is None or buf.size < n:
+        buf = _scratch.buf = np.empty(max(n, 1), np.float32)
+    out = buf[:n].reshape(h, w, 2)
+    out.fill(OUTSIDE)
     return out
 
 

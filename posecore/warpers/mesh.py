@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from ..data import Patch
-from .maps import sample_map, source_map
+from .maps import fill_source_map, sample_map, scratch_map
 from .raster import rasterize, sample_bilinear
 
 
@@ -42,7 +42,8 @@ class MeshWarper:
         """Posed pixels of ``part`` for mesh vertices moved from ``rest`` to ``posed``."""
         height, width = canvas
         box = posed_box(posed, width, height)
-        where = source_map(posed, triangles, order, rest, box, (part.x, part.y))
+        where = scratch_map(box[3] - box[1], box[2] - box[0])
+        fill_source_map(posed, triangles, order, rest, box, (part.x, part.y), where)
         return Patch(sample_map(part.pixels, where), box[0], box[1])
 
 
