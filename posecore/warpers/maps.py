@@ -25,12 +25,12 @@ OUTSIDE = np.float32(-16.0)
 TOL = 1e-6
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _slope(xa, ya, xb, yb):
     return (xb - xa) / (yb - ya) if yb > ya else 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _source_map(screen, tris, order, attr, x0, y0, h, w, sx, sy, out):
     flat = out.reshape(-1)
     for oi in range(order.shape[0]):
@@ -139,19 +139,22 @@ def _indices(a: np.ndarray) -> np.ndarray:
 
 
 _scratch = threading.local()
+#: the largest map a thread keeps for reuse (in floats: 32 MB, a 4-megapixel frame)
+KEEP_FLOATS = 2 ** 23
 
 
 def scratch_map(h: int, w: int) -> np.ndarray:
     """A (h, w, 2) float32 map filled with :data:`OUTSIDE`, in memory this thread reuses.
 
     A frame's map is dropped as soon as it is sampled; reusing its memory spares the page
-    faults of a fresh allocation (a millisecond per megapixel on a busy machine).  Valid
-    until the thread's next call.
+    faults of a fresh allocation.  Valid until the thread's next call.
     """
     n = h * w * 2
     buf = getattr(_scratch, "buf", None)
     if buf is None or buf.size < n:
-        buf = _scratch.buf = np.empty(max(n, 1), np.float32)
+        buf = np.empty(max(n, 1), np.float32)
+        if n <= KEEP_FLOATS:
+            _scratch.buf = buf
     out = buf[:n].reshape(h, w, 2)
     out.fill(OUTSIDE)
     return out

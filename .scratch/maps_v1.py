@@ -1,0 +1,151 @@
+"""The posed mesh as a per-pixel source map: for every output pixel, where to sample the part.
+
+One pass over the triangles in draw order fills, row span by row span, the rest position of
+each covered pixel centre (an affine function of the pixel inside a triangle) as array
+coordinates in the part's pixels.  Pixels no triangle covers get :data:`OUTSIDE`, a position
+whose bilinear taps all fall outside the part, so that sampling them gives transparent pixels.
+
+Coverage: a pixel centre inside a triangle, with a tolerance of :data:`TOL` pixels, so that
+centres on an edge are covered by both triangles.  A row's span ends are where the row
+crosses the triangle's edges, each edge evaluated from its lower vertex to its upper one,
+so two triangles sharing an edge compute the same crossing: no cracks.  Where the posed mesh
+folds over itself the triangle drawn last wins.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: source coordinate of the pixels no triangle covers (every bilinear tap outside the part)
+OUTSIDE = np.float32(-16.0)
+#: pixel centres this close to a triangle (in pixels) count as inside it
+TOL = 1e-6
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _slope(xa, ya, xb, yb):
+    return (xb - xa) / (yb - ya) if yb > ya else 0.0
+
+
+@njit(cache=True, nogil=True)
+def _source_map(screen, tris, order, attr, x0, y0, h, w, sx, sy, out):
+    flat = out.reshape(-1)
+    for oi in range(order.shape[0]):
+        t = order[oi]
+        a = tris[t, 0]
+        b = tris[t, 1]
+        c = tris[t, 2]
+        ax = screen[a, 0]; ay = screen[a, 1]
+        bx = screen[b, 0]; by = screen[b, 1]
+        cx = screen[c, 0]; cy = screen[c, 1]
+        # vertices sorted by y: (qx0, qy0) lowest, (qx2, qy2) highest
+        qx0, qy0, qx1, qy1, qx2, qy2 = ax, ay, bx, by, cx, cy
+        if qy1 < qy0:
+            qx0, qy0, qx1, qy1 = qx1, qy1, qx0, qy0
+        if qy2 < qy1:
+            qx1, qy1, qx2, qy2 = qx2, qy2, qx1, qy1
+            if qy1 < qy0:
+                qx0, qy0, qx1, qy1 = qx1, qy1, qx0, qy0
+        r0 = max(int(math.ceil(qy0 - TOL - 0.5)), y0)
+        r1 = min(int(math.floor(qy2 + TOL - 0.5)), y0 + h - 1)
+        if r0 > r1:
+            continue
+        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+        if abs(area) < 1e-12:
+            continue
+        inv = 1.0 / area
+        # the rest position minus the origin and the half pixel, as an affine function of the
+        # posed pixel centre, relative to vertex a: u = ua + ux * (x - ax) + uy * (y - ay)
+        ua = attr[a, 0] - sx; ub = attr[b, 0] - sx; uc = attr[c, 0] - sx
+        va = attr[a, 1] - sy; vb = attr[b, 1] - sy; vc = attr[c, 1] - sy
+        ux = ((ub - ua) * (cy - ay) - (uc - ua) * (by - ay)) * inv
+        uy = ((uc - ua) * (bx - ax) - (ub - ua) * (cx - ax)) * inv
+        vx = ((vb - va) * (cy - ay) - (vc - va) * (by - ay)) * inv
+        vy = ((vc - va) * (bx - ax) - (vb - va) * (cx - ax)) * inv
+        # a row's span lies between the long edge (0-2) and a short one (0-1 below vertex 1,
+        # 1-2 above), each evaluated from its lower vertex up, so that triangles sharing an
+        # edge agree on where a row crosses it; near vertex 1 both short edges count
+        s02 = _slope(qx0, qy0, qx2, qy2)
+        s01 = _slope(qx0, qy0, qx1, qy1)
+        s12 = _slope(qx1, qy1, qx2, qy2)
+        for py in range(r0, r1 + 1):
+            yc = py + 0.5
+            ycl = min(max(yc, qy0), qy2)
+            xl = xr = qx0 + (ycl - qy0) * s02
+            if yc <= qy1 + TOL:
+                x = qx0 + (min(ycl, qy1) - qy0) * s01
+                xl = min(xl, x)
+                xr = max(xr, x)
+            if yc >= qy1 - TOL:
+                x = qx1 + (max(ycl, qy1) - qy1) * s12
+                xl = min(xl, x)
+                xr = max(xr, x)
+                if yc <= qy1 + TOL:
+                    xl = min(xl, qx1)
+                    xr = max(xr, qx1)
+            c0 = max(int(math.ceil(xl - TOL - 0.5)), x0)
+            c1 = min(int(math.floor(xr + TOL - 0.5)), x0 + w - 1)
+            if c0 > c1:
+                continue
+            dy = yc - ay
+            u = ua + ux * (c0 + 0.5 - ax) + uy * dy
+            v = va + vx * (c0 + 0.5 - ax) + vy * dy
+            base = ((py - y0) * w + (c0 - x0)) * 2
+            for k in range(c1 - c0 + 1):
+                flat[base + 2 * k] = u + ux * k
+                flat[base + 2 * k + 1] = v + vx * k
+
+
+def source_map(screen: np.ndarray, triangles: np.ndarray, order: np.ndarray, attr: np.ndarray,
+               box: tuple[int, int, int, int], origin: tuple[int, int]) -> np.ndarray:
+    """Array coordinates (x, y) in the part (placed at ``origin``) of every pixel of ``box``.
+
+    Parameters
+    ----------
+    screen : (V, 2) posed vertex positions in pixels.
+    triangles : (T, 3) vertex indices.
+    order : (T,) drawing order (later wins on overlap).
+    attr : (V, 2) rest vertex positions in pixels.
+    box : ``(x0, y0, x1, y1)`` pixel box to cover (end exclusive).
+    origin : the part's pixel ``(x, y)`` in the same frame as ``attr``.
+
+    Returns
+    -------
+    (h, w, 2) float32: ``(column, row)`` to sample in the part's array, the rest position
+    of the pixel centre minus the origin and the half pixel; :data:`OUTSIDE` where nothing
+    covers the pixel.
+    """
+    x0, y0, x1, y1 = box
+    h, w = max(y1 - y0, 0), max(x1 - x0, 0)
+    out = np.full((h, w, 2), OUTSIDE, np.float32)
+    if h and w and len(order):
+        _source_map(np.ascontiguousarray(screen, np.float64), np.ascontiguousarray(triangles, np.int64),
+                    np.ascontiguousarray(order, np.int64), np.ascontiguousarray(attr, np.float64),
+                    x0, y0, h, w, float(origin[0]) + 0.5, float(origin[1]) + 0.5, out)
+    return out
+
+
+#: OpenCV addresses pixels with 16-bit integers: larger images take the numba sampler
+CV_LIMIT = 32000
+
+
+def sample_map(src: np.ndarray, where: np.ndarray) -> np.ndarray:
+    """Bilinear samples of premultiplied ``src`` at the array coordinates ``where`` (h, w, 2).
+
+    Taps outside ``src`` count as transparent.  Returns float32 (h, w, C).  The kernel is
+    OpenCV's ``remap`` (bilinear, constant border 0): from OpenCV 5 it interpolates float
+    images with the exact fractional offsets (OpenCV 4 rounded them to 1/32 pixel).
+    """
+    h, w = where.shape[:2]
+    src = np.ascontiguousarray(src, np.float32)
+    if not (h and w and src.shape[0] and src.shape[1]):
+        return np.zeros((h, w, src.shape[2]), np.float32)
+    if max(h, w, src.shape[0], src.shape[1]) > CV_LIMIT:
+        from .raster import sample_bilinear
+        hit = where[..., 0] != OUTSIDE
+        return sample_bilinear(src, (0, 0), where.astype(np.float64) + 0.5, hit)
+    import cv2
+    out = cv2.remap(src, where, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return out.reshape(h, w, src.shape[2])
