@@ -9,9 +9,9 @@ import sys
 import pytest
 
 FIELDS = {"case", "baseline", "ours_s", "baseline_s", "ratio"}
-CASE = re.compile(r"^(weights-\d+-\d+|render-\d+|drag-1mp|fill-[\w*-]+|scale-[\w-]+|memory-\d+|animate-1mp-\d+(-webp)?|batch-\d+(-cold)?)$")
+CASE = re.compile(r"^(weights-\d+-\d+|render-\d+|drag-\d+mp|fill-[\w*-]+|scale-[\w-]+|memory-\d+|animate-1mp-\d+(-webp)?|batch-\d+(-cold)?)$")
 BASELINES = {"paper-grid", "libigl", "skimage", "remap", "inpaint-biharmonic", "fit", "limit-2GB", "pose-calls",
-             "serial"}
+             "serial", "cv2.remap", "copyto"}
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,8 @@ def test_quick_bench_writes_documented_records(quick):
             assert r["ratio"] == pytest.approx(r["baseline_s"] / r["ours_s"])
     pairs = {(r["case"].split("-")[0], r["baseline"]) for r in speed}
     for want in [("weights", "paper-grid"), ("render", "skimage"), ("render", "remap"),
-                 ("drag", "remap"), ("scale", "fit"), ("memory", "limit-2GB")]:
+                 ("drag", "remap"), ("render", "cv2.remap"), ("render", "copyto"),
+                 ("drag", "cv2.remap"), ("drag", "copyto"), ("scale", "fit"), ("memory", "limit-2GB")]:
         assert want in pairs, want
     # the human output is a markdown table
     assert "| case | baseline |" in stdout
