@@ -23,7 +23,7 @@ from .data import Patch, Rig, Selection
 from .document import Document, Group, Layer, place
 from .errors import PosecoreError, PosecoreWarning
 from .pixels import disjoint_over, over
-from .selection import capture_fringe, capture_severed, select
+from .selection import art_within, capture_fringe, capture_severed, select
 from .spec import PartSpec, Spec, check_against_image
 
 Progress = Callable[[float, str], None]
@@ -90,7 +90,7 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     bones = np.asarray(part.bones, np.float64)
     generator = plugins.get("cage_generators", spec.cage_generator)
     try:
-        cage = generator.build(bones, selection)
+        cage = generator.build(bones, art_within(layer, selection))  # the art, not the lasso, shapes the rig
     except PosecoreError as exc:
         raise PosecoreError(f"{where} ({part.name}): {exc}") from None
     weights = plugins.get("weight_solvers", spec.solver).solve(cage)

@@ -28,7 +28,7 @@ def test_quick_bench_writes_documented_records(quick):
     assert isinstance(records, list) and records
     for r in records:
         assert FIELDS <= set(r), r
-    speed = [r for r in records if r.get("kind") != "pose"]
+    speed = [r for r in records if not r.get("kind")]  # records with a kind carry their own fields
     for r in speed:
         assert CASE.match(r["case"]), r["case"]
         assert r["baseline"] in BASELINES, r["baseline"]

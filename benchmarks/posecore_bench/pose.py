@@ -311,13 +311,16 @@ def posecore_result(rig, case: Case):
 class ArapPeer:
     """Puppet-Warp-like peer: ARAP on a mesh of the selection, a pin at every joint."""
 
-    def __init__(self, limb: str):
+    def __init__(self, limb: str | None = None, *, joints=None, image=None, mask=None, canvas=CANVAS):
+        """ARAP rig of ``limb`` of the standard figure, or of ``mask`` on ``image`` with ``joints``."""
         import igl
         import triangle as tr
         from skimage import measure
         from posecore.data import Patch
         from posecore.pipeline import draw_order
-        self.joints, _, image, mask = limb_setup(limb)
+        if limb is not None:
+            joints, _, image, mask = limb_setup(limb)
+        self.joints, self.canvas, self.mask = np.asarray(joints, np.float64), canvas, mask
         # outline of the selection, 1 px outside its soft edge, simplified
         padded = np.pad(mask > 0, 2)
         from scipy import ndimage
@@ -340,19 +343,26 @@ class ArapPeer:
         x0, y0 = np.floor(self.V.min(axis=0)).astype(int) - 1
         x1, y1 = np.ceil(self.V.max(axis=0)).astype(int) + 2
         x0, y0 = max(x0, 0), max(y0, 0)
+        self.box = (int(x0), int(y0), int(x1), int(y1))
         self.part = Patch((image * mask[..., None])[y0:y1, x0:x1].astype(np.float32), int(x0), int(y0))
 
         class _W:  # draw_order only needs points and triangles
             points, triangles = self.V, self.F
         self.order = draw_order(_W, self.joints)
 
-    def result(self, case: Case):
+    def result(self, case: Case, layer: np.ndarray | None = None):
+        """Posed canvas alpha and point map; ``layer``: move these pixels (x the mask) instead."""
         import igl
+        from posecore.data import Patch
         from posecore.document import place
         from posecore.warpers.mesh import MeshWarper
         U = igl.arap_solve(np.asarray(case.pose, np.float64), self.data, self.V.copy())
-        patch = MeshWarper().warp(self.part, self.V, U, self.F.astype(np.int32), self.order, CANVAS)
-        h, w = CANVAS
+        part = self.part
+        if layer is not None:
+            x0, y0, x1, y1 = self.box
+            part = Patch((layer * self.mask[..., None])[y0:y1, x0:x1].astype(np.float32), x0, y0)
+        patch = MeshWarper().warp(part, self.V, U, self.F.astype(np.int32), self.order, self.canvas)
+        h, w = self.canvas
         alpha = place(patch.pixels, patch.x, patch.y, w, h)[..., 3]
 
         def mapper(q):
@@ -459,5 +469,11 @@ def bench_pose(quick: bool) -> list[dict]:
              "kind": "pose", **r} for r in pose_records(quick)]
 
 
+def bench_pose_family(quick: bool) -> list[dict]:
+    """The randomised pose family's summary (:mod:`posecore_bench.pose_family`, report seed)."""
+    from .pose_family import bench_family
+    return bench_family(quick)
+
+
 #: (section name, function(quick) -> records), run in this order by `posecore bench`
-SECTIONS = (("pose", bench_pose),)
+SECTIONS = (("pose", bench_pose), ("pose-family", bench_pose_family))

@@ -13,6 +13,7 @@ from scipy import ndimage
 from .. import plugins
 from ..data import Selection
 from ..errors import PosecoreError
+from .art import art_within, severed_pieces  # noqa: F401 - art_within is public here
 
 
 def select(layer: np.ndarray, steps, where: str = "selection") -> Selection:
@@ -72,11 +73,14 @@ def capture_severed(layer: np.ndarray, coverage: np.ndarray, fraction: float = 0
     """Take in small pieces of the art that the lasso cut off the part.
 
     A lasso that clips a fingertip would leave the tip behind when the hand
-    moves.  Every connected piece of non-transparent art outside the selection
-    (8-connected, alpha > 1/255) that touches the selection and is smaller than
-    ``fraction`` of the selection's area is taken into the selection; the rest
-    of the body, which the lasso also touches (at the shoulder), is far larger
-    and stays.
+    moves.  A connected piece of non-transparent art outside the selection
+    (8-connected, alpha > 1/255) is taken into the selection when it touches
+    the selection, is smaller than ``fraction`` of the selection's area, lies
+    wholly near the selection (not continuing beyond the search box) and has
+    a tip's shape (:func:`posecore.selection.art.severed_pieces`: it sticks out
+    of the selection through a short cut).  The rest of the body, which the
+    lasso also touches at the shoulder, is far larger; a strip of its
+    antialiased edge the lasso ran along is thin and long: both stay.
     """
     core = coverage >= 0.5
     area = int(core.sum())
@@ -103,6 +107,7 @@ def capture_severed(layer: np.ndarray, coverage: np.ndarray, fraction: float = 0
     keep[edge] = False
     keep[0] = False
     keep &= sizes <= limit
+    keep = severed_pieces(labels, keep, box_core)
     if not keep.any():
         return coverage
     out = coverage.copy()
