@@ -23,7 +23,7 @@ from .data import Patch, Rig, Selection
 from .document import Document, Group, Layer, place
 from .errors import PosecoreError, PosecoreWarning
 from .pixels import disjoint_over, over
-from .selection import art_within, capture_fringe, capture_severed, select
+from .selection import art_within, capture_fringe, capture_severed, select, take_part
 from .spec import PartSpec, Spec, check_against_image
 
 Progress = Callable[[float, str], None]
@@ -163,7 +163,7 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart]
     Parameters
     ----------
     layer : the source layer, before any part was taken off.
-    remaining : the layer with the parts taken off (``layer * (1 - coverage)``).
+    remaining : the layer with the parts taken off (:func:`posecore.selection.take_part`).
     posed : posed parts from this layer, in z-order (later on top).
     fill : a registered hole-filler's name.
 
@@ -253,8 +253,7 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
                 ready = selections[i] if selections is not None else None
                 built[i] = build_rig(remaining, part, spec, where=where, selection=ready)
             rig = built[i]
-            cov = rig.selection.coverage[..., None]
-            remaining = (remaining * (1.0 - cov)).astype(np.float32)
+            remaining = take_part(remaining, rig.selection.coverage)  # (the root seam stays too)
             report((i + 0.5) / n, f"{part.name}: pose")
             if part.mode == "cage" and len(part.cage) != len(rig.cage.vertices):
                 raise PosecoreError(f"{where}.cage: mode 'cage' needs {len(rig.cage.vertices)} cage "

@@ -324,6 +324,7 @@ def arap_method(image, limb, fig, polygon):
 
 def family_records(seed: int = REPORT_SEED, quick: bool = False, arap: bool = True) -> list[dict]:
     """One record per case (figure x lasso x pose) and configuration."""
+    from posecore.selection import take_part
     from posecore.selection.lasso import rasterize_polygon
     from posecore.spec import DEFAULTS
     configs = {"default": (DEFAULTS["cage_generator"], DEFAULTS["joint_rule"]), "paper": ("bones", "moved")}
@@ -345,7 +346,8 @@ def family_records(seed: int = REPORT_SEED, quick: bool = False, arap: bool = Tr
                         "mode": case.mode, "bend": case.bend}
                 for name, (run, cov) in methods.items():
                     limb_a, part_a = run(case)
-                    remaining = image[..., 3] * (1.0 - cov)
+                    # what posecore leaves of the layer (the root seam stays); a peer takes the selection off
+                    remaining = (take_part(image, cov)[..., 3] if name != "arap" else image[..., 3] * (1.0 - cov))
                     records.append({**base, "config": name, "iou": iou(limb_a, targets[case.name]),
                                     "tear_px": tear_pixels(part_a),
                                     "seam_px": seam_pixels(body, near, part_a, remaining)})

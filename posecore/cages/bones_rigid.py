@@ -70,6 +70,19 @@ def side_reach(points: np.ndarray, bones: np.ndarray, bone: int, s: float, windo
     return max(0.0, float((d[near] @ nrm).max()))
 
 
+def limb_half_width(points: np.ndarray, bones: np.ndarray, bone: int, side: float) -> float:
+    """The limb's half width on one side of a bone: the median reach over the bone's middle half.
+
+    The ends of a bone are left out (a root end may hold a piece of the body the
+    lasso took along, a joint the round caps); the median ignores a stray bump.
+    """
+    length = float(np.linalg.norm(bones[bone + 1] - bones[bone]))
+    stations = np.linspace(0.25 * length, 0.75 * length, 5)
+    window = max(0.05 * length, 1.0)
+    reach_ = [side_reach(points, bones, bone, s, window, side) for s in stations]
+    return max(float(np.median(reach_)), 1.0)
+
+
 def pair_positions(length: float, gap_start: float, gap_end: float, spacing: float) -> np.ndarray:
     """Distances along a bone (px from its start) of its vertex pairs.
 
@@ -109,11 +122,11 @@ def rigid_layout(bones: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.
         a, b = bones[k], bones[k + 1]
         length = float(np.linalg.norm(b - a))
         offs = left if side > 0 else right
-        half = 0.5 * (offs[k] + offs[k + 1])
-        gap_start = GAP * offs[k] if k > 0 else 0.5 * SPACING * half
-        gap_end = GAP * offs[k + 1] if k + 1 < n - 1 else 0.5 * SPACING * half
+        width = limb_half_width(points, bones, k, side)   # of the limb itself, not what the lasso took along
+        half = width + TARGET
+        gap_start = GAP * min(offs[k], 2 * half) if k > 0 else 0.5 * SPACING * half
+        gap_end = GAP * min(offs[k + 1], 2 * half) if k + 1 < n - 1 else 0.5 * SPACING * half
         out = []
-        width = max(half - TARGET, 1.0)          # the limb's half width here, about
         s_all = pair_positions(length, gap_start, gap_end, SPACING * width)
         window = 0.75 * width
         for s in s_all:

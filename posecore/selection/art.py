@@ -75,3 +75,51 @@ def severed_pieces(labels: np.ndarray, candidates: np.ndarray, core: np.ndarray)
     keep &= contact <= CONTACT_PER_DEPTH * depth + CONTACT_SLACK
     keep[0] = False
     return keep
+
+
+
+#: the part's opaque pixels this close (px) to the body it is cut from stay on the body too
+ROOT_BAND = 3.0
+#: alpha at or above this is opaque
+OPAQUE = 1.0 - 1.0 / 255
+
+
+def take_part(layer: np.ndarray, coverage: np.ndarray, band: float = ROOT_BAND) -> np.ndarray:
+    """``layer`` with the part of ``coverage`` taken off, except the part's root seam.
+
+    Where a selection cuts through opaque art (a lasso crossing the torso at the
+    shoulder), the selected opaque pixels within ``band`` px of the opaque art the
+    selection leaves behind stay on the layer, and go with the part as well: when
+    the part turns away, the body keeps its edge along the cut (no notch, nothing
+    for a filler to guess); unmoved, the part lies over them and restores the
+    layer exactly (disjoint-over of an opaque pixel's share over the pixel).
+
+    Parameters
+    ----------
+    layer : (H, W, 4) premultiplied pixels.
+    coverage : (H, W) the part's selection.
+    band : width of the seam, px.
+
+    Returns
+    -------
+    (H, W, 4) float32, ``layer * (1 - coverage)`` but for the seam.
+    """
+    cov = np.asarray(coverage, np.float32)
+    keep = cov
+    sel = cov > 0
+    rows = np.flatnonzero(sel.any(axis=1))
+    if rows.size:
+        cols = np.flatnonzero(sel.any(axis=0))
+        pad = int(np.ceil(band)) + 2
+        h, w = cov.shape
+        y0, y1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, h)
+        x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, w)
+        a = layer[y0:y1, x0:x1, 3]
+        c = cov[y0:y1, x0:x1]
+        body = (a >= 0.5) & (c < 0.5)
+        if body.any():
+            seam = (c > 0) & (a >= OPAQUE) & (ndimage.distance_transform_edt(~body) <= band)
+            if seam.any():
+                keep = cov.copy()
+                keep[y0:y1, x0:x1][seam] = 0.0
+    return (layer * (1.0 - keep[..., None])).astype(np.float32)
