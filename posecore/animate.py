@@ -40,7 +40,6 @@ from . import plugins
 from .data import Patch, Rig
 from .document import Document, Layer, place
 from .errors import PosecoreError
-from .selection import take_part
 from .pipeline import (VACATED, _replace_layers, build_rig, compose, part_sources, pose_part,
                        restore_original, shown_pixels)
 from .pixels import disjoint_over
@@ -296,7 +295,7 @@ def prepare(document: Document, spec: Spec, fps: float = 24.0, *, loop: bool = T
             if built[i] is None:
                 report(0.2 * i / len(spec.parts), f"{spec.parts[i].name}: selection, cage, weights")
                 built[i] = build_rig(remaining, spec.parts[i], spec, where=f"spec parts[{i}]")
-            remaining = take_part(remaining, built[i].selection.coverage)
+            remaining = (remaining * (1.0 - built[i].selection.coverage[..., None])).astype(np.float32)
         if fill == "frame":
             sources.append(Source(index, tuple(parts), canvas, remaining, None))
             continue

@@ -23,7 +23,7 @@ from .data import Patch, Rig, Selection
 from .document import Document, Group, Layer, place
 from .errors import PosecoreError, PosecoreWarning
 from .pixels import disjoint_over, over
-from .selection import art_within, capture_fringe, capture_severed, select, take_part
+from .selection import art_within, capture_fringe, capture_severed, leave_root_seam, select
 from .spec import PartSpec, Spec, check_against_image
 
 Progress = Callable[[float, str], None]
@@ -83,11 +83,12 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     """
     if selection is None:
         selection = select(layer, part.selection, f"{where}.selection")
-    selection = Selection(capture_severed(layer, capture_fringe(layer, selection.coverage)))
+    bones = np.asarray(part.bones, np.float64)
+    taken = capture_severed(layer, capture_fringe(layer, selection.coverage))
+    selection = Selection(leave_root_seam(layer, taken, bones, drawn=selection.coverage))
     box = selection.bbox()
     if box is None:
         raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
-    bones = np.asarray(part.bones, np.float64)
     generator = plugins.get("cage_generators", spec.cage_generator)
     try:
         cage = generator.build(bones, art_within(layer, selection))  # the art, not the lasso, shapes the rig
@@ -163,7 +164,7 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart]
     Parameters
     ----------
     layer : the source layer, before any part was taken off.
-    remaining : the layer with the parts taken off (:func:`posecore.selection.take_part`).
+    remaining : the layer with the parts taken off (``layer * (1 - coverage)``).
     posed : posed parts from this layer, in z-order (later on top).
     fill : a registered hole-filler's name.
 
@@ -253,7 +254,8 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
                 ready = selections[i] if selections is not None else None
                 built[i] = build_rig(remaining, part, spec, where=where, selection=ready)
             rig = built[i]
-            remaining = take_part(remaining, rig.selection.coverage)  # (the root seam stays too)
+            cov = rig.selection.coverage[..., None]
+            remaining = (remaining * (1.0 - cov)).astype(np.float32)
             report((i + 0.5) / n, f"{part.name}: pose")
             if part.mode == "cage" and len(part.cage) != len(rig.cage.vertices):
                 raise PosecoreError(f"{where}.cage: mode 'cage' needs {len(rig.cage.vertices)} cage "

@@ -30,8 +30,8 @@ tear_px
     Holes enclosed by the posed part (alpha >= 0.5) that it leaves uncovered.
 seam_px
     Pixels of the visible rest body (torso, alpha >= 0.5) within 3 px of the lasso
-    line that are transparent after posing, fill aside (the posed part over what
-    the selection left of the layer).
+    line where it runs through the body, transparent after posing, fill aside
+    (the posed part over what the selection left of the layer).
 
 Configurations: ``default`` (posecore's default cage generator and joint rule),
 ``paper`` (``bones``/``moved``: the paper's cage, offsets from the art), ``arap``
@@ -324,7 +324,6 @@ def arap_method(image, limb, fig, polygon):
 
 def family_records(seed: int = REPORT_SEED, quick: bool = False, arap: bool = True) -> list[dict]:
     """One record per case (figure x lasso x pose) and configuration."""
-    from posecore.selection import take_part
     from posecore.selection.lasso import rasterize_polygon
     from posecore.spec import DEFAULTS
     configs = {"default": (DEFAULTS["cage_generator"], DEFAULTS["joint_rule"]), "paper": ("bones", "moved")}
@@ -335,8 +334,10 @@ def family_records(seed: int = REPORT_SEED, quick: bool = False, arap: bool = Tr
         body = (torso[..., 3] >= 0.5) & (limb[..., 3] < 0.5)
         for style, polygon in lassos:
             inside = rasterize_polygon(polygon, *CANVAS) >= 0.5
-            near = (ndimage.distance_transform_edt(inside) <= SEAM_REACH) & \
-                   (ndimage.distance_transform_edt(~inside) <= SEAM_REACH)
+            # the lasso line where it runs through the body, and what lies within SEAM_REACH px of it
+            line = (ndimage.distance_transform_edt(inside) <= 1.0) & (ndimage.distance_transform_edt(~inside) <= 1.0)
+            line &= torso[..., 3] >= 0.5
+            near = ndimage.distance_transform_edt(~line) <= SEAM_REACH if line.any() else line
             methods = {name: posecore_method(image, limb, fig, polygon, g, r) for name, (g, r) in configs.items()}
             if arap and have_arap():
                 methods["arap"] = arap_method(image, limb, fig, polygon)
@@ -346,8 +347,7 @@ def family_records(seed: int = REPORT_SEED, quick: bool = False, arap: bool = Tr
                         "mode": case.mode, "bend": case.bend}
                 for name, (run, cov) in methods.items():
                     limb_a, part_a = run(case)
-                    # what posecore leaves of the layer (the root seam stays); a peer takes the selection off
-                    remaining = (take_part(image, cov)[..., 3] if name != "arap" else image[..., 3] * (1.0 - cov))
+                    remaining = image[..., 3] * (1.0 - cov)
                     records.append({**base, "config": name, "iou": iou(limb_a, targets[case.name]),
                                     "tear_px": tear_pixels(part_a),
                                     "seam_px": seam_pixels(body, near, part_a, remaining)})

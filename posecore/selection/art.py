@@ -78,48 +78,62 @@ def severed_pieces(labels: np.ndarray, candidates: np.ndarray, core: np.ndarray)
 
 
 
-#: the part's opaque pixels this close (px) to the body it is cut from stay on the body too
-ROOT_BAND = 3.0
-#: alpha at or above this is opaque
-OPAQUE = 1.0 - 1.0 / 255
+
+#: the body keeps the part's pixels this close (px) to it at the root
+ROOT_BAND = 4.0
 
 
-def take_part(layer: np.ndarray, coverage: np.ndarray, band: float = ROOT_BAND) -> np.ndarray:
-    """``layer`` with the part of ``coverage`` taken off, except the part's root seam.
+def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
+                    band: float = ROOT_BAND, drawn: np.ndarray | None = None) -> np.ndarray:
+    """``coverage`` without the seam where it cuts through the body at the chain's root.
 
-    Where a selection cuts through opaque art (a lasso crossing the torso at the
-    shoulder), the selected opaque pixels within ``band`` px of the opaque art the
-    selection leaves behind stay on the layer, and go with the part as well: when
-    the part turns away, the body keeps its edge along the cut (no notch, nothing
-    for a filler to guess); unmoved, the part lies over them and restores the
-    layer exactly (disjoint-over of an opaque pixel's share over the pixel).
+    Where a lasso crosses opaque art at a limb's root (the torso at the
+    shoulder), the selected pixels within ``band`` px of the opaque art the
+    selection leaves behind (alpha >= 0.5, coverage < 0.5) stay with the body:
+    when the limb turns, the body keeps its own pixels along the cut instead of
+    a notch that only a filler could hide.  Only the root counts -- pixels whose
+    nearest point of the chain lies before the middle of the first bone -- so a
+    limb lying over the body along its length keeps its outline.
 
     Parameters
     ----------
     layer : (H, W, 4) premultiplied pixels.
     coverage : (H, W) the part's selection.
+    bones : (n, 2) rest chain, root first.
     band : width of the seam, px.
+    drawn : the selection as drawn, before pieces were captured into ``coverage``
+        (default ``coverage``): the body is what *it* leaves, so a captured edge
+        of the body at the root goes back to the body too.
 
     Returns
     -------
-    (H, W, 4) float32, ``layer * (1 - coverage)`` but for the seam.
+    (H, W) float32 coverage (a copy when something changed).
     """
+    from ..geometry import distance_to_segments
     cov = np.asarray(coverage, np.float32)
-    keep = cov
     sel = cov > 0
     rows = np.flatnonzero(sel.any(axis=1))
-    if rows.size:
-        cols = np.flatnonzero(sel.any(axis=0))
-        pad = int(np.ceil(band)) + 2
-        h, w = cov.shape
-        y0, y1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, h)
-        x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, w)
-        a = layer[y0:y1, x0:x1, 3]
-        c = cov[y0:y1, x0:x1]
-        body = (a >= 0.5) & (c < 0.5)
-        if body.any():
-            seam = (c > 0) & (a >= OPAQUE) & (ndimage.distance_transform_edt(~body) <= band)
-            if seam.any():
-                keep = cov.copy()
-                keep[y0:y1, x0:x1][seam] = 0.0
-    return (layer * (1.0 - keep[..., None])).astype(np.float32)
+    if rows.size == 0:
+        return cov
+    cols = np.flatnonzero(sel.any(axis=0))
+    pad = int(np.ceil(band)) + 2
+    h, w = cov.shape
+    y0, y1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, h)
+    x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, w)
+    c = cov[y0:y1, x0:x1]
+    first = c if drawn is None else np.asarray(drawn, np.float32)[y0:y1, x0:x1]
+    body = (layer[y0:y1, x0:x1, 3] >= 0.5) & (first < 0.5)
+    if not body.any():
+        return cov
+    seam = (c > 0) & (ndimage.distance_transform_edt(~body) <= band)
+    ys, xs = np.nonzero(seam)
+    if ys.size == 0:
+        return cov
+    b = np.asarray(bones, np.float64)
+    _, seg, t = distance_to_segments(np.column_stack([xs + x0 + 0.5, ys + y0 + 0.5]), b[:-1], b[1:])
+    root = (seg == 0) & (t < 0.5)
+    if not root.any():
+        return cov
+    out = cov.copy()
+    out[ys[root] + y0, xs[root] + x0] = 0.0
+    return out

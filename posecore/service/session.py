@@ -22,7 +22,6 @@ from ..document import Document
 from ..errors import PosecoreError, PosecoreWarning
 from ..limits import Limits
 from ..pipeline import apply_spec, build_rig, is_folded, pose_part
-from ..selection import take_part
 from .client import PROTOCOL
 from .frames import compose
 from .specs import choices, ready_spec
@@ -262,7 +261,7 @@ class Session:
                 if (taken & (place(p.rig.selection.coverage, box[:2], lay.rect) > 0)).any():
                     rig, box = self._build(left, lay.rect, p)
                 cov = place(rig.selection.coverage, box[:2], lay.rect)
-                left = take_part(left, cov)
+                left *= (1.0 - cov)[..., None]
                 taken |= cov > 0
                 rigs.append((rig, box))
             lay.remaining = (key, (rigs, left, encode(left, lay.fmt)))

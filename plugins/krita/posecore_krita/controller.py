@@ -308,7 +308,6 @@ class Controller:
         """The layer with the parts taken off and posed again, as posecore composes them
         (disjoint-over, later parts on top), only over each posed patch's box."""
         from posecore.pixels import disjoint_over
-        from posecore.selection import take_part
         h, w = pixels.shape[:2]
         key = tuple(id(rig) for rig, _pose, _mode in jobs)
         cached = self._remaining_cache
@@ -317,7 +316,7 @@ class Controller:
         else:
             remaining = pixels
             for rig, _pose, _mode in jobs:
-                remaining = take_part(remaining, rig.selection.coverage)  # as posecore's pipeline does
+                remaining = (remaining * (1.0 - rig.selection.coverage[..., None])).astype(np.float32)
             self._remaining_cache = (key, pixels, remaining)
         out = remaining.copy()
         for rig, pose, mode in jobs:
