@@ -30,8 +30,8 @@ tear_px
     Holes enclosed by the posed part (alpha >= 0.5) that it leaves uncovered.
 seam_px
     Pixels of the visible rest body (torso, alpha >= 0.5) within 3 px of the lasso
-    line where it runs through the body, transparent after posing, fill aside
-    (the posed part over what the selection left of the layer).
+    line where it runs through the body (torso on the line's outer side), transparent
+    after posing, fill aside (the posed part over what the selection left of the layer).
 
 Configurations: ``default`` (posecore's default cage generator and joint rule),
 ``paper`` (``bones``/``moved``: the paper's cage, offsets from the art), ``arap``
@@ -55,7 +55,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 
-from .pose import ArapPeer, Case, fk, have_arap, tear_pixels
+from .pose import ArapPeer, Case, fk, have_arap, replace_section, tear_pixels
 
 TUNE_SEED = 1
 REPORT_SEED = 2
@@ -334,9 +334,9 @@ def family_records(seed: int = REPORT_SEED, quick: bool = False, arap: bool = Tr
         body = (torso[..., 3] >= 0.5) & (limb[..., 3] < 0.5)
         for style, polygon in lassos:
             inside = rasterize_polygon(polygon, *CANVAS) >= 0.5
-            # the lasso line where it runs through the body, and what lies within SEAM_REACH px of it
-            line = (ndimage.distance_transform_edt(inside) <= 1.0) & (ndimage.distance_transform_edt(~inside) <= 1.0)
-            line &= torso[..., 3] >= 0.5
+            # the lasso line where it runs through the body (body on its outer side too: a lasso
+            # grazing the torso's outline from outside does not cut it), and what lies within SEAM_REACH px
+            line = ~inside & (ndimage.distance_transform_edt(~inside) <= 1.0) & (torso[..., 3] >= 0.5)
             near = ndimage.distance_transform_edt(~line) <= SEAM_REACH if line.any() else line
             methods = {name: posecore_method(image, limb, fig, polygon, g, r) for name, (g, r) in configs.items()}
             if arap and have_arap():
@@ -422,13 +422,20 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", help="write the per-case records here")
     parser.add_argument("--cases", action="store_true", help="also print the per-case table")
+    parser.add_argument("--readme", help="write the results into this markdown file (between pose-family markers)")
     args = parser.parse_args(argv)
     records = family_records(args.seed, args.quick)
-    print(f"seed {args.seed}: {len({r['case'] for r in records})} cases")
+    head = (f"Seed {args.seed}{' (quick)' if args.quick else ''}: {len({r['case'] for r in records})} cases "
+            f"(`python -m posecore_bench.pose_family --seed {args.seed}{' --quick' if args.quick else ''}`).")
+    print(head)
     print(markdown(summary(records)))
     if args.cases:
         print()
         print(case_table(records))
+    if args.readme:
+        replace_section(args.readme, "pose-family", "\n\n".join([head, markdown(summary(records)),
+                                                                  "Per case (IoU; tear / seam px of the default):",
+                                                                  case_table(records)]))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(records, fh, indent=1, default=float)
