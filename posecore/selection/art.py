@@ -80,7 +80,26 @@ def severed_pieces(labels: np.ndarray, candidates: np.ndarray, core: np.ndarray)
 
 
 #: the body keeps the part's pixels this close (px) to it at the root
-ROOT_BAND = 4.0
+ROOT_BAND = 5.0
+#: ... when they continue the body's art there (straight colour within this of the nearest body pixel)
+SAME_ART = 0.12
+
+
+def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: int) -> np.ndarray:
+    """Per pixel of ``where``: is some ``body`` pixel within ``reach`` px of the same straight colour
+    (within :data:`SAME_ART`)?"""
+    straight = px[..., :3] / np.maximum(px[..., 3:4], 1e-6)
+    h, w = body.shape
+    out = np.zeros((h, w), bool)
+    for dy in range(-reach, reach + 1):
+        for dx in range(-reach, reach + 1):
+            if dy * dy + dx * dx > reach * reach:
+                continue
+            ys, xs = slice(max(dy, 0), h + min(dy, 0)), slice(max(dx, 0), w + min(dx, 0))   # shifted source
+            yd, xd = slice(max(-dy, 0), h + min(-dy, 0)), slice(max(-dx, 0), w + min(-dx, 0))  # destination
+            close = np.abs(straight[yd, xd] - straight[ys, xs]).max(axis=-1) <= SAME_ART
+            out[yd, xd] |= body[ys, xs] & close
+    return out & where
 
 
 def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
@@ -89,11 +108,15 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
 
     Where a lasso crosses opaque art at a limb's root (the torso at the
     shoulder), the selected pixels within ``band`` px of the opaque art the
-    selection leaves behind (alpha >= 0.5, coverage < 0.5) stay with the body:
-    when the limb turns, the body keeps its own pixels along the cut instead of
-    a notch that only a filler could hide.  Only the root counts -- pixels whose
-    nearest point of the chain lies before the middle of the first bone -- so a
-    limb lying over the body along its length keeps its outline.
+    selection leaves behind (alpha >= 0.5, not selected at all) stay with the
+    body when they continue it -- some such pixel within ``band`` px has their
+    straight colour (within :data:`SAME_ART`): the cut ran through one piece of art.  When the
+    limb turns, the body keeps its own pixels along the cut instead of a notch
+    that only a filler could hide.  A selection that follows the limb's own
+    outline over the body (a mask) ends at a change of colour and keeps its
+    rim.  Only the root counts -- pixels whose nearest point of the chain lies
+    before the middle of the first bone -- so a limb lying over the body along
+    its length keeps its outline.
 
     Parameters
     ----------
@@ -122,10 +145,12 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
     x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, w)
     c = cov[y0:y1, x0:x1]
     first = c if drawn is None else np.asarray(drawn, np.float32)[y0:y1, x0:x1]
-    body = (layer[y0:y1, x0:x1, 3] >= 0.5) & (first < 0.5)
+    px = layer[y0:y1, x0:x1]
+    body = (px[..., 3] >= 0.5) & (first <= 0)
     if not body.any():
         return cov
-    seam = (c > 0) & (ndimage.distance_transform_edt(~body) <= band)
+    near = (c > 0) & (px[..., 3] >= 0.5) & (ndimage.distance_transform_edt(~body) <= band)
+    seam = near & continues_body(px, body, near, int(np.ceil(band)))
     ys, xs = np.nonzero(seam)
     if ys.size == 0:
         return cov
