@@ -81,8 +81,12 @@ def severed_pieces(labels: np.ndarray, candidates: np.ndarray, core: np.ndarray)
 
 #: the body keeps the part's pixels this close (px) to it at the root
 ROOT_BAND = 5.0
-#: ... when they continue the body's art there (straight colour within this of the nearest body pixel)
+#: ... when they continue the body's art there (straight colour within this of a body pixel nearby)
 SAME_ART = 0.12
+#: ... or lie behind a strip of the body's edge at most this wide (px) that the selection left
+EDGE_STRIP = 3.0
+#: ... and at least this many pixels long (not a corner where the limb meets the body's edge)
+STRIP_LENGTH = 16
 
 
 def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: int) -> np.ndarray:
@@ -102,6 +106,20 @@ def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: i
     return out & where
 
 
+def edge_strip(px: np.ndarray, body: np.ndarray, coverage: np.ndarray) -> np.ndarray:
+    """Body pixels in strips the selection left along its line: at most :data:`EDGE_STRIP` px
+    between the selection and clear background, and at least :data:`STRIP_LENGTH` pixels long."""
+    d_clear = ndimage.distance_transform_edt(px[..., 3] > CLEAR)
+    d_sel = ndimage.distance_transform_edt(coverage <= 0)
+    thin = body & (d_clear + d_sel <= EDGE_STRIP + 1)
+    labels, n = ndimage.label(thin, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return thin
+    long_ = np.bincount(labels.ravel(), minlength=n + 1) >= STRIP_LENGTH
+    long_[0] = False
+    return long_[labels]
+
+
 def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
                     band: float = ROOT_BAND, drawn: np.ndarray | None = None) -> np.ndarray:
     """``coverage`` without the seam where it cuts through the body at the chain's root.
@@ -114,7 +132,8 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
     limb turns, the body keeps its own pixels along the cut instead of a notch
     that only a filler could hide.  A selection that follows the limb's own
     outline over the body (a mask) ends at a change of colour and keeps its
-    rim.  Only the root counts -- pixels whose nearest point of the chain lies
+    rim; a lasso that ran just inside the body's outline, leaving a strip of it
+    (:func:`edge_strip`), cut the body (what lies behind an outline is the body).  Only the root counts -- pixels whose nearest point of the chain lies
     before the middle of the first bone -- so a limb lying over the body along
     its length keeps its outline.
 
@@ -150,7 +169,9 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
     if not body.any():
         return cov
     near = (c > 0) & (px[..., 3] >= 0.5) & (ndimage.distance_transform_edt(~body) <= band)
-    seam = near & continues_body(px, body, near, int(np.ceil(band)))
+    reach = int(np.ceil(band))
+    strips = edge_strip(px, body, first)
+    seam = near & (continues_body(px, body, near, reach) | (ndimage.distance_transform_edt(~strips) <= band))
     ys, xs = np.nonzero(seam)
     if ys.size == 0:
         return cov
