@@ -24,7 +24,7 @@ from .data import Patch, Rig, Selection
 from .document import Document, Group, Layer
 from .errors import PosecoreError, PosecoreWarning
 from .pixels import TakenCanvas, window_of
-from .selection import capture_fringe, capture_severed, select
+from .selection import art_within, capture_fringe, capture_severed, leave_root_seam, select
 from .spec import PartSpec, Spec, check_against_image
 
 Progress = Callable[[float, str], None]
@@ -86,23 +86,26 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     if selection is None:
         selection = select(layer, part.selection, f"{where}.selection")
     h, w = layer.shape[:2]
-    coverage = np.array(selection.coverage, np.float32)  # (a copy: the captures write into it)
+    drawn = np.asarray(selection.coverage, np.float32)
+    coverage = np.array(drawn, np.float32)  # (a copy: the captures write into it)
     box = selection_window(coverage) if windowed else (0, 0, w, h)
     if box is None:
         raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
-    # the captures, the cage and the weights see the selection's window (the same result)
+    # the captures, the root seam, the cage and the weights see the selection's window (the same result)
     bx0, by0, bx1, by1 = box
+    bones = np.asarray(part.bones, np.float64)
+    origin = np.array([bx0, by0], np.float64)
     near = window_of(layer, by0, by1, bx0, bx1)
     local = capture_severed(near, capture_fringe(near, coverage[by0:by1, bx0:bx1]))
+    local = leave_root_seam(near, local, bones - origin, drawn=drawn[by0:by1, bx0:bx1])
     coverage[by0:by1, bx0:bx1] = local
     selection = Selection(coverage)
     if Selection(local).bbox() is None:
         raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
-    bones = np.asarray(part.bones, np.float64)
-    origin = np.array([bx0, by0], np.float64)
     generator = plugins.get("cage_generators", spec.cage_generator)
     try:
-        cage = generator.build(bones - origin, Selection(np.ascontiguousarray(local)))
+        # the art, not the lasso, shapes the rig
+        cage = generator.build(bones - origin, art_within(near, Selection(np.ascontiguousarray(local))))
     except PosecoreError as exc:
         raise PosecoreError(f"{where} ({part.name}): {exc}") from None
     weights = plugins.get("weight_solvers", spec.solver).solve(cage)
