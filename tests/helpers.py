@@ -33,3 +33,13 @@ def run_kritarunner(module: str, function: str, *, env: dict, cwd, log, out, tim
     if not result.get("ok"):
         pytest.fail(f"scenario {function} failed inside Krita:\n{result.get('error')}")
     return result
+
+
+def require(reason: str):
+    """A needed part is missing: skip on a developer's machine, fail under ``CI=true``."""
+    import os
+
+    import pytest
+    if os.environ.get("CI"):
+        pytest.fail(f"CI=true and {reason}", pytrace=False)
+    pytest.skip(reason)

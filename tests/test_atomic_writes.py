@@ -17,6 +17,7 @@ from posecore.data import PixelFormat
 from posecore.document import Document
 from posecore.formats import format_for
 
+from helpers import require
 from test_bad_input import GOOD, bar, bar_pixels, write_spec
 
 PREVIOUS = b"previous output, must survive\n"
@@ -49,7 +50,7 @@ def test_failure_mid_write_keeps_previous_output(tmp_path, monkeypatch, ext, exc
     try:
         fmt = format_for(f"x.{ext}", "write")
     except PosecoreError:
-        pytest.skip(f"no format registered for .{ext}")
+        require(f"no format registered for .{ext}")
     out = tmp_path / f"out.{ext}"
     out.write_bytes(PREVIOUS)
     seen = []

@@ -43,8 +43,8 @@ def test_quick_bench_writes_documented_records(quick):
     assert "| case | baseline |" in stdout
 
 
+@pytest.mark.needs_module("igl")
 def test_quick_bench_weights_agree_with_libigl(quick):
-    pytest.importorskip("igl")
     _, records = quick
     igl = [r for r in records if r["baseline"] == "libigl"]
     assert igl

@@ -67,9 +67,10 @@ PSD_TOOLS = {"svg:multiply": "multiply", "svg:screen": "screen", "svg:overlay": 
              "krita:lighter color": "lighter_color"}
 
 
+@pytest.mark.needs_module("psd_tools")
 @pytest.mark.parametrize("op", sorted(PSD_TOOLS))
 def test_blends_agree_with_psd_tools_on_opaque_pixels(op):
-    blend = pytest.importorskip("psd_tools.composite.blend")
+    from psd_tools.composite import blend
     cb = RNG.random((40, 40, 3)).astype(np.float32)
     cs = RNG.random((40, 40, 3)).astype(np.float32)
     cs[:4], cb[4:8] = 0.0, 1.0   # the formulas' edge cases

@@ -11,6 +11,7 @@ import pytest
 
 from posecore.cli import main
 
+from helpers import require
 from test_bad_input import GOOD, bar, run_cli, write_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,9 +22,11 @@ def digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def ora_registered() -> bool:
+def require_ora() -> None:
+    """Skip without the ORA plugin; fail under CI (see conftest.py)."""
     from posecore.plugins import registry
-    return "ora" in registry().families["image_formats"]
+    if "ora" not in registry().families["image_formats"]:
+        require("the 'ora' image format (plugins/ora) is not registered")
 
 
 def bar_case(d: Path, fill: str):
@@ -81,8 +84,8 @@ def test_no_clock_in_the_output(tmp_path, ext):
 
 @pytest.mark.parametrize("ext", ["png", "jpg", "ora"])
 def test_sample_twice_in_one_run(tmp_path, monkeypatch, capsys, ext):
-    if ext == "ora" and not ora_registered():
-        pytest.skip("the 'ora' image format (plugins/ora) is not registered")
+    if ext == "ora":
+        require_ora()
     src, spec = sample_case(tmp_path)
     a = run_in_process(tmp_path, src, spec, f"a.{ext}", monkeypatch, capsys)
     b = run_in_process(tmp_path, src, spec, f"b.{ext}", monkeypatch, capsys)
@@ -93,8 +96,8 @@ def test_sample_twice_in_one_run(tmp_path, monkeypatch, capsys, ext):
 def test_across_processes(tmp_path, ext):
     """Fresh processes with different hash seeds, and one run from another folder with
     absolute paths: one result."""
-    if ext == "ora" and not ora_registered():
-        pytest.skip("the 'ora' image format (plugins/ora) is not registered")
+    if ext == "ora":
+        require_ora()
     src, spec = sample_case(tmp_path, fill="exemplar")
     digests = []
     for seed in ("1", "987654"):
@@ -114,8 +117,7 @@ def test_across_processes(tmp_path, ext):
 
 def test_layered_input_round_trip_is_deterministic(tmp_path, monkeypatch, capsys):
     """Posing a posecore .ora output again (it carries the rig) is deterministic too."""
-    if not ora_registered():
-        pytest.skip("the 'ora' image format (plugins/ora) is not registered")
+    require_ora()
     src, spec = bar_case(tmp_path, "auto")
     run_in_process(tmp_path, src, spec, "first.ora", monkeypatch, capsys)
     a = run_in_process(tmp_path, "first.ora", spec, "a.ora", monkeypatch, capsys)

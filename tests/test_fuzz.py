@@ -334,13 +334,7 @@ def test_random_specs_through_a_real_process(spec, fuzz_folder):
 
 # --------------------------------------------------------------------------- OpenRaster archives
 
-def ora_registered() -> bool:
-    from posecore.plugins import registry
-    return "ora" in registry().families["image_formats"]
-
-
-needs_ora = pytest.mark.skipif(not ora_registered(),
-                               reason="the 'ora' image format (plugins/ora) is not registered")
+needs_ora = pytest.mark.needs_format("ora")
 
 
 @pytest.fixture(scope="module")

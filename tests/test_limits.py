@@ -196,11 +196,6 @@ def test_joints_cap_default():
 
 # --------------------------------------------------------------------------- archives
 
-def ora_registered() -> bool:
-    from posecore.plugins import registry
-    return "ora" in registry().families["image_formats"]
-
-
 def write_ora(path: Path):
     import posecore
     from posecore.data import PixelFormat
@@ -209,7 +204,7 @@ def write_ora(path: Path):
     posecore.write_document(path, doc)
 
 
-@pytest.mark.skipif(not ora_registered(), reason="the 'ora' image format (plugins/ora) is not registered")
+@pytest.mark.needs_format("ora")
 def test_archive_cap(tmp_path, capsys, monkeypatch):
     import zipfile
     write_ora(tmp_path / "in.ora")
@@ -224,7 +219,7 @@ def test_archive_cap(tmp_path, capsys, monkeypatch):
     assert pose(tmp_path, capsys, src="in.ora") == (0, [])
 
 
-@pytest.mark.skipif(not ora_registered(), reason="the 'ora' image format (plugins/ora) is not registered")
+@pytest.mark.needs_format("ora")
 def test_archive_zip_bomb(tmp_path, capsys):
     """A 10 MB layer of zeros squeezed into a few kB, under a 1 MB cap."""
     import zipfile

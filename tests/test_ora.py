@@ -21,8 +21,7 @@ from posecore.plugins import registry
 
 from test_formats import png_decode, png_encode
 
-pytestmark = pytest.mark.skipif("ora" not in registry().families["image_formats"],
-                                reason="plugins/ora is not installed")
+pytestmark = pytest.mark.needs_format("ora")
 
 RNG = np.random.default_rng(7)
 

@@ -25,8 +25,7 @@ from posecore.plugins import registry
 
 from test_formats import png_encode
 
-pytestmark = pytest.mark.skipif("ora" not in registry().families["image_formats"],
-                                reason="plugins/ora is not installed")
+pytestmark = pytest.mark.needs_format("ora")
 
 W, H = 120, 80
 STORED, DEFLATED = zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED

@@ -51,8 +51,8 @@ def test_default_beats_the_paper_configuration(records):
         assert mine[case]["iou"] > paper[case]["iou"] + 0.02, case
 
 
+@pytest.mark.needs_module("igl")
 def test_default_ahead_of_arap_on_every_bend(records):
-    pytest.importorskip("igl")
     mine, arap = rows(records, DEFAULT), rows(records, "arap")
     bends = [c.name for c in bp.cases(quick=True) if c.bend]
     assert bends
