@@ -10,7 +10,7 @@ import pytest
 
 FIELDS = {"case", "baseline", "ours_s", "baseline_s", "ratio"}
 CASE = re.compile(r"^(weights-\d+-\d+|render-\d+|drag-1mp|fill-[\w*-]+|scale-[\w-]+|memory-\d+|animate-1mp-\d+(-webp)?|batch-\d+(-cold)?)$")
-BASELINES = {"paper-grid", "libigl", "skimage", "remap", "inpaint-biharmonic", "fit", "limit-2GB", "pose-calls",
+BASELINES = {"paper-grid", "harmonic-grid", "libigl", "skimage", "remap", "inpaint-biharmonic", "fit", "limit-2GB", "pose-calls",
              "serial"}
 
 
@@ -28,7 +28,7 @@ def test_quick_bench_writes_documented_records(quick):
     assert isinstance(records, list) and records
     for r in records:
         assert FIELDS <= set(r), r
-    speed = [r for r in records if r.get("kind") != "pose"]
+    speed = [r for r in records if not r.get("kind")]
     for r in speed:
         assert CASE.match(r["case"]), r["case"]
         assert r["baseline"] in BASELINES, r["baseline"]
@@ -62,10 +62,9 @@ def test_quick_bench_has_exponents_and_peak_memory(quick):
 
 def test_compiled_cholesky_matches_a_direct_solve():
     import numpy as np
-    import scipy.sparse as sp
-    from scipy.sparse.linalg import spsolve
 
     from posecore_bench.common import blob_cage
+    from posecore_bench.weights import textbook_harmonic
     from posecore.solvers.boundary import boundary_values
     from posecore.solvers.harmonic import solve_harmonic, triangulate
 
@@ -74,21 +73,62 @@ def test_compiled_cholesky_matches_a_direct_solve():
     g = boundary_values(P[B], C)
     W = solve_harmonic(P, T, B, g)
     # reference: the textbook cotangent Laplacian and one sparse direct solve
-    n = len(P)
-    rows, cols, vals = [], [], []
-    for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        u, v = P[T[:, a]] - P[T[:, c]], P[T[:, b]] - P[T[:, c]]
-        cot = (u * v).sum(1) / np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
-        rows += [T[:, a], T[:, b]]
-        cols += [T[:, b], T[:, a]]
-        vals += [0.5 * cot, 0.5 * cot]
-    Wm = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
-    L = (sp.diags(np.asarray(Wm.sum(1)).ravel()) - Wm).tocsr()
-    I = ~B
-    ref = np.zeros_like(W)
-    ref[B] = g
-    ref[I] = spsolve(L[I][:, I].tocsc(), -(L[I][:, B] @ g))
+    ref = textbook_harmonic(P, T, B, g)
     assert np.abs(W - ref).max() < 1e-10
     assert np.abs(W @ C - P).max() < 1e-9          # linear precision
     assert np.abs(W.sum(1) - 1).max() < 1e-12       # partition of unity
     assert W.min() > -1e-12
+
+
+def test_quick_bench_rows_carry_spread_and_accuracy(quick):
+    """Every timed row has min <= median <= max of its runs; every weights row has each
+    solver's max |dw| against the fine reference, and the factorise-once grid is a row."""
+    _, records = quick
+    assert records[0]["kind"] == "meta" and records[0]["quick"] is True
+    for r in records:
+        for who in ("ours", "baseline"):
+            if r.get(f"{who}_min_s") is not None:
+                assert r[f"{who}_min_s"] <= r[f"{who}_s"] <= r[f"{who}_max_s"], r
+                assert r[f"{who}_runs"] >= 1
+    weights = [r for r in records if r["case"].startswith("weights-")]
+    assert {"paper-grid", "harmonic-grid"} <= {r["baseline"] for r in weights}
+    for r in weights:
+        assert 0 < r["ours_max_dw"] < 0.1 and 0 < r["baseline_max_dw"] < 0.2, r
+
+
+def test_accuracy_column_can_fail():
+    """The fine reference against itself is 0; a deliberately coarse mesh is far off."""
+    from types import SimpleNamespace
+
+    from posecore_bench.common import as_cage, blob_cage
+    from posecore_bench.weights import Accuracy, reference_weights
+    from posecore.solvers.harmonic import HarmonicSolver
+
+    C = blob_cage(10, 128)
+    acc = Accuracy(C, quick=True)
+    P, T, V = reference_weights(C, 100_000 // 8)
+    assert acc.of_weights(SimpleNamespace(points=P, triangles=T, values=V))["max_dw"] < 1e-12
+    fine = acc.of_weights(HarmonicSolver().solve(as_cage(C)))["max_dw"]
+    coarse = acc.of_weights(HarmonicSolver().solve(as_cage(C), max_area=400.0))["max_dw"]
+    assert coarse > 3 * fine, (coarse, fine)
+
+
+def test_tables_regenerate_results_and_readme_from_the_records(quick, tmp_path):
+    """``python -m posecore_bench.tables`` writes every figure from the records, then --check passes."""
+    from posecore_bench import tables
+    _, records = quick
+    (tmp_path / "r.json").write_text(json.dumps(records))
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n\n{tables.BEGIN}\nold figures\n{tables.END}\n\nafter\n")
+    argv = [str(tmp_path / "r.json"), "--results", str(tmp_path / "RESULTS.md"), "--readme", str(readme)]
+    assert tables.main(argv) == 0
+    assert tables.main(argv + ["--check"]) == 0
+    text, results = readme.read_text(), (tmp_path / "RESULTS.md").read_text()
+    assert text.startswith("intro") and text.endswith("after\n") and "old figures" not in text
+    assert "quick run" in results
+    for r in records:
+        if r.get("ratio") is not None and not r.get("kind"):
+            assert f"{r['ratio']:.3g}×" in results and f"{r['ratio']:.3g}×" in text, r
+    readme.write_text(text.replace("after", "edited"))
+    (tmp_path / "RESULTS.md").write_text(results + "hand edit\n")
+    assert tables.main(argv + ["--check"]) == 1

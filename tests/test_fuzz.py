@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
 import posecore
@@ -54,8 +54,12 @@ class _Report:
         total = 0
         for name, c in COUNTS.items():
             total += c["run"]
+            share = f", {100 * c['rejected'] / c['run']:.0f}% rejected" if c["run"] else ""
             terminalreporter.write_line(
-                f"{name}: {c['run']} cases ({c['accepted']} accepted, {c['rejected']} rejected)")
+                f"{name}: {c['run']} cases ({c['accepted']} accepted, {c['rejected']} rejected{share})")
+        if REFUSED:
+            terminalreporter.write_line("documented refusals met: " + "; ".join(
+                f"{n} x {m!r}" for m, n in REFUSED.most_common()))
         terminalreporter.write_line(f"total: {total} fuzz cases")
 
 
@@ -507,3 +511,229 @@ def test_ora_cases_ran():
     if COUNTS["OpenRaster archives (mutated)"]["run"] == 0:
         pytest.skip("run together with test_mutated_ora_archives")
     assert_both_outcomes("OpenRaster archives (mutated)", 400)
+
+
+# --------------------------------------------------------------------------- every strategy, every selection source
+# Each case draws a strategy of every family (cage generator, weight solver, joint rule, warper,
+# hole-filler, mode natural / translate / cage) and a selection from every source (lasso, alpha,
+# mask, wand; add / subtract / intersect), then checks what an accepted result must satisfy:
+#
+# * untouched: outside the selection's footprint and the posed part, every pixel is the input's;
+# * no holes: on an opaque picture every pixel of the result is opaque (any filler but ``none``;
+#   with ``none`` only the vacated footprint may lose alpha); the posed part (``mesh`` warper) has
+#   no hole its selected source did not have;
+# * identity: ``pose == bones`` (and mode ``cage`` with the generated cage) gives the input back;
+# * a rejection is one of the refusals documented in docs/bad-input.md (checked by message shape).
+
+from scipy import ndimage  # noqa: E402
+
+from posecore.plugins import registry as _registry  # noqa: E402
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "bad-input.md"
+STRATEGIES = "strategies and selection sources (in-process)"
+#: name -> how many accepted cases used it (every one must be exercised)
+USED: collections.Counter = collections.Counter()
+REFUSED: collections.Counter = collections.Counter()
+
+
+def _shape(message: str) -> "re.Pattern":
+    """A documented message as a pattern: numbers, quoted names, part names, lists and
+    ``<placeholders>`` stand for any value of the same kind."""
+    import re
+    pat = re.escape(message)
+    pat = re.sub(r"<[a-z ]+>", ".+?", pat.replace(r"\<", "<").replace(r"\>", ">"))
+    pat = re.sub(r"'[^']*'", "'[^']*'", pat)
+    pat = re.sub(r"\\\([^)]*\\\)", r"\\([^)]*\\)", pat)
+    pat = re.sub(r"-?\d+(\\\.\d+)?(e[-+]?\d+)?", r"-?[\\d.e+-]+", pat)
+    return re.compile(pat + "$")
+
+
+def documented_refusals() -> list:
+    import re
+    text = DOCS.read_text(encoding="utf-8")
+    return [_shape(m) for m in re.findall(r"`posecore: error: ([^`<][^`]+)`", text)]
+
+
+REFUSALS = documented_refusals()
+
+
+def fills() -> list[str]:
+    return _registry().names("hole_fillers")
+
+
+@pytest.fixture(scope="module")
+def strategy_folder(tmp_path_factory):
+    """Two masks (canvas-sized PNGs) the ``mask`` source reads."""
+    d = tmp_path_factory.mktemp("strategies")
+    yy, xx = np.mgrid[0:FH, 0:FW]
+    for name, inside in (("ellipse.png", ((xx - 40) / 18) ** 2 + ((yy - 24) / 9) ** 2 <= 1),
+                         ("right.png", xx >= 28)):
+        write_png(d / name, (inside * 255).astype(np.uint8)[..., None])
+    return d
+
+
+def pictures() -> dict[str, np.ndarray]:
+    """Premultiplied float RGBA: the bar on transparency, and the bar on opaque paper."""
+    ink = fuzz_picture().astype(np.float32) / 255
+    ink[..., :3] *= ink[..., 3:4]
+    paper = np.empty_like(ink)
+    paper[...] = (0.92, 0.9, 0.85, 1.0)
+    yy, xx = np.mgrid[0:FH, 0:FW]
+    paper[..., 0] -= 0.3 * ((xx // 6 + yy // 6) % 2)  # a checked backdrop: a filler has work to do
+    return {"transparent": ink, "opaque": (ink + paper * (1 - ink[..., 3:4])).astype(np.float32)}
+
+
+PICTURES = pictures()
+
+
+@st.composite
+def selection_steps(draw, chain):
+    cx, cy = np.mean(chain, axis=0)
+    reach = max(8.0, float(np.ptp(np.asarray(chain), axis=0).max()) / 2 + 6)
+
+    def source():
+        kind = draw(st.sampled_from(["polygon", "polygon", "alpha", "mask", "wand"]))
+        if kind == "polygon":
+            k = draw(st.integers(3, 8))
+            pts = []
+            for i in range(k):
+                a = 2 * math.pi * i / k + draw(st.floats(-0.6, 0.6))
+                r = reach * draw(st.floats(0.5, 1.6))
+                pts.append([round(cx + r * math.cos(a), 1), round(cy + r * 0.7 * math.sin(a), 1)])
+            return {"polygon": pts}
+        if kind == "alpha":
+            return {"alpha": draw(st.sampled_from([0.5, 1.0, 0.05]))}
+        if kind == "mask":
+            return {"mask": draw(st.sampled_from(["ellipse.png", "right.png"]))}
+        return {"wand": {"seed": [draw(st.floats(0, FW - 1)), draw(st.floats(0, FH - 1))],
+                         "tolerance": draw(st.sampled_from([0.0, 0.1, 0.5]))}}
+    steps = [{"op": "add", **source()}]
+    for _ in range(draw(st.integers(0, 2))):
+        steps.append({"op": draw(st.sampled_from(["add", "subtract", "intersect"])), **source()})
+    return steps
+
+
+@st.composite
+def strategy_cases(draw):
+    n = draw(st.integers(2, 4))
+    x, y = draw(st.floats(8, FW - 8)), draw(st.floats(8, FH - 8))
+    heading = draw(st.floats(0, 2 * math.pi))
+    bones = [[round(x, 1), round(y, 1)]]
+    for _ in range(n - 1):
+        heading += draw(st.floats(-1.0, 1.0))
+        length = draw(st.floats(6, 18))
+        x, y = x + length * math.cos(heading), y + length * math.sin(heading)
+        bones.append([round(x, 1), round(y, 1)])
+    identity = draw(st.integers(0, 3)) == 0
+    mode = draw(st.sampled_from(["natural", "translate", "cage"]))
+    if identity:
+        pose = [list(p) for p in bones]
+    else:
+        # a turn about the root (and a bend), or a shift: what a user drags
+        turn = draw(st.floats(-1.2, 1.2))
+        c, s = math.cos(turn), math.sin(turn)
+        shift = [draw(st.floats(-6, 6)), draw(st.floats(-6, 6))]
+        x0, y0 = bones[0]
+        pose = [[round(x0 + c * (px - x0) - s * (py - y0) + shift[0] * (i > 0), 1),
+                 round(y0 + s * (px - x0) + c * (py - y0) + shift[1] * (i > 0), 1)]
+                for i, (px, py) in enumerate(bones)]
+    spec = {"version": 1,
+            "cage_generator": draw(st.sampled_from(_registry().names("cage_generators"))),
+            "solver": draw(st.sampled_from(_registry().names("weight_solvers"))),
+            "joint_rule": draw(st.sampled_from(["moved", "neighbours"])),
+            "warper": draw(st.sampled_from(_registry().names("warpers"))),
+            "fill": draw(st.sampled_from(fills())),
+            "parts": [{"name": "p", "bones": bones, "pose": pose, "mode": "natural" if mode == "cage" else mode,
+                       "selection": draw(selection_steps(bones))}]}
+    picture = draw(st.sampled_from(sorted(PICTURES)))
+    cage_jitter = None if identity else draw(st.lists(st.tuples(st.floats(-4, 4), st.floats(-4, 4)),
+                                                      min_size=40, max_size=40))
+    return spec, picture, mode, identity, cage_jitter
+
+
+def refused(exc: PosecoreError) -> str:
+    msg = str(exc)
+    assert msg and "\n" not in msg
+    assert any(p.match(msg) for p in REFUSALS), f"an undocumented refusal: {msg!r} (add it to docs/bad-input.md)"
+    return msg
+
+
+def hole_pixels(mask: np.ndarray) -> int:
+    return int((ndimage.binary_fill_holes(mask) & ~mask).sum())
+
+
+def check_accepted(spec, result, picture_name, rigs, identity):
+    src = PICTURES[picture_name]
+    out = result.composite
+    assert out.shape == src.shape and np.all(np.isfinite(out))
+    assert out.min() >= -1e-6 and out.max() <= 1 + 1e-6
+    from posecore.document import place
+    layer = result.parts[0]
+    posed_alpha = place(layer.pixels, layer.x, layer.y, FW, FH)[..., 3]
+    coverage = rigs[0].selection.coverage
+    # untouched: away from the footprint and the posed part (one pixel of filter reach)
+    reach = ndimage.binary_dilation((coverage > 0) | (posed_alpha > 0), iterations=1)
+    np.testing.assert_allclose(out[~reach], src[~reach], atol=1e-5)
+    if identity:
+        np.testing.assert_allclose(out, src, atol=2e-4)
+    if picture_name == "opaque":
+        lost = out[..., 3] < 1 - 1e-3
+        if spec.fill == "none":
+            assert not (lost & (coverage == 0)).any(), "alpha lost outside the vacated footprint"
+        else:
+            assert not lost.any(), (f"{int(lost.sum())} pixels not opaque after fill {spec.fill!r} (min alpha "
+                                    f"{out[..., 3].min():.3f}, warper {spec.warper!r})")
+    if spec.warper == "mesh":
+        source_mask = (src[..., 3] * coverage) > 0.5
+        if hole_pixels(source_mask) == 0:
+            assert hole_pixels(posed_alpha > 0.5) == 0, "the posed part has a hole its source had not"
+
+
+@settings(fuzz(160), phases=[Phase.explicit, Phase.reuse, Phase.generate])  # no shrinking: minutes a case
+@given(case=strategy_cases())
+def test_every_strategy_and_selection_source(case, strategy_folder):
+    spec_json, picture_name, mode, identity, jitter = case
+    doc = posecore.Document.single(PICTURES[picture_name], posecore.PixelFormat("float32", 4, True))
+    try:
+        spec = posecore.load_spec(spec_json, base_dir=strategy_folder)
+        part = spec.parts[0]
+        rig = posecore.build_rig(doc.root.children[0].pixels, part, spec, where="spec parts[0]")
+        if mode == "cage":  # the generated cage, moved vertex by vertex (identity: unmoved)
+            cage = rig.cage.vertices.copy()
+            if jitter is not None:
+                cage += np.asarray(jitter[:len(cage)] + [(0.0, 0.0)] * max(0, len(cage) - 40))
+            cage_json = [[float(x), float(y)] for x, y in cage]
+            spec_json = copy.deepcopy(spec_json)
+            spec_json["parts"][0].update(mode="cage", cage=cage_json, pose=spec_json["parts"][0]["bones"])
+            spec = posecore.load_spec(spec_json, base_dir=strategy_folder)
+        result = posecore.apply_spec(doc, spec, rigs=[rig])
+    except PosecoreError as exc:
+        REFUSED[refused(exc).split(":")[-1].strip()[:60]] += 1
+        count(STRATEGIES, False)
+        return
+    check_accepted(spec, result, picture_name, [rig], identity)
+    for key in ("cage_generator", "solver", "joint_rule", "warper", "fill"):
+        USED[f"{key}={spec_json[key]}"] += 1
+    USED[f"mode={mode}"] += 1
+    for step in spec_json["parts"][0]["selection"]:
+        USED[f"source={next(k for k in step if k != 'op')}"] += 1
+    USED["identity"] += identity
+    count(STRATEGIES, True)
+
+
+def test_every_strategy_and_selection_source_ran():
+    """Every family member and every selection source was in some accepted case; the share
+    of (documented) refusals is printed in the fuzz summary."""
+    if COUNTS[STRATEGIES]["run"] == 0:
+        pytest.skip("run together with test_every_strategy_and_selection_source")
+    c = COUNTS[STRATEGIES]
+    reg = _registry()
+    want = ([f"cage_generator={n}" for n in reg.names("cage_generators")]
+            + [f"solver={n}" for n in reg.names("weight_solvers")]
+            + [f"warper={n}" for n in reg.names("warpers")]
+            + [f"fill={n}" for n in reg.names("hole_fillers")]
+            + ["joint_rule=moved", "joint_rule=neighbours", "mode=natural", "mode=translate", "mode=cage"]
+            + [f"source={n}" for n in reg.names("selection_sources")] + ["identity"])
+    missing = [w for w in want if USED[w] == 0]
+    assert not missing, f"never accepted: {missing}; used {dict(USED)}"
+    assert c["accepted"] >= 0.5 * c["run"], (dict(c), dict(REFUSED))

@@ -72,3 +72,33 @@ def test_half_pixel_translation_is_one_bilinear_remap(offset, cage_generator):
     # the picture is not the translated copy's nearest-neighbour reading either way
     nearest = picture()[y0 + 3:y1 - 3, x0 + 3:x1 - 3, :3]
     assert np.abs(out[inner][..., :3] - nearest).max() > 0.1
+
+
+def grid_mesh(n: int, m: int, shift=(0.5, 0.5)):
+    """Vertices on pixel centres (or ``shift``ed), two triangles per square, both diagonals."""
+    gy, gx = np.mgrid[0:n, 0:m]
+    pts = np.column_stack([gx.ravel() + shift[0], gy.ravel() + shift[1]]).astype(np.float64)
+    tris = []
+    for r in range(n - 1):
+        for c in range(m - 1):
+            a, b, d, e = r * m + c, r * m + c + 1, (r + 1) * m + c, (r + 1) * m + c + 1
+            tris += [[a, b, e], [a, e, d]] if (r + c) % 2 else [[a, b, d], [b, e, d]]
+    return pts, np.array(tris)
+
+
+@pytest.mark.parametrize("shift", [(0.5, 0.5), (0.5, 0.0), (0.0, 0.5)])
+def test_rasterizer_leaves_no_crack_where_pixel_centres_sit_on_edges(shift):
+    """Pixel centres on shared edges and on vertices (the ``harmonic-grid`` mesh has its vertices
+    on pixel centres) belong to a triangle: the union covers the mesh's hull without a gap."""
+    from posecore.warpers.raster import rasterize
+    pts, tris = grid_mesh(9, 12, shift)
+    attr = pts.copy()
+    values, hit = rasterize(pts, tris, np.arange(len(tris)), attr, (0, 0, 14, 11))
+    gy, gx = np.mgrid[0:11, 0:14] + 0.5
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    hull = (gx >= lo[0]) & (gx <= hi[0]) & (gy >= lo[1]) & (gy <= hi[1])
+    assert hit[hull].all(), f"{int((hull & ~hit).sum())} pixel centres inside the mesh left uncovered"
+    assert not hit[~hull].any()
+    # and the interpolated rest position is the pixel centre itself (exact barycentrics)
+    np.testing.assert_allclose(values[hit][:, 0], gx[hit], atol=1e-9)
+    np.testing.assert_allclose(values[hit][:, 1], gy[hit], atol=1e-9)

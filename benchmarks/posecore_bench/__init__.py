@@ -3,9 +3,12 @@
 Not part of the runtime package: installed from a source checkout (``./dev`` installs it
 editable) as the ``posecore-bench`` distribution.  ``posecore bench`` runs it.
 
-Every timing is the median of several runs; ours and the baseline run interleaved
+Every timing is the median of several runs, with their min and max (``ours_min_s``,
+``ours_max_s``, ``ours_runs``, same for ``baseline``); ours and the baseline run interleaved
 (ours, baseline, ours, baseline, ...) in one process on the same inputs, so machine
-noise hits both alike.  ``--quick`` shrinks the inputs (seconds, for the tests).
+noise hits both alike.  The first record (``kind: "meta"``) holds the command, machine,
+date and load.  ``python -m posecore_bench.tables FILE`` turns the records into
+benchmarks/RESULTS.md and the README's benchmark table.  ``--quick`` shrinks the inputs (seconds, for the tests).
 ``--json FILE`` writes the records::
 
     {"case": "weights-512-20", "baseline": "paper-grid", "ours_s": ..., "baseline_s": ...,
@@ -19,10 +22,11 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import sys
 import time
 
-from .common import machine, single_thread_blas, table
+from .common import machine, single_thread_blas
 
 #: the benchmark modules, in the order they run
 MODULES = ("weights", "render", "fill", "scale", "pose", "animate")
@@ -36,25 +40,19 @@ def sections() -> list[tuple[str, object]]:
     return out
 
 
-def kind_table(records: list[dict]) -> str:
-    """Records of one ``kind`` as a markdown table of their own fields."""
-    skip = {"baseline", "ours_s", "baseline_s", "ratio", "kind"}
-    keys: list[str] = []
-    for r in records:
-        keys += [k for k in r if k not in skip and k not in keys]
-    fmt = lambda v: f"{v:.3g}" if isinstance(v, float) else ("" if v is None else str(v))  # noqa: E731
-    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-    lines += ["| " + " | ".join(fmt(r.get(k)) for k in keys) + " |" for r in records]
-    return "\n".join(lines)
-
-
 def run_bench(quick: bool, json_path: str | None, only: tuple[str, ...] | None = None) -> int:
     """Run the benchmarks, print markdown tables, optionally write the records as JSON."""
     import scipy.sparse.linalg  # noqa: F401 - load scipy's OpenBLAS too before limiting it
     blas = single_thread_blas()
     print(f"posecore bench{' --quick' if quick else ''}: {machine()}; "
           f"OpenBLAS threads: {'1' if blas else 'default'}", flush=True)
-    records: list[dict] = []
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    command = "posecore bench" + (" --quick" if quick else "") + (" --only " + " ".join(only) if only else "")
+    records: list[dict] = [{"kind": "meta", "case": "meta", "baseline": "", "ours_s": None, "baseline_s": None,
+                            "ratio": None, "command": command, "quick": quick, "only": list(only or ()),
+                            "machine": machine() + f"; OpenBLAS threads: {'1' if blas else 'default'}",
+                            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                            "load": None if load is None else round(load, 1)}]
     for name, fn in sections():
         if only and name not in only:
             continue
@@ -62,9 +60,9 @@ def run_bench(quick: bool, json_path: str | None, only: tuple[str, ...] | None =
         recs = fn(quick)
         records.extend(recs)
         print(f"  {name}: {len(recs)} records in {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
-    print(table([r for r in records if not r.get("kind")]))
-    kinds = sorted({r["kind"] for r in records if r.get("kind")})
-    for kind in kinds:
+    from .tables import kind_table, speed_table
+    print(speed_table([r for r in records if not r.get("kind")]))
+    for kind in sorted({r["kind"] for r in records if r.get("kind")} - {"meta"}):
         print()
         print(kind_table([r for r in records if r.get("kind") == kind]))
     if json_path:

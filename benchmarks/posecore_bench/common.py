@@ -18,9 +18,40 @@ def _timeit(fn: Callable[[], object]) -> float:
     return time.perf_counter() - t
 
 
+class Timing(float):
+    """A median in seconds (use it as a float) that also carries its runs' min and max.
+
+    :func:`record` stores ``min`` / ``max`` / ``runs`` beside the median, so every row of
+    every table shows the spread of its interleaved repetitions.
+    """
+
+    min: float
+    max: float
+    runs: int
+
+    def __new__(cls, samples):
+        samples = [float(s) for s in samples]
+        self = super().__new__(cls, float(np.median(samples)))
+        self.min, self.max, self.runs = min(samples), max(samples), len(samples)
+        return self
+
+    def scaled(self, factor: float) -> "Timing":
+        """The same runs times ``factor`` (an extrapolation)."""
+        return _spread(float(self) * factor, self.min * factor, self.max * factor, self.runs)
+
+
+def _spread(median: float, lo: float, hi: float, runs: int) -> Timing:
+    t = Timing([median])
+    t.min, t.max, t.runs = lo, hi, runs
+    return t
+
+
 def interleaved(ours: Callable, baseline: Callable | None, runs: int, baseline_runs: int | None = None,
-                warmup: bool = True) -> tuple[float, float | None]:
-    """Median seconds of ``ours`` and ``baseline``, run alternately (after one warm-up of ours)."""
+                warmup: bool = True) -> tuple[Timing, Timing | None]:
+    """Median seconds of ``ours`` and ``baseline``, run alternately (after one warm-up of ours).
+
+    The medians are :class:`Timing` floats that also carry the min and max of the runs.
+    """
     if warmup:
         ours()
     baseline_runs = runs if baseline_runs is None else baseline_runs
@@ -30,14 +61,26 @@ def interleaved(ours: Callable, baseline: Callable | None, runs: int, baseline_r
             a.append(_timeit(ours))
         if baseline is not None and i < baseline_runs:
             b.append(_timeit(baseline))
-    return float(np.median(a)), (float(np.median(b)) if b else None)
+    return Timing(a), (Timing(b) if b else None)
+
+
+def _spread_fields(prefix: str, t) -> dict:
+    if not isinstance(t, Timing):
+        return {}
+    return {f"{prefix}_min_s": t.min, f"{prefix}_max_s": t.max, f"{prefix}_runs": t.runs}
 
 
 def record(case: str, baseline: str, ours_s: float | None, baseline_s: float | None,
            target: str = "", met: bool | None = None, **extra) -> dict:
+    """One row: ``ours_s`` / ``baseline_s`` medians (with ``*_min_s``, ``*_max_s``, ``*_runs``
+    when they are :class:`Timing`), ``ratio = baseline_s / ours_s``, target and whether met."""
     ratio = baseline_s / ours_s if (ours_s and baseline_s is not None) else None
-    rec = {"case": case, "baseline": baseline, "ours_s": ours_s, "baseline_s": baseline_s,
+    rec = {"case": case, "baseline": baseline,
+           "ours_s": None if ours_s is None else float(ours_s),
+           "baseline_s": None if baseline_s is None else float(baseline_s),
            "ratio": ratio, "target": target, "met": met}
+    rec.update(_spread_fields("ours", ours_s))
+    rec.update(_spread_fields("baseline", baseline_s))
     rec.update(extra)
     return rec
 
@@ -128,29 +171,3 @@ def posed_cage(cage: np.ndarray, box: int) -> np.ndarray:
 
 def fit_exponent(x, y) -> float:
     return float(np.polyfit(np.log(np.asarray(x, float)), np.log(np.asarray(y, float)), 1)[0])
-
-
-def _fmt_s(s):
-    if s is None:
-        return "-"
-    return f"{s * 1e3:.2f} ms" if s < 1 else f"{s:.2f} s"
-
-
-def table(records: list[dict]) -> str:
-    lines = ["| case | baseline | ours | baseline | ratio (baseline/ours) | target | met | notes |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in records:
-        extra = []
-        for key in ("max_abs_diff", "exponent", "peak_mb", "mesh_vertices", "grid_unknowns", "output_pixels",
-                    "hole_pixels"):
-            if r.get(key) is not None:
-                v = r[key]
-                extra.append(f"{key}={v:.3g}" if isinstance(v, float) else f"{key}={v}")
-        if r.get("note"):
-            extra.append(str(r["note"]))
-        ratio = "-" if r.get("ratio") is None else f"{r['ratio']:.3g}x"
-        met = {True: "yes", False: "**no**", None: ""}[r.get("met")]
-        lines.append(f"| {r['case']} | {r['baseline']} | {_fmt_s(r.get('ours_s'))} | {_fmt_s(r.get('baseline_s'))} "
-                     f"| {ratio} | {r.get('target', '')} | {met} | {'; '.join(extra)} |")
-    return "\n".join(lines)
-
