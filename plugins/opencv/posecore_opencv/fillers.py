@@ -27,6 +27,8 @@ METHODS = ("telea", "ns", "fsr", "fsr-best", "shiftmap")
 RADIUS = 5
 #: least context margin around the hole's bounding box, px
 MARGIN = 32
+#: mirrored border given to FSR (it leaves pixels within a block of the edge unfilled), px
+FSR_BORDER = 16
 
 
 def _box(hole):
@@ -79,10 +81,15 @@ def inpaint_rgba(rgba, missing, method):
             alpha = dst[..., 3]
         else:
             algo = cv2.xphoto.INPAINT_FSR_FAST if method == "fsr" else cv2.xphoto.INPAINT_FSR_BEST
-            out_bgr, out_a = np.zeros_like(bgr), np.zeros_like(alpha)
-            cv2.xphoto.inpaint(bgr, valid, out_bgr, algo)
-            cv2.xphoto.inpaint(alpha, valid, out_a, algo)
-            bgr, alpha = out_bgr, out_a
+            # FSR leaves missing pixels within a block of the crop's edge unfilled (black, clear):
+            # give it a mirrored border to work in, then cut it off again
+            pad = FSR_BORDER
+            bgr_p, alpha_p, valid_p = (cv2.copyMakeBorder(a, pad, pad, pad, pad, cv2.BORDER_REFLECT)
+                                       for a in (bgr, alpha, valid))
+            out_bgr, out_a = np.zeros_like(bgr_p), np.zeros_like(alpha_p)
+            cv2.xphoto.inpaint(bgr_p, valid_p, out_bgr, algo)
+            cv2.xphoto.inpaint(alpha_p, valid_p, out_a, algo)
+            bgr, alpha = out_bgr[pad:-pad, pad:-pad], out_a[pad:-pad, pad:-pad]
     a = alpha.astype(np.float32) / 255.0
     rgb = bgr[..., ::-1].astype(np.float32) / 255.0
     return np.dstack([np.minimum(rgb, a[..., None]), a]).astype(np.float32)
