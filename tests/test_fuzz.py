@@ -141,6 +141,7 @@ def check_parse(data, name):
     except PosecoreError as exc:
         msg = str(exc)
         assert msg and "\n" not in msg and "\r" not in msg, repr(msg)
+        assert msg.startswith("spec"), f"a spec error must name the spec's field: {msg!r}"
         count(name, False)
         return
     count(name, True)
@@ -295,7 +296,9 @@ def test_random_lassos_and_chains(spec, fuzz_folder, capfd, monkeypatch):
         d = Path(t)
         (d / "spec.json").write_text(json.dumps(spec))
         out = d / "out.png"
-        code, _ = run_main(["pose", str(src), "-s", str(d / "spec.json"), "-o", str(out)], capfd)
+        code, lines = run_main(["pose", str(src), "-s", str(d / "spec.json"), "-o", str(out)], capfd)
+        if code == 2:  # a documented refusal, counted by kind in the fuzz summary
+            REFUSED[refusal_kind(refused_line(lines[0]))] += 1
         assert sorted(p.name for p in d.iterdir()) == (["out.png", "spec.json"] if code == 0 else ["spec.json"])
         if code == 0:
             (result,) = results
@@ -519,9 +522,9 @@ def test_ora_cases_ran():
 # mask, wand; add / subtract / intersect), then checks what an accepted result must satisfy:
 #
 # * untouched: outside the selection's footprint and the posed part, every pixel is the input's;
-# * no holes: on an opaque picture every pixel of the result is opaque (any filler but ``none``;
-#   with ``none`` only the vacated footprint may lose alpha); the posed part (``mesh`` warper) has
-#   no hole its selected source did not have;
+# * no holes: on an opaque picture every pixel of the result is opaque (any filler but ``none``,
+#   when a tenth of the picture is left unselected to fill from; with ``none`` only the vacated
+#   footprint may lose alpha); the posed part (``mesh`` warper) has no hole its source had not;
 # * identity: ``pose == bones`` (and mode ``cage`` with the generated cage) gives the input back;
 # * a rejection is one of the refusals documented in docs/bad-input.md (checked by message shape).
 
@@ -651,6 +654,16 @@ def strategy_cases(draw):
     return spec, picture, mode, identity, cage_jitter
 
 
+def refusal_kind(msg: str) -> str:
+    """A refusal's message without its numbers and field prefix (for counting kinds)."""
+    import re
+    return re.sub(r"\d+", "N", re.sub(r"^spec parts\[\d+\][^:]*: ", "", msg))[:72]
+
+
+def refused_line(line: str) -> str:
+    return refused(PosecoreError(line.removeprefix("posecore: error: ")))
+
+
 def refused(exc: PosecoreError) -> str:
     msg = str(exc)
     assert msg and "\n" not in msg
@@ -676,7 +689,8 @@ def check_accepted(spec, result, picture_name, rigs, identity):
     np.testing.assert_allclose(out[~reach], src[~reach], atol=1e-5)
     if identity:
         np.testing.assert_allclose(out, src, atol=2e-4)
-    if picture_name == "opaque":
+    # a filler needs something to read: a selection of (nearly) the whole picture leaves none
+    if picture_name == "opaque" and (coverage == 0).mean() >= 0.1:
         lost = out[..., 3] < 1 - 1e-3
         if spec.fill == "none":
             assert not (lost & (coverage == 0)).any(), "alpha lost outside the vacated footprint"
@@ -708,7 +722,7 @@ def test_every_strategy_and_selection_source(case, strategy_folder):
             spec = posecore.load_spec(spec_json, base_dir=strategy_folder)
         result = posecore.apply_spec(doc, spec, rigs=[rig])
     except PosecoreError as exc:
-        REFUSED[refused(exc).split(":")[-1].strip()[:60]] += 1
+        REFUSED[refusal_kind(refused(exc))] += 1
         count(STRATEGIES, False)
         return
     check_accepted(spec, result, picture_name, [rig], identity)

@@ -17,6 +17,7 @@ per mutation on the 2-core machine.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -28,6 +29,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 REPORT = ROOT / "benchmarks" / "MUTATIONS.md"
+#: the results behind the report (``--only`` runs update their rows in it)
+RECORDS = ROOT / "benchmarks" / "mutations.json"
 #: the non-adapter tests (``--scope core``): everything but the real applications, the
 #: service, the fuzzers (minutes each) and the benchmarks' own tests
 CORE_EXCLUDE = ("tests/gimp", "tests/krita", "tests/krita_interop", "tests/service", "tests/test_fuzz.py",
@@ -96,7 +99,7 @@ MUTATIONS = (
              "x1 = min(int(math.ceil(points[:, 0].max())) + 1, width)",
              "x1 = min(int(math.floor(points[:, 0].max())), width)",
              ("tests/test_deform.py", "tests/test_repose.py", "tests/test_subpixel.py"),
-             "the posed part's box cut one pixel short on the right"),
+             "the posed part's box cut short on the right (equivalent while the cage keeps its 2 px margin)"),
     Mutation("default-joint-rule-moved", "posecore/spec.py",
              '"cage_generator": "bones-rigid", "joint_rule": "neighbours"}',
              '"cage_generator": "bones-rigid", "joint_rule": "moved"}',
@@ -187,8 +190,12 @@ def main(argv=None) -> int:
         print(f"{m.name}: {'killed' if r['killed'] else 'SURVIVED'} ({r['stage']}, {r['seconds']:.0f} s) {r['by']}",
               flush=True)
         results.append(r)
-    if not args.only:
-        Path(args.report).write_text(report(results, args.scope))
+    if args.only and RECORDS.exists():  # update these rows of the last full run
+        fresh = {r["name"]: r for r in results}
+        old = {r["name"]: r for r in json.loads(RECORDS.read_text())}
+        results = [fresh.get(m.name, old.get(m.name)) for m in MUTATIONS if m.name in fresh or m.name in old]
+    RECORDS.write_text(json.dumps(results, indent=1))
+    Path(args.report).write_text(report(results, args.scope))
     return 0 if all(r["killed"] for r in results) else 1
 
 
