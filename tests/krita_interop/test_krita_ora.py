@@ -18,14 +18,13 @@ import pytest
 from posecore.data import PixelFormat
 from posecore.document import Document, Group, Layer
 from posecore.formats import read_document, write_document
-from posecore.plugins import registry
 
 from ora_krita import KRITARUNNER, KritaSession
 
 # No conftest.py here on purpose: tests/ already has one imported as ``conftest``.
 pytestmark = [
     pytest.mark.krita,
-    pytest.mark.skipif("ora" not in registry().families["image_formats"], reason="plugins/ora is not installed"),
+    pytest.mark.needs_format("ora"),  # skipped without plugins/ora, a failure under CI (tests/conftest.py)
     # in CI a missing Krita must fail loudly (.ci/setup-krita.sh installs it)
     pytest.mark.skipif(not KRITARUNNER and not os.environ.get("CI"),
                        reason="kritarunner not installed (run .ci/setup-krita.sh as root)"),
