@@ -37,35 +37,89 @@ SLACK = 2.5
 DENSITY = 4.0
 
 
-def compatible(a, b, clear=()):
-    """Whether two ends may be the two ends of one line (see the module docstring)."""
+def shared(a, b, clear=()):
+    """The opaque classes two ends bound on the same side, or None if they are not one line.
+
+    See the module docstring; an empty set means compatible without a shared opaque
+    class (unknown or clear sides only, none contradicting).
+    """
     if (a.width > 0) != (b.width > 0):
-        return False
+        return None
     if a.width > 0:
         if np.abs(a.colour - b.colour).max() > 0.25:
-            return False
+            return None
         if max(a.width, b.width) > 2.2 * min(a.width, b.width) + 0.5:
-            return False
-    for s, t in ((a.left, b.right), (a.right, b.left)):
-        if s >= 0 and t >= 0 and s != t and (s in clear or t in clear):
-            return False
-    return True
+            return None
+    sides = [(s, t) for s, t in ((a.left, b.right), (a.right, b.left)) if s >= 0 and t >= 0]
+    common = frozenset(s for s, t in sides if s == t and s not in clear)
+    if common:
+        return common  # the region a line bounds continues: other sides may change at junctions
+    if any(s != t for s, t in sides) or (sides and all(s in clear for s, t in sides)):
+        return None
+    return common
 
 
-def curve(a, b):
-    """Sample points (N, 2) of the curve joining ends ``a`` and ``b``."""
+def compatible(a, b, clear=()):
+    """Whether two ends may be the two ends of one line (see the module docstring)."""
+    return shared(a, b, clear) is not None
+
+
+#: ends whose directions are within this many degrees of parallel (same way) turn back: a U
+U_TURN = 30.0
+
+
+def _polyline(points, n):
+    """``n`` samples per segment along the straight segments through ``points``."""
+    u = np.linspace(0.0, 1.0, n)[:, None]
+    return np.concatenate([p + u * (q - p) for p, q in zip(points[:-1], points[1:])])
+
+
+def _u_turn(a, b, away, n):
+    """Two corners and a straight side joining parallel ends ``a`` and ``b`` (None: no room).
+
+    The side is pushed as far along the ends' common direction as the hole allows
+    (every sample within :data:`SLACK` of it): what the hole covered of the region
+    between the two lines is taken to be region, its covered side kept straight.
+    """
+    d = a.direction + b.direction
+    d /= max(np.linalg.norm(d), 1e-9)
+    base = max(float(np.dot(a.point, d)), float(np.dot(b.point, d)))
+    h, w = away.shape
+    best = None
+    for s in np.arange(2.0, h + w, 1.0):
+        pa = a.point + (base - np.dot(a.point, d) + s) * d
+        pb = b.point + (base - np.dot(b.point, d) + s) * d
+        pts = _polyline(np.array([a.point, pa, pb, b.point]), n)
+        y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+        if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any() \
+                or (away[y, x] > SLACK).mean() > 0.02:
+            break
+        best = s
+    if best is None:
+        return None
+    s = max(best - SLACK - 0.25 * (a.width + b.width), 2.0)
+    pa = a.point + (base - np.dot(a.point, d) + s) * d
+    pb = b.point + (base - np.dot(b.point, d) + s) * d
+    return _polyline(np.array([a.point, pa, pb, b.point]), n)
+
+
+def curve(a, b, away=None):
+    """Sample points (N, 2) of the curve joining ends ``a`` and ``b`` (None: cannot join).
+
+    ``away`` (distance to the hole) is needed for a U turn (parallel ends).
+    """
     p, q = a.point, b.point
     chord = q - p
     dist = float(np.linalg.norm(chord))
     n = max(int(dist * DENSITY * 1.5), 8)
+    if away is not None and np.dot(a.direction, b.direction) > np.cos(np.radians(U_TURN)):
+        return _u_turn(a, b, away, n)
     m = np.column_stack([a.direction, -b.direction])
     turn = np.degrees(np.arccos(np.clip(np.dot(a.direction, -b.direction), -1.0, 1.0)))
     if turn > CORNER and abs(np.linalg.det(m)) > 1e-6:
         s, t = np.linalg.solve(m, chord)
         if s > 0 and t > 0 and s < 2 * dist and t < 2 * dist:
-            x = p + s * a.direction
-            u = np.linspace(0.0, 1.0, n)[:, None]
-            return np.concatenate([p + u * (x - p), x + u * (q - x)])
+            return _polyline(np.array([p, p + s * a.direction, q]), n)
     c1 = p + a.direction * dist / 3.0
     c2 = q + b.direction * dist / 3.0
     u = np.linspace(0.0, 1.0, n)[:, None]
@@ -79,7 +133,8 @@ def pair_ends(ends, domain, clear=()):
     for i in range(len(ends)):
         for j in range(i + 1, len(ends)):
             a, b = ends[i], ends[j]
-            if not compatible(a, b, clear):
+            common = shared(a, b, clear)
+            if common is None:
                 continue
             chord = b.point - a.point
             d = float(np.linalg.norm(chord))
@@ -87,23 +142,27 @@ def pair_ends(ends, domain, clear=()):
                 continue
             u = chord / d
             ca, cb = float(np.dot(a.direction, u)), float(np.dot(b.direction, -u))
-            if ca < 0.0 or cb < 0.0:
+            parallel = np.dot(a.direction, b.direction) > np.cos(np.radians(U_TURN))
+            if (ca < 0.0 or cb < 0.0) and not (parallel and min(ca, cb) > -0.3):
                 continue
-            cand.append((d * (2.1 - ca - cb), i, j))
-    cand.sort()
+            cand.append((d * (2.1 - ca - cb), i, j, common))
+    cand.sort(key=lambda c: c[0])
     used = set()
     out = []
     away = ndimage.distance_transform_edt(~domain) if cand else None
-    for _, i, j in cand:
-        if i in used or j in used:
+    for _, i, j, common in cand:
+        keys = [(e, k) for e in (i, j) for k in (common or {None})]
+        if any(key in used for key in keys):
             continue
-        pts = curve(ends[i], ends[j])
+        pts = curve(ends[i], ends[j], away)
+        if pts is None:
+            continue
         y = np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1)
         x = np.clip(np.round(pts[:, 1]).astype(int), 0, w - 1)
         inside = (pts[:, 0] >= 0) & (pts[:, 0] < h) & (pts[:, 1] >= 0) & (pts[:, 1] < w)
         if not inside.all() or (away[y, x] > SLACK).mean() > OUTSIDE:
             continue
-        used.update((i, j))
+        used.update(keys)
         out.append((i, j, pts))
     return out
 
