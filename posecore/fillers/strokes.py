@@ -38,10 +38,11 @@ DENSITY = 4.0
 
 
 def shared(a, b, clear=()):
-    """The opaque classes two ends bound on the same side, or None if they are not one line.
+    """The sides by which two ends bound one opaque region, or None if they are not one line.
 
-    See the module docstring; an empty set means compatible without a shared opaque
-    class (unknown or clear sides only, none contradicting).
+    Returns a list of ``(side of a, side of b)`` (``"L"`` / ``"R"``) whose classes are the
+    same opaque class (see the module docstring); an empty list means compatible without
+    a shared opaque class (unknown or clear sides only, none contradicting).
     """
     if (a.width > 0) != (b.width > 0):
         return None
@@ -50,11 +51,12 @@ def shared(a, b, clear=()):
             return None
         if max(a.width, b.width) > 2.2 * min(a.width, b.width) + 0.5:
             return None
-    sides = [(s, t) for s, t in ((a.left, b.right), (a.right, b.left)) if s >= 0 and t >= 0]
-    common = frozenset(s for s, t in sides if s == t and s not in clear)
+    sides = [(s, t, key) for s, t, key in ((a.left, b.right, ("L", "R")), (a.right, b.left, ("R", "L")))
+             if s >= 0 and t >= 0]
+    common = [key for s, t, key in sides if s == t and s not in clear]
     if common:
         return common  # the region a line bounds continues: other sides may change at junctions
-    if any(s != t for s, t in sides) or (sides and all(s in clear for s, t in sides)):
+    if any(s != t for s, t, _ in sides) or (sides and all(s in clear for s, _, _ in sides)):
         return None
     return common
 
@@ -81,8 +83,10 @@ def _u_turn(a, b, away, n):
     (every sample within :data:`SLACK` of it): what the hole covered of the region
     between the two lines is taken to be region, its covered side kept straight.
     """
-    d = a.direction + b.direction
-    d /= max(np.linalg.norm(d), 1e-9)
+    chord = (b.point - a.point) / max(float(np.linalg.norm(b.point - a.point)), 1e-9)
+    # the covered side runs square to the end that meets the chord squarest (a straight edge;
+    # the other may enter on a rounded corner)
+    d = min((a.direction, b.direction), key=lambda v: abs(float(np.dot(v, chord))))
     base = max(float(np.dot(a.point, d)), float(np.dot(b.point, d)))
     h, w = away.shape
     best = None
@@ -151,7 +155,8 @@ def pair_ends(ends, domain, clear=()):
     out = []
     away = ndimage.distance_transform_edt(~domain) if cand else None
     for _, i, j, common in cand:
-        keys = [(e, k) for e in (i, j) for k in (common or {None})]
+        # each side of a line continues one region boundary: a junction's line serves two
+        keys = [k for sa, sb in (common or [("L", "R"), ("R", "L")]) for k in ((i, sa), (j, sb))]
         if any(key in used for key in keys):
             continue
         pts = curve(ends[i], ends[j], away)
