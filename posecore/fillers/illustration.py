@@ -214,7 +214,7 @@ def fill_crop(layer, hole, avoid, seed=0):
         out[hole] = 0.0
         return out
     ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
-    pairs = pair_ends(ends, domain, {k for k, c in enumerate(info) if c["clear"]})
+    pairs = pair_ends(ends, domain, {k for k, c in enumerate(info) if c["clear"]}, ink)
     paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
     clear = {k for k, c in enumerate(info) if c["clear"]}
     for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight

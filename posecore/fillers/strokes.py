@@ -76,12 +76,37 @@ def _polyline(points, n):
     return np.concatenate([p + u * (q - p) for p, q in zip(points[:-1], points[1:])])
 
 
+#: radii (px) tried for the rounded corners of a U turn, smallest first
+FILLETS = (0.0, 4.0, 8.0, 12.0, 18.0, 26.0)
+
+
+def _rounded(points, radius, n):
+    """Samples along the straight segments through ``points``, inner corners rounded by ``radius``."""
+    out = []
+    start = points[0]
+    for k in range(1, len(points) - 1):
+        c = points[k]
+        u = c - points[k - 1]
+        v = points[k + 1] - c
+        lu, lv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
+        r = min(radius, 0.5 * lu, 0.5 * lv)
+        u, v = u / max(lu, 1e-9), v / max(lv, 1e-9)
+        p, q = c - u * r, c + v * r
+        out.append(_polyline(np.array([start, p]), n))
+        t = np.linspace(0.0, 1.0, max(int(4 * r * DENSITY), 2))[:, None]
+        out.append((1 - t) ** 2 * p + 2 * t * (1 - t) * c + t ** 2 * q)
+        start = q
+    out.append(_polyline(np.array([start, points[-1]]), n))
+    return np.concatenate(out)
+
+
 def _u_turn(a, b, away, n):
     """Two corners and a straight side joining parallel ends ``a`` and ``b`` (None: no room).
 
     The side is pushed as far along the ends' common direction as the hole allows
-    (every sample within :data:`SLACK` of it): what the hole covered of the region
-    between the two lines is taken to be region, its covered side kept straight.
+    (every sample within :data:`SLACK` of it, the corners rounded as little as
+    needed, :data:`FILLETS`): what the hole covered of the region between the two
+    lines is taken to be region, its covered side kept straight.
     """
     chord = (b.point - a.point) / max(float(np.linalg.norm(b.point - a.point)), 1e-9)
     # the covered side runs square to the end that meets the chord squarest (a straight edge;
@@ -89,22 +114,27 @@ def _u_turn(a, b, away, n):
     d = min((a.direction, b.direction), key=lambda v: abs(float(np.dot(v, chord))))
     base = max(float(np.dot(a.point, d)), float(np.dot(b.point, d)))
     h, w = away.shape
-    best = None
-    for s in np.arange(2.0, h + w, 1.0):
+
+    def fit(s):
         pa = a.point + (base - np.dot(a.point, d) + s) * d
         pb = b.point + (base - np.dot(b.point, d) + s) * d
-        pts = _polyline(np.array([a.point, pa, pb, b.point]), n)
-        y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
-        if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any() \
-                or (away[y, x] > SLACK).mean() > 0.02:
+        for r in FILLETS:
+            pts = _rounded(np.array([a.point, pa, pb, b.point]), r, n)
+            y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+            if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any():
+                return None
+            if (away[y, x] > SLACK).mean() <= 0.02:
+                return pts
+        return None
+
+    best = None
+    for s in np.arange(2.0, h + w, 1.0):
+        if fit(s) is None:
             break
         best = s
     if best is None:
         return None
-    s = max(best - SLACK - 0.25 * (a.width + b.width), 2.0)
-    pa = a.point + (base - np.dot(a.point, d) + s) * d
-    pb = b.point + (base - np.dot(b.point, d) + s) * d
-    return _polyline(np.array([a.point, pa, pb, b.point]), n)
+    return fit(max(best - SLACK - 0.25 * (a.width + b.width), 2.0)) if best > 2.0 else fit(best)
 
 
 def curve(a, b, away=None):
@@ -130,8 +160,11 @@ def curve(a, b, away=None):
     return ((1 - u) ** 3 * p + 3 * (1 - u) ** 2 * u * c1 + 3 * (1 - u) * u ** 2 * c2 + u ** 3 * q)
 
 
-def pair_ends(ends, domain, clear=()):
-    """Greedy pairing of compatible ends by cost; returns ``[(i, j, samples)]``."""
+def pair_ends(ends, domain, clear=(), ink=None):
+    """Greedy pairing of compatible ends by cost; returns ``[(i, j, samples)]``.
+
+    A curve may run over the known ``ink`` as if inside the hole (a line along a visible line).
+    """
     cand = []
     h, w = domain.shape
     for i in range(len(ends)):
@@ -153,7 +186,8 @@ def pair_ends(ends, domain, clear=()):
     cand.sort(key=lambda c: c[0])
     used = set()
     out = []
-    away = ndimage.distance_transform_edt(~domain) if cand else None
+    room = domain if ink is None else domain | ink
+    away = ndimage.distance_transform_edt(~room) if cand else None
     for _, i, j, common in cand:
         # each side of a line continues one region boundary: a junction's line serves two
         keys = [k for sa, sb in (common or [("L", "R"), ("R", "L")]) for k in ((i, sa), (j, sb))]
