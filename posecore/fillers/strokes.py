@@ -134,7 +134,8 @@ def _u_turn(a, b, away, n):
         best = s
     if best is None:
         return None
-    return fit(max(best - SLACK - 0.25 * (a.width + b.width), 2.0)) if best > 2.0 else fit(best)
+    far = max(best - SLACK - 0.25 * (a.width + b.width), 2.0)
+    return fit(far)
 
 
 def curve(a, b, away=None):
