@@ -33,12 +33,14 @@ Only hole pixels change; nothing in ``avoid`` is read.
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy import ndimage
 
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
-from .regions import RING, classes, edge_mask, ink_mask, line_ends
+from .regions import RING, classes, edge_mask, ink_mask, line_ends, region_groups
 from .strokes import draw, pair_ends, ray
 
 MIN_MARGIN = 24
@@ -214,9 +216,13 @@ def fill_crop(layer, hole, avoid, seed=0):
         out[hole] = 0.0
         return out
     ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
-    pairs = pair_ends(ends, domain, {k for k, c in enumerate(info) if c["clear"]}, ink)
-    paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
     clear = {k for k, c in enumerate(info) if c["clear"]}
+    group = region_groups(cls, info)
+    by_group = [replace(e, left=int(group[e.left]) if e.left >= 0 else -1,
+                        right=int(group[e.right]) if e.right >= 0 else -1) if e.width > 0 else e
+                for e in ends]  # an ink line bounds a whole region, whatever its shading
+    pairs = pair_ends(by_group, domain, clear, ink)
+    paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
     for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight
         inner = e.left >= 0 and e.right >= 0 and e.left not in clear and e.right not in clear
         if i not in paired and inner and (e.width == 0 or e.left == e.right):

@@ -150,6 +150,36 @@ def classes(rgba, known, ink, edges, near):
     return cls, info
 
 
+#: opaque classes touching along at least this many pixel sides without ink are one region
+TOUCH = 12
+
+
+def region_groups(cls, info):
+    """Group per class (an array): opaque classes that touch without ink between are one group.
+
+    Cel shading and colour edges split one painted region into classes; an ink line bounds
+    the whole region, so lines are paired by group (clear classes stay on their own).
+    """
+    n = len(info)
+    parent = list(range(n))
+
+    def root(k):
+        while parent[k] != k:
+            k = parent[k]
+        return k
+
+    for a, b in ((cls[:, 1:], cls[:, :-1]), (cls[1:, :], cls[:-1, :])):
+        m = (a >= 0) & (b >= 0) & (a != b)
+        if not m.any():
+            continue
+        pairs, count = np.unique(np.stack([np.minimum(a[m], b[m]), np.maximum(a[m], b[m])], -1),
+                                 axis=0, return_counts=True)
+        for (k1, k2), c in zip(pairs, count):
+            if c >= TOUCH and not info[k1]["clear"] and not info[k2]["clear"]:
+                parent[root(k2)] = root(k1)
+    return np.array([root(k) for k in range(n)], np.int64)
+
+
 def _axis(pts, entry):
     """Unit principal axis of ``pts`` oriented from their centroid towards ``entry``; elongation."""
     c = pts.mean(axis=0)
