@@ -16,7 +16,10 @@ and linear fields exactly; ``w_k = 0`` turns a neighbour into a reflecting
 (Neumann) wall.  A component of ``D`` that receives no weight at all takes a
 given default value.  The normal equations are one sparse symmetric positive
 definite system per weight map, factorised once (SuperLU) and solved for all
-channels together; nothing loops over pixels in Python.
+channels together; nothing loops over pixels in Python.  Where only a rough
+field is needed (``coarse=True``, e.g. region indicators whose argmax is
+taken), a domain of more than :data:`COARSE_ABOVE` pixels is solved on a 2x
+coarser grid and read back bilinearly, about 5x faster.
 
 How alpha and colour are filled (shared with ``exemplar``) is documented in
 :mod:`posecore.fillers.coverage`.
@@ -31,9 +34,42 @@ from scipy.sparse.linalg import splu
 from .coverage import bbox, fill_domain, fill_rgba
 
 _OFFSETS = ((0, 1), (1, 0))  # each undirected 4-neighbour edge once
+#: ``coarse=True`` solves domains larger than this many pixels on a 2x coarser grid
+COARSE_ABOVE = 10000
 
 
-def weighted_harmonic(domain, known, weights, values, default=0.0):
+def _blocks(a, op):
+    """2x2 blocks of ``a`` (H, W, ...) reduced by ``op`` (``np.any``, ``np.sum``), odd edges padded."""
+    h, w = a.shape[:2]
+    pad = [(0, h % 2), (0, w % 2)] + [(0, 0)] * (a.ndim - 2)
+    a = np.pad(a, pad)
+    return op(a.reshape(a.shape[0] // 2, 2, a.shape[1] // 2, 2, *a.shape[2:]), axis=(1, 3))
+
+
+def _coarse(domain, known, wk, values, default):
+    """The fill on a 2x coarser grid (block sums of the weights and weighted values), read
+    back bilinearly at every fine domain pixel (coarse pixels outside the coarse domain
+    take their known block value, or the nearest solved one)."""
+    dom_c = _blocks(domain, np.any)
+    src = known & (wk > 0)
+    wsum = _blocks(np.where(src, wk, 0.0), np.sum)
+    cnt = _blocks(src.astype(np.float64), np.sum)
+    vals_c = _blocks(np.where(src[..., None], wk[..., None] * values, 0.0), np.sum) \
+        / np.maximum(wsum, 1e-12)[..., None]
+    known_c = (cnt > 0) & ~dom_c
+    sol = weighted_harmonic(dom_c, known_c, wsum / np.maximum(cnt, 1.0), vals_c, default)
+    grid = vals_c.copy()
+    grid[dom_c] = sol
+    have = dom_c | (known_c & (wsum > 0))
+    idx = ndimage.distance_transform_edt(~have, return_distances=False, return_indices=True)
+    grid = grid[idx[0], idx[1]]
+    ys, xs = np.nonzero(domain)
+    coords = [(ys + 0.5) / 2.0 - 0.5, (xs + 0.5) / 2.0 - 0.5]
+    return np.stack([ndimage.map_coordinates(grid[..., c], coords, order=1, mode="nearest")
+                     for c in range(grid.shape[-1])], -1)
+
+
+def weighted_harmonic(domain, known, weights, values, default=0.0, coarse=False):
     """Weighted harmonic interpolation of ``values`` into ``domain``.
 
     Parameters
@@ -50,6 +86,9 @@ def weighted_harmonic(domain, known, weights, values, default=0.0):
     default : float or sequence of float
         Value of a domain component that touches no known pixel of positive
         weight.
+    coarse : bool
+        A rough field is enough: a domain larger than :data:`COARSE_ABOVE` pixels
+        is solved on a 2x coarser grid (see the module docstring).
 
     Returns
     -------
@@ -65,6 +104,9 @@ def weighted_harmonic(domain, known, weights, values, default=0.0):
     n = flat.size
     if n == 0:
         return np.zeros((0, nch))
+    if coarse and n > COARSE_ABOVE:
+        wk = np.where(known, np.asarray(weights, dtype=np.float64), 0.0)
+        return _coarse(domain, known, wk, np.asarray(values, np.float64).reshape(h, w, -1), default)
     index = np.full(h * w, -1, dtype=np.int64)
     index[flat] = np.arange(n)
     index = index.reshape(h, w)

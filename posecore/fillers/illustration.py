@@ -79,13 +79,14 @@ def _label(domain, wall, known, cls, info, ink):
     ys, xs = np.nonzero(src)
     onehot[ys, xs, cls[ys, xs]] = 1.0
     soft = np.zeros(cls.shape + (n,))
-    soft[free] = weighted_harmonic(free, src, ones, onehot, 0.0)
+    soft[free] = weighted_harmonic(free, src, ones, onehot, 0.0, coarse=True)
     total = soft.sum(axis=-1)
     reached = free & (total > 1e-9)
     if clear.any() and not clear.all():
         body = known & (ink | ((cls >= 0) & ~clear[np.maximum(cls, 0)]))
         p = np.where(body, 1.0, 0.0)
-        p[free] = weighted_harmonic(free, src | (known & ink), ones, body.astype(float), 0.0)[:, 0]
+        p[free] = weighted_harmonic(free, src | (known & ink), ones, body.astype(float), 0.0,
+                                   coarse=True)[:, 0]
         side = p >= 0.5
         soft = np.where((side[..., None] == ~clear[None, None, :]), soft, -1.0)
     else:
@@ -139,7 +140,7 @@ def _fill_regions(layer, domain, known, cls, info, label, near, seed):
         if not src.any():
             src = known & (cls == k)
         filled = weighted_harmonic(part, src, np.ones(cls.shape), values,
-                                   [*info[k]["colour"], 0.0 if info[k]["clear"] else 1.0])
+                                   [*info[k]["colour"], 0.0 if info[k]["clear"] else 1.0], coarse=True)
         out_rgb[part] = np.clip(filled[:, :3], 0, 1)
         out_a[part] = np.clip(filled[:, 3], 0, 1)
         if info[k]["clear"]:
