@@ -39,3 +39,11 @@ def test_default_fill_restores_more_than_the_baselines(style, pose):
 def test_cel_shading_and_outline_come_back_where_the_forearm_was():
     auto = scores("cel", "elbow", ["auto"])["auto"]
     assert auto["restored"] >= 0.9 and auto["lines"] >= 0.9 and auto["ssim"] >= 0.9, auto
+
+
+@pytest.mark.parametrize("pose", ["raise", "lower"])
+def test_flat_torso_comes_back_up_to_its_covered_side(pose):
+    """The arm hid the torso's whole right side: its top and bottom outlines are joined across
+    the hole and the legs' outline meets the bottom one (a junction), so the torso is restored."""
+    auto = scores("flat", pose, ["auto"])["auto"]
+    assert auto["body"] >= 0.8 and auto["lines"] >= 0.8, auto

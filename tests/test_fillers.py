@@ -186,6 +186,28 @@ def test_weighted_harmonic_closed_form_and_dead_components():
     np.testing.assert_allclose(x, 0.25)
 
 
+def test_coarse_weighted_harmonic_is_close_to_the_exact_fill_on_a_large_domain():
+    """``coarse=True`` (2x coarser grid, bilinear read-back) on a disc of ~20k pixels: a smooth
+    field comes back within 4/255 (a linear one exactly), a constant one exactly; small domains
+    are solved exactly."""
+    from posecore.fillers import diffusion
+    h = w = 200
+    yy, xx = np.mgrid[:h, :w]
+    domain = disc(h, w, 100, 100, 80)
+    assert domain.sum() > diffusion.COARSE_ABOVE
+    field = np.stack([np.sin(xx / 40.0) * 0.4 + 0.5, (yy + xx) / 400.0], -1)
+    exact = weighted_harmonic(domain, ~domain, np.ones((h, w)), field)
+    rough = weighted_harmonic(domain, ~domain, np.ones((h, w)), field, coarse=True)
+    assert np.abs(rough - exact).max() < 4 / 255
+    np.testing.assert_allclose(rough[:, 1], exact[:, 1], atol=1e-9)
+    assert np.abs(rough - exact).max() > 0.0  # it did take the coarse path
+    const = weighted_harmonic(domain, ~domain, np.ones((h, w)), np.full((h, w), 0.3), coarse=True)
+    np.testing.assert_allclose(const, 0.3, atol=1e-12)
+    small = disc(h, w, 100, 100, 20)
+    np.testing.assert_array_equal(weighted_harmonic(small, ~small, np.ones((h, w)), field, coarse=True),
+                                  weighted_harmonic(small, ~small, np.ones((h, w)), field))
+
+
 def test_diffusion_keeps_a_translucent_layer_translucent():
     layer = premul(np.broadcast_to([0.2, 0.4, 0.8], (48, 48, 3)).copy(), np.full((48, 48), 0.4))
     hole = disc(48, 48, 24, 24, 12)
@@ -321,6 +343,29 @@ def test_illustration_turns_the_corner_of_an_outlined_box():
     out = filler("illustration").fill(layer, hole, hole.copy())
     err = np.abs(out - truth).max(axis=-1)[hole]
     assert np.mean(err <= 24 / 255) > 0.9, np.mean(err <= 24 / 255)
+
+
+def test_illustration_closes_an_outline_whose_whole_side_was_covered():
+    """The arm lay along the box's right side: top and bottom outlines enter the hole from the
+    left, parallel; they are joined by a straight side inside the hole (a U turn), the body
+    fills up to it and the ground beyond stays clear."""
+    h, w = 120, 120
+    truth = outlined_box(h, w, (20, 100, 10, 72), [0.3, 0.7, 0.4])
+    hole = np.zeros((h, w), bool)
+    hole[10:110, 54:78] = True
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.5)
+    cols = [np.flatnonzero(dark[y, 54:78]).mean() + 54 for y in range(30, 90)]
+    assert np.ptp(cols) <= 1.0, cols  # one straight vertical side ...
+    assert 60 <= np.mean(cols) <= 76, np.mean(cols)  # ... inside the hole
+    for y in (21, 98):  # the top and bottom outlines run on to it
+        assert dark[y, 54:int(np.mean(cols))].all(), y
+    side = int(round(np.mean(cols)))
+    np.testing.assert_allclose(out[30:90, 54:side - 3, :3],
+                               np.broadcast_to([0.3, 0.7, 0.4], (60, side - 57, 3)), atol=1e-4)
+    assert np.all(out[30:90, side + 4:78] == 0.0)
 
 
 def test_illustration_never_samples_across_an_ink_line():
