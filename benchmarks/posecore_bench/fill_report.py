@@ -138,6 +138,41 @@ def style_table(recs, metric):
     return "\n".join(lines)
 
 
+BASELINES = ("inpaint-biharmonic", "opencv-telea", "opencv-ns", "opencv-fsr", "opencv-shiftmap")
+
+
+def targets_table(recs, summary, speed):
+    """The issue's targets for the default fill, each with its measured figure in this run."""
+    def med(method, metric, style=None):
+        v = [r[metric] for r in recs if r["method"] == method and "restored" in r
+             and (style is None or r["style"] == style) and np.isfinite(r[metric])]
+        return float(np.median(v)) if v else float("nan")
+
+    by = {s["method"]: s for s in summary}
+    rows = ["| target | measured | met |", "|---|---|---|"]
+
+    def row(what, value, ok):
+        rows.append(f"| {what} | {value} | {'yes' if ok else '**no**'} |")
+
+    body = med("auto", "body", "flat")
+    row("flat-colour art: body share (median) ≥ 0.80", fmt(body), body >= 0.8)
+    lines_flat, lines_all = med("auto", "lines", "flat"), by.get("auto", {}).get("lines_median", float("nan"))
+    row("line recall (median) ≥ 0.8: flat art / all cases", f"{fmt(lines_flat)} / {fmt(lines_all)}",
+        lines_flat >= 0.8 and lines_all >= 0.8)
+    for metric, label in (("ssim", "median SSIM"), ("restored", "median restored share")):
+        ours = by.get("auto", {}).get(f"{metric}_median", float("nan"))
+        others = {b: by[b][f"{metric}_median"] for b in BASELINES if b in by}
+        best = max(others, key=others.get) if others else None
+        row(f"ahead of every baseline on {label}", f"auto {fmt(ours)}; best baseline "
+            f"{best} {fmt(others.get(best))}", best is not None and ours > others[best])
+    sp = [r for r in speed if r["case"] == "fill-speed-auto"]
+    if sp:
+        row("speed ≤ 1× inpaint_biharmonic (20k-pixel hole, 512²)",
+            f"{sp[0]['ours_s'] * 1e3:.0f} ms vs {sp[0]['baseline_s'] * 1e3:.0f} ms "
+            f"({sp[0]['ours_s'] / sp[0]['baseline_s']:.2f}× its time)", sp[0]["ours_s"] <= sp[0]["baseline_s"])
+    return "\n".join(rows)
+
+
 def write(out_dir, recs, summary, speed, shots, notes):
     """benchmarks/fill/README.md and its pictures."""
     from pathlib import Path
@@ -181,6 +216,10 @@ def write(out_dir, recs, summary, speed, shots, notes):
         "channel, **body** = the same on the truth's opaque pixels, **SSIM** (mean of "
         "`skimage.metrics.structural_similarity`'s map there), **PSNR**, **lines** = recall of the "
         "truth's Canny edges (σ 1.5) within 2 px.",
+        "",
+        "## Targets (issue 12), this run",
+        "",
+        targets_table(recs, summary, speed),
         "",
         "## Summary (min / p10 / median over the cases)",
         "",
