@@ -49,9 +49,12 @@ def _blocks(a, op):
 def _coarse(domain, known, wk, values, default):
     """The fill on a 2x coarser grid (block sums of the weights and weighted values), read
     back bilinearly at every fine domain pixel (coarse pixels outside the coarse domain
-    take their known block value, or the nearest solved one)."""
-    dom_c = _blocks(domain, np.any)
+    take their known block value, or the nearest solved one).  Blocks that hold a wall
+    pixel are walls, so a 1 px wall does not leak."""
     src = known & (wk > 0)
+    # a block holding a wall (neither domain nor source: Neumann) is a wall too, so thin walls
+    # (drawn curves) stay closed on the coarse grid
+    dom_c = _blocks(domain, np.any) & ~_blocks(~domain & ~src, np.any)
     wsum = _blocks(np.where(src, wk, 0.0), np.sum)
     cnt = _blocks(src.astype(np.float64), np.sum)
     vals_c = _blocks(np.where(src[..., None], wk[..., None] * values, 0.0), np.sum) \
