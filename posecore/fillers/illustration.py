@@ -9,8 +9,10 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    (:mod:`.regions`).  The *domain* is the unknown pixels around the hole (the
    connected components of ``avoid`` that contain hole pixels).
 2. **Continue the lines** that enter the domain: ink strokes and class boundaries are
-   paired across it and joined by curves (:mod:`.strokes`); ink curves are drawn
-   with the stroke's own colour and width; every curve is a wall.
+   paired across it and joined by curves, corners or U turns (:mod:`.strokes`; ink
+   lines by region group, :func:`.regions.region_groups`, so a cel-shaded region's
+   outline is one line whatever tone lies beside it); ink curves are drawn with the
+   stroke's own colour and width; every curve is a wall.
 3. **Label** the domain: first the silhouette, a harmonic fill of "opaque" (known
    ink and opaque classes 1, clear classes 0; the drawn curves reflecting) cut at
    0.5; then each class's indicator is diffused harmonically from its known pixels

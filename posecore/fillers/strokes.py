@@ -4,9 +4,17 @@ Line ends (:class:`posecore.fillers.regions.End`) are paired greedily by cost, t
 each pair is joined by a curve:
 
 * **Compatible** ends are of the same kind (both ink of similar colour and width, or
-  both boundaries without ink) and see the same classes on their sides, mirrored
-  (crossing a hole, what is on a line's left as it enters is on its right as it
-  leaves); unknown sides match anything.
+  both boundaries without ink) and bound one region: crossing a hole, what is on a
+  line's left as it enters is on its right as it leaves, so ``a.left`` meets
+  ``b.right`` and ``a.right`` meets ``b.left``.  Two ends are one line when one of
+  these meetings is the same opaque class (the region the line bounds goes on; the
+  other side may change at a junction, e.g. a torso's bottom outline has the legs
+  below it near the middle and the backdrop near its corner), or, with no opaque
+  class shared, when no known side contradicts another and not only clear sides
+  meet (the backdrop alone does not make two outlines one).  Each *side* of an end
+  is used once: at a junction the torso's bottom outline closes the torso with its
+  upper side and the legs with its lower one.  The caller may map classes to region
+  groups first (cel tones of one region are one group for ink lines).
 * **Cost** of a pair: the distance between the entry points times
   ``(2.1 - cos a - cos b)``, ``a`` and ``b`` the angles between each end's direction
   and the chord towards the other end, so straight continuations are cheapest; a pair
@@ -16,7 +24,13 @@ each pair is joined by a curve:
   point (a corner, as on a rounded-rectangle torso cut by an arm); otherwise a cubic
   Bezier with the ends' directions as tangents (control points a third of the chord
   along them).  A curve that runs farther than :data:`SLACK` px outside the hole for
-  more than :data:`OUTSIDE` of its length is rejected: the lines do not meet inside it.
+  more than :data:`OUTSIDE` of its length is rejected: the lines do not meet inside it
+  (running over visible ink counts as inside).  Ends pointing the same way (within
+  :data:`U_TURN` degrees: the two outlines of a side the arm covered whole) are
+  joined by a *U turn*: two corners and a straight side square to the end that
+  meets the chord squarest, pushed as far as the hole allows (less :data:`SLACK`
+  and half the width), its corners rounded by the least of :data:`FILLETS` that
+  keeps it inside.
 * **Drawing**: an ink curve gets its end's width and colour (the mean of the two
   ends), antialiased on the distance to the curve; every curve also draws a *wall*
   (the pixels within ``max(width / 2, 0.75)`` px of it, which is 8-connected) that
