@@ -53,18 +53,10 @@ def run(procedure, run_mode, image, drawables, config, guarded):
                                  config.get_property("mode"), config.get_property("ease"))
         session = Session(image, layer, client)
         session.rig(chains[0])
-        Gimp.progress_init("Pose animation")
-
-        def progress(fraction, message):
-            Gimp.progress_update(max(0.0, min(1.0, fraction)))
-            if message:
-                Gimp.progress_set_text(f"Pose animation: {message}")
-        try:
+        with gimpdoc.progress_bar("Pose animation") as progress:
             window, frames, warnings = session.animate(keys, config.get_property("fps"),
                                                        config.get_property("loop"),
                                                        config.get_property("fill"), progress)
-        finally:
-            Gimp.progress_end()
         new, made = frames_image(image, layer, window, frames, session.babl)
         if run_mode == Gimp.RunMode.INTERACTIVE:
             Gimp.Display.new(new)
@@ -83,25 +75,20 @@ def run(procedure, run_mode, image, drawables, config, guarded):
     return guarded(procedure, drawables, work)
 
 
-def create_procedure(plugin, name, info, guarded, choice):
-    procedure = Gimp.ImageProcedure.new(
-        plugin, name, Gimp.PDBProcType.PLUGIN,
+def create_procedure(plugin, name, info, guarded, choice, add_mode_and_fill):
+    procedure = gimpdoc.image_procedure(
+        plugin, name,
         lambda proc, mode, image, drawables, config, data: run(proc, mode, image, drawables, config, guarded),
-        None)
-    procedure.set_image_types("RGB*, GRAY*")
-    procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)
-    procedure.set_menu_label("Pose _Animation...")
-    procedure.add_menu_path("<Image>/Filters/Animation")
-    procedure.set_documentation(
-        "Animate a selected body part through key poses drawn as paths (posecore)",
-        "Select the part; draw the rest bone chain as an open path whose anchors are the joints "
-        "(root first), then one path per key pose with as many anchors, in the order they play (or "
-        "add the key poses as further strokes of the rest path). posecore interpolates every bone's "
-        "angle and length between the keys, renders the frames and fills the area the part leaves "
-        "once for all frames. The frames come as a new image, one layer per frame named "
-        "'Frame N (NNms) (replace)', ready for Filters > Animation > Playback and GIF/WebP export.",
-        name)
-    procedure.set_attribution("posecore", "posecore", "2026")
+        label="Pose _Animation...", menu="<Image>/Filters/Animation",
+        blurb="Animate a selected body part through key poses drawn as paths (posecore)",
+        help_text=(
+            "Select the part; draw the rest bone chain as an open path whose anchors are the joints "
+            "(root first), then one path per key pose with as many anchors, in the order they play (or "
+            "add the key poses as further strokes of the rest path). posecore interpolates every bone's "
+            "angle and length between the keys, renders the frames and fills the area the part leaves "
+            "once for all frames. The frames come as a new image, one layer per frame named "
+            "'Frame N (NNms) (replace)', ready for Filters > Animation > Playback and GIF/WebP export."),
+        year="2026")
     procedure.add_path_argument("bones-path", "Rest bones",
                                 "Open path: one anchor per joint at rest, root first (none: the path "
                                 "named like 'bones', else the oldest)", True, GObject.ParamFlags.READWRITE)
@@ -113,12 +100,7 @@ def create_procedure(plugin, name, info, guarded, choice):
                                    True, GObject.ParamFlags.READWRITE)
     procedure.add_choice_argument("ease", "Easing", "How the part moves from one key to the next",
                                   choice(EASES), EASES[0][0], GObject.ParamFlags.READWRITE)
-    procedure.add_choice_argument("mode", "Mode", "How the part follows the bones",
-                                  choice([(m, m.capitalize()) for m in info["modes"]]),
-                                  info["modes"][0], GObject.ParamFlags.READWRITE)
-    procedure.add_choice_argument("fill", "Fill", "How the vacated area is filled (posecore's "
-                                  "hole-fillers)", choice([(f, f) for f in info["fills"]]),
-                                  info["default_fill"], GObject.ParamFlags.READWRITE)
+    add_mode_and_fill(procedure, info)
     procedure.add_image_return_value("frames-image", "Frames", "The new image: one layer per frame",
                                      False, GObject.ParamFlags.READWRITE)
     procedure.add_int_return_value("n-frames", "Frames", "How many frames", 0, 100000, 0,

@@ -8,6 +8,8 @@ type and tone curve (8/16/32-bit integer, half, float), so nothing is lost on th
 """
 from __future__ import annotations
 
+import contextlib
+
 import gi
 gi.require_version("Gimp", "3.0")
 gi.require_version("Gegl", "0.4")
@@ -161,3 +163,32 @@ def replace_rect(image, layer, rect: Rect, fmt: str, data) -> None:
             image.remove_channel(saved)
         else:
             Gimp.Selection.none(image)
+
+
+@contextlib.contextmanager
+def progress_bar(title: str):
+    """GIMP's progress bar for one job: yields the ``progress(fraction, message)`` callback the
+    posecore worker's replies drive; the bar ends however the job ends."""
+    Gimp.progress_init(title)
+
+    def progress(fraction, message=""):
+        Gimp.progress_update(max(0.0, min(1.0, fraction)))
+        if message:
+            Gimp.progress_set_text(f"{title}: {message}")
+    try:
+        yield progress
+    finally:
+        Gimp.progress_end()
+
+
+def image_procedure(plugin, name: str, run, *, label: str, menu: str, blurb: str, help_text: str,
+                    year: str):
+    """A posecore procedure on an image's drawable: registered, in its menu, documented."""
+    procedure = Gimp.ImageProcedure.new(plugin, name, Gimp.PDBProcType.PLUGIN, run, None)
+    procedure.set_image_types("RGB*, GRAY*")
+    procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)
+    procedure.set_menu_label(label)
+    procedure.add_menu_path(menu)
+    procedure.set_documentation(blurb, help_text, name)
+    procedure.set_attribution("posecore", "posecore", year)
+    return procedure
