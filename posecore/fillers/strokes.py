@@ -4,9 +4,17 @@ Line ends (:class:`posecore.fillers.regions.End`) are paired greedily by cost, t
 each pair is joined by a curve:
 
 * **Compatible** ends are of the same kind (both ink of similar colour and width, or
-  both boundaries without ink) and see the same classes on their sides, mirrored
-  (crossing a hole, what is on a line's left as it enters is on its right as it
-  leaves); unknown sides match anything.
+  both boundaries without ink) and bound one region: crossing a hole, what is on a
+  line's left as it enters is on its right as it leaves, so ``a.left`` meets
+  ``b.right`` and ``a.right`` meets ``b.left``.  Two ends are one line when one of
+  these meetings is the same opaque class (the region the line bounds goes on; the
+  other side may change at a junction, e.g. a torso's bottom outline has the legs
+  below it near the middle and the backdrop near its corner), or, with no opaque
+  class shared, when no known side contradicts another and not only clear sides
+  meet (the backdrop alone does not make two outlines one).  Each *side* of an end
+  is used once: at a junction the torso's bottom outline closes the torso with its
+  upper side and the legs with its lower one.  The caller may map classes to region
+  groups first (cel tones of one region are one group for ink lines).
 * **Cost** of a pair: the distance between the entry points times
   ``(2.1 - cos a - cos b)``, ``a`` and ``b`` the angles between each end's direction
   and the chord towards the other end, so straight continuations are cheapest; a pair
@@ -16,7 +24,13 @@ each pair is joined by a curve:
   point (a corner, as on a rounded-rectangle torso cut by an arm); otherwise a cubic
   Bezier with the ends' directions as tangents (control points a third of the chord
   along them).  A curve that runs farther than :data:`SLACK` px outside the hole for
-  more than :data:`OUTSIDE` of its length is rejected: the lines do not meet inside it.
+  more than :data:`OUTSIDE` of its length is rejected: the lines do not meet inside it
+  (running over visible ink counts as inside).  Ends pointing the same way (within
+  :data:`U_TURN` degrees: the two outlines of a side the arm covered whole) are
+  joined by a *U turn*: two corners and a straight side square to the end that
+  meets the chord squarest, pushed as far as the hole allows (less :data:`SLACK`
+  and half the width), its corners rounded by the least of :data:`FILLETS` that
+  keeps it inside.
 * **Drawing**: an ink curve gets its end's width and colour (the mean of the two
   ends), antialiased on the distance to the curve; every curve also draws a *wall*
   (the pixels within ``max(width / 2, 0.75)`` px of it, which is 8-connected) that
@@ -37,49 +51,142 @@ SLACK = 2.5
 DENSITY = 4.0
 
 
-def compatible(a, b, clear=()):
-    """Whether two ends may be the two ends of one line (see the module docstring)."""
+def shared(a, b, clear=()):
+    """The sides by which two ends bound one opaque region, or None if they are not one line.
+
+    Returns a list of ``(side of a, side of b)`` (``"L"`` / ``"R"``) whose classes are the
+    same opaque class (see the module docstring); an empty list means compatible without
+    a shared opaque class (unknown or clear sides only, none contradicting).
+    """
     if (a.width > 0) != (b.width > 0):
-        return False
+        return None
     if a.width > 0:
         if np.abs(a.colour - b.colour).max() > 0.25:
-            return False
+            return None
         if max(a.width, b.width) > 2.2 * min(a.width, b.width) + 0.5:
-            return False
-    for s, t in ((a.left, b.right), (a.right, b.left)):
-        if s >= 0 and t >= 0 and s != t and (s in clear or t in clear):
-            return False
-    return True
+            return None
+    sides = [(s, t, key) for s, t, key in ((a.left, b.right, ("L", "R")), (a.right, b.left, ("R", "L")))
+             if s >= 0 and t >= 0]
+    common = [key for s, t, key in sides if s == t and s not in clear]
+    if common:
+        return common  # the region a line bounds continues: other sides may change at junctions
+    if any(s != t for s, t, _ in sides) or (sides and all(s in clear for s, _, _ in sides)):
+        return None
+    return common
 
 
-def curve(a, b):
-    """Sample points (N, 2) of the curve joining ends ``a`` and ``b``."""
+def compatible(a, b, clear=()):
+    """Whether two ends may be the two ends of one line (see the module docstring)."""
+    return shared(a, b, clear) is not None
+
+
+#: ends whose directions are within this many degrees of parallel (same way) turn back: a U
+U_TURN = 30.0
+
+
+def _polyline(points, n):
+    """``n`` samples per segment along the straight segments through ``points``."""
+    u = np.linspace(0.0, 1.0, n)[:, None]
+    return np.concatenate([p + u * (q - p) for p, q in zip(points[:-1], points[1:])])
+
+
+#: radii (px) tried for the rounded corners of a U turn, smallest first
+FILLETS = (0.0, 4.0, 8.0, 12.0, 18.0, 26.0)
+
+
+def _rounded(points, radius, n):
+    """Samples along the straight segments through ``points``, inner corners rounded by ``radius``."""
+    out = []
+    start = points[0]
+    for k in range(1, len(points) - 1):
+        c = points[k]
+        u = c - points[k - 1]
+        v = points[k + 1] - c
+        lu, lv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
+        r = min(radius, 0.5 * lu, 0.5 * lv)
+        u, v = u / max(lu, 1e-9), v / max(lv, 1e-9)
+        p, q = c - u * r, c + v * r
+        out.append(_polyline(np.array([start, p]), n))
+        t = np.linspace(0.0, 1.0, max(int(4 * r * DENSITY), 2))[:, None]
+        out.append((1 - t) ** 2 * p + 2 * t * (1 - t) * c + t ** 2 * q)
+        start = q
+    out.append(_polyline(np.array([start, points[-1]]), n))
+    return np.concatenate(out)
+
+
+def _u_turn(a, b, away, n):
+    """Two corners and a straight side joining parallel ends ``a`` and ``b`` (None: no room).
+
+    The side is pushed as far along the ends' common direction as the hole allows
+    (every sample within :data:`SLACK` of it, the corners rounded as little as
+    needed, :data:`FILLETS`): what the hole covered of the region between the two
+    lines is taken to be region, its covered side kept straight.
+    """
+    chord = (b.point - a.point) / max(float(np.linalg.norm(b.point - a.point)), 1e-9)
+    # the covered side runs square to the end that meets the chord squarest (a straight edge;
+    # the other may enter on a rounded corner)
+    d = min((a.direction, b.direction), key=lambda v: abs(float(np.dot(v, chord))))
+    base = max(float(np.dot(a.point, d)), float(np.dot(b.point, d)))
+    h, w = away.shape
+
+    def fit(s):
+        pa = a.point + (base - np.dot(a.point, d) + s) * d
+        pb = b.point + (base - np.dot(b.point, d) + s) * d
+        for r in FILLETS:
+            pts = _rounded(np.array([a.point, pa, pb, b.point]), r, n)
+            y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+            if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any():
+                return None
+            if (away[y, x] > SLACK).mean() <= 0.02:
+                return pts
+        return None
+
+    best = None
+    for s in np.arange(2.0, h + w, 1.0):
+        if fit(s) is None:
+            break
+        best = s
+    if best is None:
+        return None
+    far = max(best - SLACK - 0.25 * (a.width + b.width), 2.0)
+    return fit(far)
+
+
+def curve(a, b, away=None):
+    """Sample points (N, 2) of the curve joining ends ``a`` and ``b`` (None: cannot join).
+
+    ``away`` (distance to the hole) is needed for a U turn (parallel ends).
+    """
     p, q = a.point, b.point
     chord = q - p
     dist = float(np.linalg.norm(chord))
     n = max(int(dist * DENSITY * 1.5), 8)
+    if away is not None and np.dot(a.direction, b.direction) > np.cos(np.radians(U_TURN)):
+        return _u_turn(a, b, away, n)
     m = np.column_stack([a.direction, -b.direction])
     turn = np.degrees(np.arccos(np.clip(np.dot(a.direction, -b.direction), -1.0, 1.0)))
     if turn > CORNER and abs(np.linalg.det(m)) > 1e-6:
         s, t = np.linalg.solve(m, chord)
         if s > 0 and t > 0 and s < 2 * dist and t < 2 * dist:
-            x = p + s * a.direction
-            u = np.linspace(0.0, 1.0, n)[:, None]
-            return np.concatenate([p + u * (x - p), x + u * (q - x)])
+            return _polyline(np.array([p, p + s * a.direction, q]), n)
     c1 = p + a.direction * dist / 3.0
     c2 = q + b.direction * dist / 3.0
     u = np.linspace(0.0, 1.0, n)[:, None]
     return ((1 - u) ** 3 * p + 3 * (1 - u) ** 2 * u * c1 + 3 * (1 - u) * u ** 2 * c2 + u ** 3 * q)
 
 
-def pair_ends(ends, domain, clear=()):
-    """Greedy pairing of compatible ends by cost; returns ``[(i, j, samples)]``."""
+def pair_ends(ends, domain, clear=(), ink=None):
+    """Greedy pairing of compatible ends by cost; returns ``[(i, j, samples)]``.
+
+    A curve may run over the known ``ink`` as if inside the hole (a line along a visible line).
+    """
     cand = []
     h, w = domain.shape
     for i in range(len(ends)):
         for j in range(i + 1, len(ends)):
             a, b = ends[i], ends[j]
-            if not compatible(a, b, clear):
+            common = shared(a, b, clear)
+            if common is None:
                 continue
             chord = b.point - a.point
             d = float(np.linalg.norm(chord))
@@ -87,23 +194,29 @@ def pair_ends(ends, domain, clear=()):
                 continue
             u = chord / d
             ca, cb = float(np.dot(a.direction, u)), float(np.dot(b.direction, -u))
-            if ca < 0.0 or cb < 0.0:
+            parallel = np.dot(a.direction, b.direction) > np.cos(np.radians(U_TURN))
+            if (ca < 0.0 or cb < 0.0) and not (parallel and min(ca, cb) > -0.3):
                 continue
-            cand.append((d * (2.1 - ca - cb), i, j))
-    cand.sort()
+            cand.append((d * (2.1 - ca - cb), i, j, common))
+    cand.sort(key=lambda c: c[0])
     used = set()
     out = []
-    away = ndimage.distance_transform_edt(~domain) if cand else None
-    for _, i, j in cand:
-        if i in used or j in used:
+    room = domain if ink is None else domain | ink
+    away = ndimage.distance_transform_edt(~room) if cand else None
+    for _, i, j, common in cand:
+        # each side of a line continues one region boundary: a junction's line serves two
+        keys = [k for sa, sb in (common or [("L", "R"), ("R", "L")]) for k in ((i, sa), (j, sb))]
+        if any(key in used for key in keys):
             continue
-        pts = curve(ends[i], ends[j])
+        pts = curve(ends[i], ends[j], away)
+        if pts is None:
+            continue
         y = np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1)
         x = np.clip(np.round(pts[:, 1]).astype(int), 0, w - 1)
         inside = (pts[:, 0] >= 0) & (pts[:, 0] < h) & (pts[:, 1] >= 0) & (pts[:, 1] < w)
         if not inside.all() or (away[y, x] > SLACK).mean() > OUTSIDE:
             continue
-        used.update((i, j))
+        used.update(keys)
         out.append((i, j, pts))
     return out
 
