@@ -3,8 +3,8 @@
     selection -> cage -> weights        build_rig()   (once per part: the expensive part)
     joints -> posed cage -> posed mesh   pose_part()   (every drag: cheap)
     posed mesh -> posed pixels           pose_part()   (the warper)
-    vacated area -> filled               compose()     (the hole-filler)
-    parts over the filled layer          compose()
+    vacated area -> filled               compose()     (the hole-filler; posecore.compose)
+    parts over the filled layer          compose()     (on the parts' window: compose_window)
 
 :func:`apply_spec` runs all of it for a document and a spec.  Each stage is a
 registered strategy looked up by name (``posecore plugins`` lists them).
@@ -19,17 +19,16 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import __version__, plugins
+from .compose import FILL_MARGIN, VACATED, compose, compose_window, work_window  # noqa: F401 (their home)
 from .data import Patch, Rig, Selection
-from .document import Document, Group, Layer, place
+from .document import Document, Group, Layer
 from .errors import PosecoreError, PosecoreWarning
-from .pixels import disjoint_over, over
-from .selection import capture_fringe, capture_severed, select
+from .pixels import TakenCanvas, window_of
+from .selection import art_within, capture_fringe, capture_severed, leave_root_seam, select
 from .spec import PartSpec, Spec, check_against_image
 
 Progress = Callable[[float, str], None]
 RIG_ATTACHMENT = "posecore/rig.json"
-#: a pixel is vacated when the part's alpha there dropped by more than this
-VACATED = 1.0 / 512
 
 
 @dataclass(frozen=True)
@@ -71,39 +70,69 @@ class Composition:
 # --------------------------------------------------------------------------- rig
 
 def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selection | None = None,
-              where: str = "part") -> Rig:
+              where: str = "part", windowed: bool = True) -> Rig:
     """Selection -> cage -> weights for one part of a canvas-sized layer.
 
     Parameters
     ----------
-    layer : (H, W, 4) premultiplied pixels the part is taken from.
+    layer : (H, W, 4) premultiplied pixels the part is taken from (an array or a
+        :class:`~posecore.pixels.CanvasView`, of which only the part's windows are converted).
     part : the part's spec (selection steps, rest bones).
     spec : the whole spec (names of the cage generator and weight solver).
     selection : a ready selection (e.g. from an application); overrides ``part.selection``.
+    windowed : capture the selection's fringe and severed pieces, build the cage and solve the
+        weights on the selection's window (:func:`selection_window`); False: on the whole layer.
     """
     if selection is None:
         selection = select(layer, part.selection, f"{where}.selection")
-    selection = Selection(capture_severed(layer, capture_fringe(layer, selection.coverage)))
-    box = selection.bbox()
+    h, w = layer.shape[:2]
+    drawn = np.asarray(selection.coverage, np.float32)
+    coverage = np.array(drawn, np.float32)  # (a copy: the captures write into it)
+    box = selection_window(coverage) if windowed else (0, 0, w, h)
     if box is None:
         raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
+    # the captures, the root seam, the cage and the weights see the selection's window (the same result)
+    bx0, by0, bx1, by1 = box
     bones = np.asarray(part.bones, np.float64)
+    origin = np.array([bx0, by0], np.float64)
+    near = window_of(layer, by0, by1, bx0, bx1)
+    local = capture_severed(near, capture_fringe(near, coverage[by0:by1, bx0:bx1]))
+    local = leave_root_seam(near, local, bones - origin, drawn=drawn[by0:by1, bx0:bx1])
+    coverage[by0:by1, bx0:bx1] = local
+    selection = Selection(coverage)
+    if Selection(local).bbox() is None:
+        raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
     generator = plugins.get("cage_generators", spec.cage_generator)
     try:
-        cage = generator.build(bones, selection)
+        # the art, not the lasso, shapes the rig
+        cage = generator.build(bones - origin, art_within(near, Selection(np.ascontiguousarray(local))))
     except PosecoreError as exc:
         raise PosecoreError(f"{where} ({part.name}): {exc}") from None
     weights = plugins.get("weight_solvers", spec.solver).solve(cage)
-    h, w = layer.shape[:2]
+    cage = replace(cage, vertices=cage.vertices + origin)  # back on the canvas
+    weights = replace(weights, points=weights.points + origin)
     x0 = max(int(np.floor(cage.vertices[:, 0].min())), 0)
     y0 = max(int(np.floor(cage.vertices[:, 1].min())), 0)
     x1 = min(int(np.ceil(cage.vertices[:, 0].max())) + 1, w)
     y1 = min(int(np.ceil(cage.vertices[:, 1].max())) + 1, h)
-    pixels = layer[y0:y1, x0:x1] * selection.coverage[y0:y1, x0:x1, None]
+    pixels = window_of(layer, y0, max(y1, y0), x0, max(x1, x0)) * selection.coverage[y0:y1, x0:x1, None]
     return Rig(name=part.name, bones=bones, selection=selection,
                part=Patch(pixels.astype(np.float32), x0, y0), cage=cage, weights=weights,
                generator=generator, joint_rule=spec.joint_rule,
                draw_order=draw_order(weights, bones))
+
+
+def selection_window(coverage: np.ndarray) -> tuple[int, int, int, int] | None:
+    """``(x0, y0, x1, y1)``: the selection's box grown by all its fringe and severed-piece captures
+    can look at (:func:`~posecore.selection.capture_severed`), clipped; None when empty."""
+    box = Selection(coverage).bbox()
+    if box is None:
+        return None
+    x0, y0, x1, y1 = box
+    limit = max(int(0.05 * int((coverage[y0:y1, x0:x1] >= 0.5).sum())), 1)
+    pad = 4 * int(np.sqrt(limit)) + 12
+    h, w = coverage.shape[:2]
+    return max(x0 - pad, 0), max(y0 - pad, 0), min(x1 + pad, w), min(y1 + pad, h)
 
 
 def draw_order(weights, bones: np.ndarray) -> np.ndarray:
@@ -117,7 +146,7 @@ def draw_order(weights, bones: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- pose
 
 def pose_part(rig: Rig, joints, mode: str = "natural", cage=None, warper: str = "mesh",
-              canvas: tuple[int, int] | None = None) -> PosedPart:
+              canvas: tuple[int, int] | None = None, where: str | None = None) -> PosedPart:
     """New joint positions -> posed pixels, reusing the rig (the drag loop).
 
     Parameters
@@ -128,15 +157,12 @@ def pose_part(rig: Rig, joints, mode: str = "natural", cage=None, warper: str = 
     cage : target cage vertices, mode ``cage`` only.
     warper : a registered warper's name.
     canvas : (H, W) of the output; defaults to the selection's canvas.
+    where : names the part in errors (default: the rig's name).
     """
     joints = np.asarray(joints, np.float64)
     if mode != "cage" and joints.shape != rig.bones.shape:
         raise PosecoreError(f"{rig.name}: {len(joints)} joints given, the rig has {len(rig.bones)}")
-    if mode == "cage":
-        if cage is None or len(cage) != len(rig.cage.vertices):
-            got = 0 if cage is None else len(cage)
-            raise PosecoreError(f"{rig.name}: mode 'cage' needs {len(rig.cage.vertices)} cage vertices, got {got}")
-    posed_cage = rig.pose_cage(joints, mode, None if cage is None else np.asarray(cage, np.float64))
+    posed_cage = rig.pose_cage(joints, mode, None if cage is None else np.asarray(cage, np.float64), where)
     points = rig.weights.deform(posed_cage)
     folded = is_folded(rig.weights.points, points, rig.weights.triangles)
     canvas = canvas or rig.selection.shape
@@ -154,59 +180,11 @@ def is_folded(rest: np.ndarray, posed: np.ndarray, triangles: np.ndarray) -> boo
     return bool(np.any(np.sign(r) * q < -1e-9))
 
 
-# --------------------------------------------------------------------------- compose
-
-def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart], fill: str
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Fill the vacated area and put the posed parts back.
-
-    Parameters
-    ----------
-    layer : the source layer, before any part was taken off.
-    remaining : the layer with the parts taken off (``layer * (1 - coverage)``).
-    posed : posed parts from this layer, in z-order (later on top).
-    fill : a registered hole-filler's name.
-
-    Returns
-    -------
-    composite : the layer with the parts posed (disjoint-over, exact when unmoved).
-    under : the layer to stack under the part layers: src-over of the parts on it
-        gives ``composite`` exactly.
-    hole : the vacated area that was filled.
-    """
-    h, w = layer.shape[:2]
-    parts_all = np.zeros((h, w, 4), np.float32)
-    for p in posed:
-        parts_all = over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), parts_all)
-    footprint = (layer[..., 3] - remaining[..., 3]) > 0
-    rest_parts_alpha = layer[..., 3] - remaining[..., 3]
-    hole = footprint & (rest_parts_alpha - parts_all[..., 3] > VACATED)
-    filled = remaining
-    if hole.any():
-        result = plugins.get("hole_fillers", fill).fill(remaining.copy(), hole.copy(), footprint.copy())
-        filled = remaining.copy()
-        filled[hole] = np.asarray(result, np.float32)[hole]
-    composite = filled
-    for p in posed:
-        composite = disjoint_over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), composite)
-    composite = np.clip(composite, 0.0, 1.0)
-    # the layer under the parts, so that src-over of the part layers reproduces the composite
-    a = parts_all[..., 3:4]
-    open_ = a[..., 0] < 1.0 - 1e-4
-    under = filled.copy()
-    with np.errstate(divide="ignore", invalid="ignore"):
-        solved = (composite - parts_all) / (1.0 - a)
-    solved = np.clip(solved, 0.0, 1.0)
-    solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
-    under[open_] = solved[open_]
-    return composite.astype(np.float32), under.astype(np.float32), hole
-
-
 # --------------------------------------------------------------------------- whole spec
 
 def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None,
                progress: Progress | None = None,
-               selections: Sequence[Selection | None] | None = None) -> Composition:
+               selections: Sequence[Selection | None] | None = None, windows: bool = True) -> Composition:
     """Pose every part of ``spec`` on ``document``.
 
     Parts apply in spec order (later parts on top).  A part takes its pixels from
@@ -222,6 +200,9 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     progress : called with (fraction done, message).
     selections : ready selections, one per part or None (e.g. from an application, each of
         the canvas's size); a part's ready selection replaces its ``selection`` steps.
+    windows : work on the window each layer's parts need and paste it once (the default);
+        False runs every stage on whole float canvases (the reference the windows are tested
+        against).  The pixels are the same.
     """
     def report(f, msg):
         if progress:
@@ -243,30 +224,33 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
     per_layer = {}
     for key, indices in by_layer.items():
         src = layer_of[key]
-        canvas = shown_pixels(document, src)
-        remaining = canvas.copy()
+        canvas = source_canvas(document, src) if windows else np.asarray(shown_pixels(document, src))
+        remaining = canvas if windows else canvas.copy()
         for i in indices:
             part = spec.parts[i]
             where = f"spec parts[{i}]"
             if built[i] is None:
                 report(i / n, f"{part.name}: selection, cage, weights")
                 ready = selections[i] if selections is not None else None
-                built[i] = build_rig(remaining, part, spec, where=where, selection=ready)
+                built[i] = build_rig(remaining, part, spec, where=where, selection=ready, windowed=windows)
             rig = built[i]
-            cov = rig.selection.coverage[..., None]
-            remaining = (remaining * (1.0 - cov)).astype(np.float32)
+            if windows:
+                remaining = TakenCanvas(remaining, rig.selection.coverage)
+            else:
+                remaining = (remaining * (1.0 - rig.selection.coverage[..., None])).astype(np.float32)
             report((i + 0.5) / n, f"{part.name}: pose")
-            if part.mode == "cage" and len(part.cage) != len(rig.cage.vertices):
-                raise PosecoreError(f"{where}.cage: mode 'cage' needs {len(rig.cage.vertices)} cage "
-                                    f"vertices (as many as the generated cage), got {len(part.cage)}")
-            p = pose_part(rig, part.pose, part.mode, part.cage, spec.warper, (H, W))
+            p = pose_part(rig, part.pose, part.mode, part.cage, spec.warper, (H, W), f"{where}.cage")
             if p.folded:
                 msg = f"{where} ({part.name}): the pose folds the cage over itself; where the part overlaps itself the part nearer the chain's tip is shown"
                 messages.append(msg)
                 warnings.warn(msg, PosecoreWarning, stacklevel=2)
             posed[i] = p
         report(0.95, f"{src.name}: fill and compose")
-        composite_l, under, _ = compose(canvas, remaining, [posed[i] for i in indices], spec.fill)
+        if windows:
+            composite_l, under, *_ = compose_window(canvas, [built[i] for i in indices],
+                                                    [posed[i] for i in indices], spec.fill)
+        else:
+            composite_l, under, _ = compose(canvas, remaining, [posed[i] for i in indices], spec.fill)
         per_layer[key] = (src, indices, composite_l, under)
 
     part_layers = [None] * n
@@ -366,6 +350,19 @@ def shown_pixels(document: Document, layer: Layer) -> np.ndarray:
     if layer.mask is not None and layer.mask.enabled:
         canvas = (canvas * layer.mask.canvas(document.width, document.height)).astype(np.float32)
     return canvas
+
+
+def source_canvas(document: Document, layer: Layer):
+    """The layer on the canvas as it shows, without copying: its own pixels (an array or a
+    :class:`~posecore.pixels.CanvasView`) when they cover the canvas at (0, 0) without a mask,
+    else :func:`shown_pixels`."""
+    for node, ox, oy, _ in document.layers():
+        if node is layer:
+            if (ox, oy) == (0, 0) and layer.pixels.shape[:2] == (document.height, document.width) \
+                    and (layer.mask is None or not layer.mask.enabled):
+                return layer.pixels
+            break
+    return shown_pixels(document, layer)
 
 
 def needs_group(src: Layer, root: Group | None = None) -> bool:

@@ -34,9 +34,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..data import Cage, Selection
-from ..errors import PosecoreError
 from . import frames as fr
-from .bones import TARGET, deform_cage, fit_cage, paper_layout, reach, selected_points
+from .base import CageBase, deform_cage
+from .bones import TARGET, fit_cage, paper_layout, reach, selected_points
 
 #: a pair sits this many times its side's offset away from an inner joint
 #: (beyond the inner corner of a right-angle bend, so the cage does not fold there)
@@ -68,6 +68,19 @@ def side_reach(points: np.ndarray, bones: np.ndarray, bone: int, s: float, windo
     if not near.any():
         return 0.0
     return max(0.0, float((d[near] @ nrm).max()))
+
+
+def limb_half_width(points: np.ndarray, bones: np.ndarray, bone: int, side: float) -> float:
+    """The limb's half width on one side of a bone: the median reach over the bone's middle half.
+
+    The ends of a bone are left out (a root end may hold a piece of the body the
+    lasso took along, a joint the round caps); the median ignores a stray bump.
+    """
+    length = float(np.linalg.norm(bones[bone + 1] - bones[bone]))
+    stations = np.linspace(0.25 * length, 0.75 * length, 5)
+    window = max(0.05 * length, 1.0)
+    reach_ = [side_reach(points, bones, bone, s, window, side) for s in stations]
+    return max(float(np.median(reach_)), 1.0)
 
 
 def pair_positions(length: float, gap_start: float, gap_end: float, spacing: float) -> np.ndarray:
@@ -109,11 +122,11 @@ def rigid_layout(bones: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.
         a, b = bones[k], bones[k + 1]
         length = float(np.linalg.norm(b - a))
         offs = left if side > 0 else right
-        half = 0.5 * (offs[k] + offs[k + 1])
-        gap_start = GAP * offs[k] if k > 0 else 0.5 * SPACING * half
-        gap_end = GAP * offs[k + 1] if k + 1 < n - 1 else 0.5 * SPACING * half
+        width = limb_half_width(points, bones, k, side)   # of the limb itself, not what the lasso took along
+        half = width + TARGET
+        gap_start = GAP * min(offs[k], 2 * half) if k > 0 else 0.5 * SPACING * half
+        gap_end = GAP * min(offs[k + 1], 2 * half) if k + 1 < n - 1 else 0.5 * SPACING * half
         out = []
-        width = max(half - TARGET, 1.0)          # the limb's half width here, about
         s_all = pair_positions(length, gap_start, gap_end, SPACING * width)
         window = 0.75 * width
         for s in s_all:
@@ -161,7 +174,7 @@ def miter_scale(rest: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return np.minimum(c_rest / np.maximum(c_pose, 1e-6), MAX_MITER)
 
 
-class BonesRigidCage:
+class BonesRigidCage(CageBase):
     """The paper's cage plus bone-frame vertex pairs: bones stay straight, joints bend."""
 
     name = "bones-rigid"
@@ -173,13 +186,11 @@ class BonesRigidCage:
         """
         bones = np.asarray(bones, np.float64)
         pts = selected_points(selection)
-        if len(pts) == 0:
-            raise PosecoreError("the selection is empty: nothing to pose")
         owners, frames, local, extra = rigid_layout(bones, pts)
         return fit_cage(self.name, bones, pts, owners, frames, local, extra)
 
     def deform(self, cage: Cage, bones: np.ndarray, pose: np.ndarray, mode: str,
-               joint_rule: str = "neighbours") -> np.ndarray:
+               joint_rule: str) -> np.ndarray:
         """Posed cage vertices (see the module docstring)."""
         out = deform_cage(cage, bones, pose, mode, joint_rule)
         if mode != "natural":

@@ -9,8 +9,10 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    (:mod:`.regions`).  The *domain* is the unknown pixels around the hole (the
    connected components of ``avoid`` that contain hole pixels).
 2. **Continue the lines** that enter the domain: ink strokes and class boundaries are
-   paired across it and joined by curves (:mod:`.strokes`); ink curves are drawn
-   with the stroke's own colour and width; every curve is a wall.
+   paired across it and joined by curves, corners or U turns (:mod:`.strokes`; ink
+   lines by region group, :func:`.regions.region_groups`, so a cel-shaded region's
+   outline is one line whatever tone lies beside it); ink curves are drawn with the
+   stroke's own colour and width; every curve is a wall.
 3. **Label** the domain: first the silhouette, a harmonic fill of "opaque" (known
    ink and opaque classes 1, clear classes 0; the drawn curves reflecting) cut at
    0.5; then each class's indicator is diffused harmonically from its known pixels
@@ -33,12 +35,15 @@ Only hole pixels change; nothing in ``avoid`` is read.
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy import ndimage
 
+from .base import FillerBase
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
-from .regions import RING, classes, edge_mask, ink_mask, line_ends
+from .regions import RING, classes, edge_mask, ink_mask, line_ends, region_groups
 from .strokes import draw, pair_ends, ray
 
 MIN_MARGIN = 24
@@ -77,13 +82,14 @@ def _label(domain, wall, known, cls, info, ink):
     ys, xs = np.nonzero(src)
     onehot[ys, xs, cls[ys, xs]] = 1.0
     soft = np.zeros(cls.shape + (n,))
-    soft[free] = weighted_harmonic(free, src, ones, onehot, 0.0)
+    soft[free] = weighted_harmonic(free, src, ones, onehot, 0.0, coarse=True)
     total = soft.sum(axis=-1)
     reached = free & (total > 1e-9)
     if clear.any() and not clear.all():
         body = known & (ink | ((cls >= 0) & ~clear[np.maximum(cls, 0)]))
         p = np.where(body, 1.0, 0.0)
-        p[free] = weighted_harmonic(free, src | (known & ink), ones, body.astype(float), 0.0)[:, 0]
+        p[free] = weighted_harmonic(free, src | (known & ink), ones, body.astype(float), 0.0,
+                                   coarse=True)[:, 0]
         side = p >= 0.5
         soft = np.where((side[..., None] == ~clear[None, None, :]), soft, -1.0)
     else:
@@ -137,7 +143,7 @@ def _fill_regions(layer, domain, known, cls, info, label, near, seed):
         if not src.any():
             src = known & (cls == k)
         filled = weighted_harmonic(part, src, np.ones(cls.shape), values,
-                                   [*info[k]["colour"], 0.0 if info[k]["clear"] else 1.0])
+                                   [*info[k]["colour"], 0.0 if info[k]["clear"] else 1.0], coarse=True)
         out_rgb[part] = np.clip(filled[:, :3], 0, 1)
         out_a[part] = np.clip(filled[:, 3], 0, 1)
         if info[k]["clear"]:
@@ -214,9 +220,13 @@ def fill_crop(layer, hole, avoid, seed=0):
         out[hole] = 0.0
         return out
     ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
-    pairs = pair_ends(ends, domain, {k for k, c in enumerate(info) if c["clear"]})
-    paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
     clear = {k for k, c in enumerate(info) if c["clear"]}
+    group = region_groups(cls, info)
+    by_group = [replace(e, left=int(group[e.left]) if e.left >= 0 else -1,
+                        right=int(group[e.right]) if e.right >= 0 else -1) if e.width > 0 else e
+                for e in ends]  # an ink line bounds a whole region, whatever its shading
+    pairs = pair_ends(by_group, domain, clear, ink)
+    paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
     for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight
         inner = e.left >= 0 and e.right >= 0 and e.left not in clear and e.right not in clear
         if i not in paired and inner and (e.width == 0 or e.left == e.right):
@@ -238,7 +248,7 @@ def fill_crop(layer, hole, avoid, seed=0):
     return out
 
 
-class IllustrationFiller:
+class IllustrationFiller(FillerBase):
     """Region-by-region fill that continues ink lines across the hole (see the module docstring).
 
     Parameters
@@ -252,31 +262,10 @@ class IllustrationFiller:
     def __init__(self, seed=0):
         self.seed = seed
 
-    def fill(self, layer, hole, avoid):
-        """Fill ``hole`` of ``layer`` without reading ``avoid``.
+    def box(self, hole, avoid):
+        return crop_box(hole)
 
-        Parameters
-        ----------
-        layer : (H, W, 4) float32 ndarray
-            Premultiplied RGBA in [0, 1], the parts already taken off.
-        hole : (H, W) bool ndarray
-            The vacated area to fill.
-        avoid : (H, W) bool ndarray
-            Pixels never to sample (the parts' rest footprints, incl. the hole).
-
-        Returns
-        -------
-        (H, W, 4) float32 ndarray
-            ``layer`` with the hole filled; bit-identical outside the hole.
-        """
-        layer = np.asarray(layer, dtype=np.float32)
-        hole = np.asarray(hole, dtype=bool)
-        avoid = np.asarray(avoid, dtype=bool) | hole
-        out = layer.copy()
-        if not hole.any():
-            return out
-        box = crop_box(hole)
-        res = fill_crop(layer[box], hole[box], avoid[box], self.seed)
-        sub = out[box]
-        sub[hole[box]] = res[hole[box]]
-        return out
+    def fill_hole(self, layer, hole, avoid):
+        """(:class:`~posecore.fillers.base.FillerBase` normalises the inputs, crops to
+        :meth:`box` and keeps only the hole.)"""
+        return fill_crop(layer, hole, avoid, self.seed)

@@ -21,12 +21,16 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+import posecore
+
 #: the OpenCV methods offered, by the suffix of their filler name (``opencv-<method>``)
 METHODS = ("telea", "ns", "fsr", "fsr-best", "shiftmap")
 #: neighbourhood radius of Telea and Navier-Stokes, px
 RADIUS = 5
 #: least context margin around the hole's bounding box, px
 MARGIN = 32
+#: mirrored border given to FSR (it leaves pixels within a block of the edge unfilled), px
+FSR_BORDER = 16
 
 
 def _box(hole):
@@ -79,16 +83,21 @@ def inpaint_rgba(rgba, missing, method):
             alpha = dst[..., 3]
         else:
             algo = cv2.xphoto.INPAINT_FSR_FAST if method == "fsr" else cv2.xphoto.INPAINT_FSR_BEST
-            out_bgr, out_a = np.zeros_like(bgr), np.zeros_like(alpha)
-            cv2.xphoto.inpaint(bgr, valid, out_bgr, algo)
-            cv2.xphoto.inpaint(alpha, valid, out_a, algo)
-            bgr, alpha = out_bgr, out_a
+            # FSR leaves missing pixels within a block of the crop's edge unfilled (black, clear):
+            # give it a mirrored border to work in, then cut it off again
+            pad = FSR_BORDER
+            bgr_p, alpha_p, valid_p = (cv2.copyMakeBorder(a, pad, pad, pad, pad, cv2.BORDER_REFLECT)
+                                       for a in (bgr, alpha, valid))
+            out_bgr, out_a = np.zeros_like(bgr_p), np.zeros_like(alpha_p)
+            cv2.xphoto.inpaint(bgr_p, valid_p, out_bgr, algo)
+            cv2.xphoto.inpaint(alpha_p, valid_p, out_a, algo)
+            bgr, alpha = out_bgr[pad:-pad, pad:-pad], out_a[pad:-pad, pad:-pad]
     a = alpha.astype(np.float32) / 255.0
     rgb = bgr[..., ::-1].astype(np.float32) / 255.0
     return np.dstack([np.minimum(rgb, a[..., None]), a]).astype(np.float32)
 
 
-class OpenCVFiller:
+class OpenCVFiller(posecore.FillerBase):
     """A posecore hole-filler running one of OpenCV's inpainting methods.
 
     Parameters
@@ -103,33 +112,12 @@ class OpenCVFiller:
         self.method = method
         self.name = f"opencv-{method}"
 
-    def fill(self, layer, hole, avoid):
-        """``layer`` with ``hole`` inpainted by OpenCV; ``avoid`` is never read.
+    def box(self, hole, avoid):
+        return _box(hole)
 
-        Parameters
-        ----------
-        layer : (H, W, 4) float32 ndarray
-            Premultiplied RGBA in [0, 1], the parts already taken off.
-        hole : (H, W) bool ndarray
-            The vacated area to fill.
-        avoid : (H, W) bool ndarray
-            Pixels never to sample (the parts' rest footprints).
-
-        Returns
-        -------
-        (H, W, 4) float32 ndarray
-            ``layer`` with the hole filled; bit-identical outside the hole.
-        """
-        out = np.array(layer, dtype=np.float32, copy=True)
-        hole = np.asarray(hole, dtype=bool)
-        if not hole.any():
-            return out
-        missing = np.asarray(avoid, dtype=bool) | hole
-        box = _box(hole)
-        if missing[box].all():  # nothing to read: the hole stays clear
-            out[hole] = 0.0
-            return out
-        filled = inpaint_rgba(out[box], missing[box], self.method)
-        sub = out[box]
-        sub[hole[box]] = filled[hole[box]]
-        return out
+    def fill_hole(self, layer, hole, avoid):
+        """The crop with ``hole`` inpainted by OpenCV (``posecore.FillerBase`` crops to :meth:`box`,
+        adds the hole to ``avoid`` and keeps only the hole's pixels); ``avoid`` is never read."""
+        if avoid.all():  # nothing to read: the hole stays clear
+            return np.zeros_like(layer)
+        return inpaint_rgba(layer.copy(), avoid, self.method)

@@ -1,0 +1,185 @@
+"""What of a selection is art: the part the rig is built from, and pieces the lasso cut off.
+
+A lasso is drawn by hand; how loosely it was drawn must not change how the part
+bends.  :func:`art_within` keeps of a selection only the pixels that carry art
+(alpha above :data:`CLEAR`), so empty background inside a lasso changes nothing
+downstream (cage offsets, bone pairs).  :func:`severed_pieces` decides which
+pieces of art just outside a selection were cut off the part (a fingertip: they
+travel with it) and which are another part's edge along the lasso line (they
+stay).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from ..data import Selection
+
+#: alpha at or below this is empty background
+CLEAR = 1.0 / 255
+#: a severed piece must reach at least this far (px) beyond the lasso line
+MIN_DEPTH = 2.5
+#: ... and touch the selection along at most this many times its depth, plus SLACK px
+CONTACT_PER_DEPTH = 4.0
+CONTACT_SLACK = 8.0
+
+
+def art_within(layer: np.ndarray, selection: Selection) -> Selection:
+    """The selection's coverage where the layer has art; the selection itself when it holds none.
+
+    Parameters
+    ----------
+    layer : (H, W, 4) premultiplied pixels.
+    selection : a selection of the layer's size.
+
+    Returns
+    -------
+    Selection : coverage zero wherever the layer's alpha is at most :data:`CLEAR`.
+    """
+    cov = selection.coverage
+    art = np.where(layer[..., 3] > CLEAR, cov, 0.0).astype(np.float32)
+    return Selection(art) if art.any() else selection
+
+
+def severed_pieces(labels: np.ndarray, candidates: np.ndarray, core: np.ndarray) -> np.ndarray:
+    """Which labelled pieces outside ``core`` stick out of it like a cut-off tip.
+
+    A piece is taken when it reaches at least :data:`MIN_DEPTH` px beyond the
+    selection (its farthest pixel from ``core``) and its contact with the
+    selection (its pixels 8-adjacent to ``core``) is short for that depth: at most
+    ``CONTACT_PER_DEPTH * depth + CONTACT_SLACK`` pixels.  A fingertip cut across
+    reaches out several px through a short cut; a strip of another part's
+    antialiased edge left along the lasso line is 1-2 px deep and as long as
+    the lasso runs beside it.
+
+    Parameters
+    ----------
+    labels : (h, w) int piece labels (0 = none).
+    candidates : (n + 1,) bool, pieces allowed at all (size, touching the selection).
+    core : (h, w) bool, the selection.
+
+    Returns
+    -------
+    (n + 1,) bool, the pieces to take in.
+    """
+    n = len(candidates) - 1
+    keep = candidates.copy()
+    if not keep.any():
+        return keep
+    depth_map = ndimage.distance_transform_edt(~core)
+    depth = ndimage.maximum(depth_map, labels, index=np.arange(n + 1))
+    ring = ndimage.binary_dilation(core, structure=np.ones((3, 3), bool)) & ~core
+    contact = np.bincount(labels[ring], minlength=n + 1)
+    depth = np.asarray(depth, np.float64)
+    keep &= depth >= MIN_DEPTH
+    keep &= contact <= CONTACT_PER_DEPTH * depth + CONTACT_SLACK
+    keep[0] = False
+    return keep
+
+
+
+
+#: the body keeps the part's pixels this close (px) to it at the root
+ROOT_BAND = 5.0
+#: ... when they continue the body's art there (straight colour within this of a body pixel nearby)
+SAME_ART = 0.12
+#: ... or lie behind a strip of the body's edge at most this wide (px) that the selection left
+EDGE_STRIP = 3.0
+#: ... and at least this many pixels long (not a corner where the limb meets the body's edge)
+STRIP_LENGTH = 16
+
+
+def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: int) -> np.ndarray:
+    """Per pixel of ``where``: is some ``body`` pixel within ``reach`` px of the same straight colour
+    (within :data:`SAME_ART`)?"""
+    straight = px[..., :3] / np.maximum(px[..., 3:4], 1e-6)
+    h, w = body.shape
+    out = np.zeros((h, w), bool)
+    for dy in range(-reach, reach + 1):
+        for dx in range(-reach, reach + 1):
+            if dy * dy + dx * dx > reach * reach:
+                continue
+            ys, xs = slice(max(dy, 0), h + min(dy, 0)), slice(max(dx, 0), w + min(dx, 0))   # shifted source
+            yd, xd = slice(max(-dy, 0), h + min(-dy, 0)), slice(max(-dx, 0), w + min(-dx, 0))  # destination
+            close = np.abs(straight[yd, xd] - straight[ys, xs]).max(axis=-1) <= SAME_ART
+            out[yd, xd] |= body[ys, xs] & close
+    return out & where
+
+
+def edge_strip(px: np.ndarray, body: np.ndarray, coverage: np.ndarray) -> np.ndarray:
+    """Body pixels in strips the selection left along its line: at most :data:`EDGE_STRIP` px
+    between the selection and clear background, and at least :data:`STRIP_LENGTH` pixels long."""
+    d_clear = ndimage.distance_transform_edt(px[..., 3] > CLEAR)
+    d_sel = ndimage.distance_transform_edt(coverage <= 0)
+    thin = body & (d_clear + d_sel <= EDGE_STRIP + 1)
+    labels, n = ndimage.label(thin, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return thin
+    long_ = np.bincount(labels.ravel(), minlength=n + 1) >= STRIP_LENGTH
+    long_[0] = False
+    return long_[labels]
+
+
+def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
+                    band: float = ROOT_BAND, drawn: np.ndarray | None = None) -> np.ndarray:
+    """``coverage`` without the seam where it cuts through the body at the chain's root.
+
+    Where a lasso crosses opaque art at a limb's root (the torso at the
+    shoulder), the selected pixels within ``band`` px of the opaque art the
+    selection leaves behind (alpha >= 0.5, not selected at all) stay with the
+    body when they continue it -- some such pixel within ``band`` px has their
+    straight colour (within :data:`SAME_ART`): the cut ran through one piece of art.  When the
+    limb turns, the body keeps its own pixels along the cut instead of a notch
+    that only a filler could hide.  A selection that follows the limb's own
+    outline over the body (a mask) ends at a change of colour and keeps its
+    rim; a lasso that ran just inside the body's outline, leaving a strip of it
+    (:func:`edge_strip`), cut the body (what lies behind an outline is the body).  Only the root counts -- pixels whose nearest point of the chain lies
+    before the middle of the first bone -- so a limb lying over the body along
+    its length keeps its outline.
+
+    Parameters
+    ----------
+    layer : (H, W, 4) premultiplied pixels.
+    coverage : (H, W) the part's selection.
+    bones : (n, 2) rest chain, root first.
+    band : width of the seam, px.
+    drawn : the selection as drawn, before pieces were captured into ``coverage``
+        (default ``coverage``): the body is what *it* leaves, so a captured edge
+        of the body at the root goes back to the body too.
+
+    Returns
+    -------
+    (H, W) float32 coverage (a copy when something changed).
+    """
+    from ..geometry import distance_to_segments
+    cov = np.asarray(coverage, np.float32)
+    sel = cov > 0
+    rows = np.flatnonzero(sel.any(axis=1))
+    if rows.size == 0:
+        return cov
+    cols = np.flatnonzero(sel.any(axis=0))
+    pad = int(np.ceil(band)) + 2
+    h, w = cov.shape
+    y0, y1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, h)
+    x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, w)
+    c = cov[y0:y1, x0:x1]
+    first = c if drawn is None else np.asarray(drawn, np.float32)[y0:y1, x0:x1]
+    px = layer[y0:y1, x0:x1]
+    body = (px[..., 3] >= 0.5) & (first <= 0)
+    if not body.any():
+        return cov
+    near = (c > 0) & (px[..., 3] >= 0.5) & (ndimage.distance_transform_edt(~body) <= band)
+    reach = int(np.ceil(band))
+    strips = edge_strip(px, body, first)
+    seam = near & (continues_body(px, body, near, reach) | (ndimage.distance_transform_edt(~strips) <= band))
+    ys, xs = np.nonzero(seam)
+    if ys.size == 0:
+        return cov
+    b = np.asarray(bones, np.float64)
+    _, seg, t = distance_to_segments(np.column_stack([xs + x0 + 0.5, ys + y0 + 0.5]), b[:-1], b[1:])
+    root = (seg == 0) & (t < 0.5)
+    if not root.any():
+        return cov
+    out = cov.copy()
+    out[ys[root] + y0, xs[root] + x0] = 0.0
+    return out
