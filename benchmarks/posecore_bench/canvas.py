@@ -229,7 +229,7 @@ def bench_kid_large(quick: bool, seed: int = 2) -> list[dict]:
 
 def bench_parts(quick: bool, seed: int = 2) -> list[dict]:
     """``pose-part-<px>``: the kid scaled (its arms grow) on one fixed canvas."""
-    scales = (1.0, 1.5) if quick else (1.0, 2.0, 3.0)
+    scales = (1.0, 1.25) if quick else (1.0, 2.0, 3.0)  # the picture fits the quick 2 MP canvas
     size = a4_size(2 if quick else 16)
     out, rows = [], []
     with tempfile.TemporaryDirectory(prefix="posecore-part-") as tmp:
