@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -50,30 +51,71 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived: unwind like Ctrl-C (temp files are removed on the way)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate(signum, frame):
+    raise Terminated(signum)
+
+
+def one_line(text) -> str:
+    """``text`` with control characters (newlines above all) shown as escapes, so a name
+    or path holding one cannot split a message or forge a second ``posecore:`` line."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def say(kind: str, message) -> None:
+    print(f"posecore: {kind}: {one_line(message)}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    saved = {}
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        try:
+            saved[sig] = signal.signal(sig, _terminate)
+        except (ValueError, OSError):  # not the main thread: leave the host's handlers
+            pass
+    try:
+        return _main(argv)
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv) -> int:
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PosecoreWarning)
             code = run(argv)
         for w in caught:
             if issubclass(w.category, PosecoreWarning):
-                print(f"posecore: warning: {w.message}", file=sys.stderr)
+                say("warning", w.message)
         return code
     except PosecoreError as exc:
-        print(f"posecore: error: {exc}", file=sys.stderr)
+        say("error", exc)
         return 2
     except KeyboardInterrupt:
-        print("posecore: error: interrupted", file=sys.stderr)
+        say("error", "interrupted")
         return 130
+    except Terminated as exc:
+        say("error", f"terminated by {signal.Signals(exc.signum).name}")
+        return 128 + exc.signum
     except MemoryError:
-        print("posecore: error: out of memory (try a smaller image or part)", file=sys.stderr)
+        say("error", "out of memory (try a smaller image or part, or lower POSECORE_MAX_MEMORY)")
         return 2
     except Exception as exc:  # a bug: still one line, unless asked for the traceback
         if os.environ.get("POSECORE_DEBUG"):
             raise
-        print(f"posecore: error: internal error: {type(exc).__name__}: {exc} "
-              f"(set POSECORE_DEBUG=1 for a traceback)", file=sys.stderr)
+        say("error", f"internal error: {type(exc).__name__}: {exc} (set POSECORE_DEBUG=1 for a traceback)")
         return 1
 
 
@@ -117,9 +159,16 @@ def same_file(a: Path, b: Path) -> bool:
         return False
 
 
+def spec_files(spec) -> list[Path]:
+    """The files a spec reads besides the image (its mask images)."""
+    return [Path(step.params.path) for part in spec.parts for step in part.selection
+            if isinstance(step.params, str) and hasattr(step.params, "path")]
+
+
 def cmd_pose(args) -> int:
     from . import apply_spec, load_spec, read_document, write_document
     from .formats import format_for
+    from .limits import Limits
     from .progress import ProgressBar
     src, out = Path(args.input), Path(args.output)
     if same_file(src, out) and not args.force:
@@ -129,8 +178,14 @@ def cmd_pose(args) -> int:
         raise PosecoreError(f"output folder does not exist: {out.parent}")
     if out.is_dir():
         raise PosecoreError(f"output {out} is a folder, not a file")
-    spec = load_spec(Path(args.spec))
-    document = read_document(src)
+    if same_file(Path(args.spec), out):
+        raise PosecoreError(f"output {out} is the spec file; refusing to overwrite it")
+    limits = Limits.from_env()
+    spec = load_spec(Path(args.spec), limits=limits)
+    for used in spec_files(spec):
+        if same_file(used, out):
+            raise PosecoreError(f"output {out} is the spec's mask {used}; refusing to overwrite it")
+    document = read_document(src, limits.for_parts(len(spec.parts)))
     bar = ProgressBar()
     try:
         result = apply_spec(document, spec, progress=bar)

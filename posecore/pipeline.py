@@ -27,7 +27,8 @@ from .selection import capture_fringe, capture_severed, select
 from .spec import PartSpec, Spec, check_against_image
 
 Progress = Callable[[float, str], None]
-RIG_ATTACHMENT = "posecore/rig.json"
+RIG_ATTACHMENT = "rig.json"  # ORA: the member posecore/rig.json; PSD: in its plug-in resource
+LEGACY_RIG_ATTACHMENTS = ("posecore/rig.json",)  # where earlier versions kept it (ORA: doubled prefix)
 #: a pixel is vacated when the part's alpha there dropped by more than this
 VACATED = 1.0 / 512
 
@@ -396,7 +397,8 @@ def restore_original(document: Document) -> Document:
     private rig record naming the layers posecore made; this drops those and shows
     the original again, so a new pose starts from the original pixels.
     """
-    raw = document.attachments.get(RIG_ATTACHMENT)
+    keys = (RIG_ATTACHMENT, *LEGACY_RIG_ATTACHMENTS)
+    raw = next((document.attachments[k] for k in keys if k in document.attachments), None)
     if raw is None:
         return document
     try:
@@ -410,6 +412,8 @@ def restore_original(document: Document) -> Document:
             sources.add(entry["source"])
             if entry.get("group"):
                 groups.add(entry["group"])
+    except RecursionError:
+        raise PosecoreError("the posecore rig record inside the file is malformed: nested too deeply") from None
     except (ValueError, KeyError, TypeError) as exc:
         raise PosecoreError(f"the posecore rig record inside the file is malformed: {exc}") from None
 
@@ -428,5 +432,5 @@ def restore_original(document: Document) -> Document:
                 children.append(child)
         return replace(group, children=tuple(children))
 
-    attachments = {k: v for k, v in document.attachments.items() if k != RIG_ATTACHMENT}
+    attachments = {k: v for k, v in document.attachments.items() if k not in keys}
     return replace(document, root=clean(document.root), attachments=attachments)

@@ -26,7 +26,7 @@ from typing import Any
 
 from . import plugins
 from .errors import PosecoreError
-from .limits import Limits
+from .limits import Limits, check_regular_file
 
 SPEC_VERSION = 1
 MODES = ("natural", "translate", "cage")
@@ -131,7 +131,12 @@ def load_spec(source: str | Path | dict, base_dir: str | Path | None = None,
         text = None
         if isinstance(source, Path) or (isinstance(source, str) and not source.lstrip().startswith("{")):
             path = Path(source)
+            check_regular_file(path, "spec file")
             try:
+                size = path.stat().st_size
+                if size > limits.max_spec_bytes:
+                    raise PosecoreError(f"spec file {path} is {size} bytes, over the cap of {limits.max_spec_bytes} "
+                                        f"(set POSECORE_MAX_SPEC_BYTES to raise it)")
                 text = path.read_text(encoding="utf-8")
             except FileNotFoundError:
                 raise PosecoreError(f"spec file not found: {path}") from None
@@ -148,8 +153,15 @@ def load_spec(source: str | Path | dict, base_dir: str | Path | None = None,
 def parse_json(text: str) -> Any:
     def no_constants(name):
         raise PosecoreError(f"spec: {name} is not allowed (numbers must be finite)")
+    def no_duplicates(pairs):
+        out = dict(pairs)
+        if len(out) != len(pairs):
+            seen = set()
+            dup = next(k for k, _ in pairs if k in seen or seen.add(k))
+            raise PosecoreError(f"spec is not valid: the key {dup!r} appears twice in one object")
+        return out
     try:
-        return json.loads(text, parse_constant=no_constants)
+        return json.loads(text, parse_constant=no_constants, object_pairs_hook=no_duplicates)
     except json.JSONDecodeError as exc:
         raise PosecoreError(f"spec is not valid JSON: line {exc.lineno} column {exc.colno}: {exc.msg}") from None
     except RecursionError:

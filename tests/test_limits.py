@@ -138,11 +138,12 @@ def test_huge_header_refused_before_any_allocation(tmp_path):
 
 
 def test_huge_header_with_the_cap_raised_still_fails_cleanly(tmp_path):
-    """Raised past the decoder's own sanity limit, the lie in the header is still caught: one line."""
+    """Raised past the decoder's own sanity limit (pixel cap and memory budget), the lie in the
+    header is still caught: one line."""
     (tmp_path / "in.png").write_bytes(png_bytes(100_000, 100_000, zlib.compress(b"\x00" * 64)))
     write_spec(tmp_path, GOOD)
     proc = run_cli(["pose", "in.png", "-s", "spec.json", "-o", "out.png"], tmp_path,
-                   {"POSECORE_MAX_PIXELS": str(10**11)}, timeout=60)
+                   {"POSECORE_MAX_PIXELS": str(10**11), "POSECORE_MAX_MEMORY": str(10**16)}, timeout=60)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
     assert proc.stderr.startswith("posecore: error: cannot read image in.png: "), proc.stderr

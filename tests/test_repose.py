@@ -30,7 +30,7 @@ def test_layered_output_has_the_documented_stack(tmp_path):
     assert np.abs(back.canvas_pixels(original) - doc.composite()).max() < 1e-6
     # the stack flattens to the flat result
     assert np.abs(back.composite() - result.composite).max() <= 1.5 / 255
-    record = json.loads(back.attachments["posecore/rig.json"])
+    record = json.loads(back.attachments[posecore.pipeline.RIG_ATTACHMENT])
     assert record["posecore"] == posecore.__version__
     assert record["spec"]["parts"][0]["name"] == "left arm"
     assert len(record["rest_cages"][0]) == len(result.rigs[0].cage.vertices)

@@ -18,8 +18,9 @@ import numpy as np
 from .. import plugins
 from ..document import Document
 from ..errors import PosecoreError
-from ..limits import Limits
+from ..limits import Limits, check_regular_file
 from ..pixels import to_straight_float
+from .verify import verify_written
 
 
 def format_for(path: str | Path, purpose: str = "read"):
@@ -45,6 +46,7 @@ def read_document(path: str | Path, limits: Limits | None = None) -> Document:
         raise PosecoreError(f"input file not found: {path}")
     if path.is_dir():
         raise PosecoreError(f"input is a folder, not an image: {path}")
+    check_regular_file(path, "input")
     fmt = format_for(path, "read")
     check_claimed_size(path, limits)
     with quiet_native_stderr():
@@ -52,7 +54,13 @@ def read_document(path: str | Path, limits: Limits | None = None) -> Document:
 
 
 def write_document(path: str | Path, document: Document) -> None:
-    """Write a document atomically (temp file in the target folder + rename)."""
+    """Write a document atomically (temp file in the target folder + rename).
+
+    The written temp file is flushed, re-opened and checked (:func:`verify_written`)
+    before it is renamed over the target; on any failure, and on SIGINT/SIGTERM/SIGHUP
+    (the CLI turns those into exceptions), the temp file is removed and the previous
+    output stays as it was.
+    """
     path = Path(path)
     fmt = format_for(path, "write")
     folder = path.parent if str(path.parent) else Path(".")
@@ -61,7 +69,7 @@ def write_document(path: str | Path, document: Document) -> None:
     if path.is_dir():
         raise PosecoreError(f"output {path} is a folder, not a file")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name, path.suffix), suffix=path.suffix, dir=folder)
     except OSError as exc:  # a read-only folder, no space for even an empty file, ...
         raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
     os.close(fd)
@@ -70,6 +78,7 @@ def write_document(path: str | Path, document: Document) -> None:
             with quiet_native_stderr():
                 fmt.write(Path(tmp), document)
             _fsync(tmp)
+            verify_written(Path(tmp), fmt)
             os.chmod(tmp, _mode_for(path))
             os.replace(tmp, path)
         except PosecoreError as exc:  # name the file the user asked for, not the temp file
@@ -82,6 +91,15 @@ def write_document(path: str | Path, document: Document) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def temp_prefix(name: str, suffix: str) -> str:
+    """``.<name>.`` for the temp file, ``name`` cut so that the whole temp name
+    (``.<name>.<8 random><suffix>``) stays within the usual 255-byte limit of a file name."""
+    room = 255 - 2 - 8 - len(os.fsencode(suffix))
+    while name and len(os.fsencode(name)) > room:
+        name = name[:-1]
+    return f".{name}."
 
 
 def _mode_for(path: Path) -> int:
@@ -98,6 +116,7 @@ def read_straight(path: str | Path, limits: Limits | None = None) -> tuple[np.nd
     """A flat image as straight float32 (H, W, C) plus its pixel format (for masks)."""
     from .oiio import read_stored
     limits = limits or Limits.from_env()
+    check_regular_file(Path(path), "image")
     check_claimed_size(Path(path), limits)
     with quiet_native_stderr():
         values, fmt = read_stored(Path(path), limits)
@@ -117,19 +136,27 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def check_claimed_size(path: Path, limits: Limits) -> None:
-    """Apply the pixel cap to the size a PNG's header claims, before any decoder sees it.
+    """Apply the pixel cap and the memory budget to the size a PNG's header claims,
+    before any decoder sees it.
 
     (OpenImageIO refuses absurd headers itself, with a message that depends on the
-    machine's memory; posecore's own cap comes first and is configurable.)
+    machine's memory; posecore's own caps come first and are configurable.)
     """
     try:
         with open(path, "rb") as f:
-            head = f.read(24)
+            head = f.read(26)
     except OSError as exc:
         raise PosecoreError(f"cannot read image {path}: {exc.strerror or exc}") from None
-    if len(head) == 24 and head[:8] == PNG_SIGNATURE and head[12:16] == b"IHDR":
+    if len(head) == 26 and head[:8] == PNG_SIGNATURE and head[12:16] == b"IHDR":
         width, height = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
         limits.check_pixels(width, height, f"image {path}")
+        channels = PNG_CHANNELS.get(head[25], 4)
+        dtype = "uint16" if head[24] == 16 else "uint8"
+        limits.check_memory(width, height, [(width, height, channels, dtype)], f"image {path}")
+
+
+#: channels of each PNG colour type (grey, RGB, palette, grey+alpha, RGBA)
+PNG_CHANNELS = {0: 1, 2: 3, 3: 4, 4: 2, 6: 4}
 
 
 @contextlib.contextmanager

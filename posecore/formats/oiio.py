@@ -20,6 +20,8 @@ writes its layers with their blending.
 """
 from __future__ import annotations
 
+import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +29,7 @@ import OpenImageIO as oiio
 
 from ..data import PixelFormat
 from ..document import Document, Group, Layer
-from ..errors import PosecoreError
+from ..errors import PosecoreError, PosecoreWarning
 from ..pixels import DTYPES, SCALE, from_working, to_working, unpremultiply
 
 #: what each writable extension can store; the first entry is the fallback
@@ -99,6 +101,9 @@ class _Input:
             raise PosecoreError(f"cannot read {what}: it has no channels")
         dtype = _dtype_name(spec.format)
         nch = spec.nchannels
+        self.limits.check_memory(spec.width, spec.height, [(spec.width, spec.height, nch, dtype)], what)
+        if _is_cmyk(spec):
+            return self.read_cmyk(subimage, spec, dtype, what)
         alpha_index = spec.alpha_channel if 0 <= spec.alpha_channel < nch else -1
         if alpha_index < 0 and nch in (2, 4):
             alpha_index = nch - 1  # grey+alpha, RGBA without a channel name saying so
@@ -106,11 +111,7 @@ class _Input:
         colour = [c for c in range(nch) if c != alpha_index][:3]
         if len(colour) == 2:
             colour = colour[:1]  # two colour channels make no colour model: keep the first
-        values = self.inp.read_image(subimage, 0, 0, spec.nchannels, dtype)
-        err = self.inp.geterror()
-        if values is None or err:
-            raise PosecoreError(f"cannot read {what}: {_first_line(err or oiio.geterror(), 'corrupt pixel data')}")
-        values = np.asarray(values)
+        values = self.pixels(subimage, spec, dtype, what)
         if values.ndim == 2:
             values = values[..., None]
         keep = colour + ([alpha_index] if alpha else [])
@@ -121,6 +122,40 @@ class _Input:
         if associated:
             values = _unassociate(values, fmt)
         return np.ascontiguousarray(values), fmt, spec
+
+    def pixels(self, subimage, spec, dtype, what) -> np.ndarray:
+        values = self.inp.read_image(subimage, 0, 0, spec.nchannels, dtype)
+        err = self.inp.geterror()
+        if values is None or err:
+            raise PosecoreError(f"cannot read {what}: {_first_line(err or oiio.geterror(), 'corrupt pixel data')}")
+        values = np.asarray(values)
+        if dtype in ("half", "float") and not np.isfinite(values).all():
+            bad = int(np.count_nonzero(~np.isfinite(values)))
+            raise PosecoreError(f"cannot read {what}: {bad} sample{'s' if bad != 1 else ''} "
+                                f"are NaN or infinite (posecore needs finite values)")
+        return values
+
+    def read_cmyk(self, subimage, spec, dtype, what):
+        """CMYK(+alpha) -> RGB(+alpha) by the naive formula (no colour profile), with a warning."""
+        values = self.pixels(subimage, spec, dtype, what)
+        scale = np.float32(SCALE[dtype])
+        v = values.reshape(spec.height, spec.width, spec.nchannels).astype(np.float32) / scale
+        k = 1.0 - v[..., 3:4]
+        rgb = (1.0 - v[..., :3]) * k
+        alpha = spec.nchannels >= 5
+        out = np.concatenate([rgb, v[..., 4:5]], axis=2) if alpha else rgb
+        if dtype in ("uint8", "uint16"):
+            out = np.rint(np.clip(out, 0.0, 1.0) * scale)
+        warnings.warn(f"{what} is CMYK: converted to RGB without its colour profile "
+                      f"(colours may shift)", PosecoreWarning, stacklevel=2)
+        fmt = PixelFormat(dtype, 4 if alpha else 3, alpha)
+        return np.ascontiguousarray(out.astype(DTYPES[dtype])), fmt, spec
+
+
+def _is_cmyk(spec) -> bool:
+    names = tuple(str(n).upper() for n in spec.channelnames[:4])
+    return spec.nchannels >= 4 and (names == ("C", "M", "Y", "K")
+                                    or spec.get_int_attribute("tiff:PhotometricInterpretation", 0) == 5)
 
 
 def _unassociate(values: np.ndarray, fmt: PixelFormat) -> np.ndarray:
@@ -165,6 +200,15 @@ class OIIOFormat:
     def write(self, path: Path, document: Document) -> None:
         write_flat(path, document.composite(), document.pixel_format)
 
+    def verify(self, path: Path) -> str | None:
+        """Why the written file does not open as an image (``None``: it does)."""
+        ext = Path(path).suffix.lower().lstrip(".")
+        inp = oiio.ImageInput.create(ext)
+        if inp is None or not inp.open(str(path)):
+            return f"the written file does not open ({_first_line(oiio.geterror(), 'unreadable')})"
+        inp.close()
+        return None
+
 
 def output_format(ext: str, fmt: PixelFormat) -> PixelFormat:
     """The pixel format ``fmt`` becomes in a file with extension ``ext``."""
@@ -197,9 +241,6 @@ def write_flat(path: Path, pixels: np.ndarray, fmt: PixelFormat) -> None:
         values = from_working(pixels, fmt)
     values = np.ascontiguousarray(values)
     h, w = values.shape[:2]
-    out = oiio.ImageOutput.create(str(path))
-    if out is None:
-        raise PosecoreError(f"cannot write {path}: {_first_line(oiio.geterror(), 'unknown format')}")
     spec = oiio.ImageSpec(w, h, values.shape[2], fmt.dtype)
     spec.attribute("DateTime", "")  # no clock in the file: same input, same bytes
     if fmt.alpha:
@@ -208,13 +249,57 @@ def write_flat(path: Path, pixels: np.ndarray, fmt: PixelFormat) -> None:
             spec.attribute("oiio:UnassociatedAlpha", 1)
     if ext in ("jpg", "jpeg"):
         spec.attribute("Compression", "jpeg:95")
-    if not out.open(str(path), spec):
-        raise PosecoreError(f"cannot write {path}: {_first_line(out.geterror(), 'cannot open for writing')}")
+    if ext in _NO_MEMORY_FILE:
+        _encode(path, ext, spec, values, path)
+        return
+    data = encode(ext, spec, values, path)
+    with open(path, "wb") as f:  # a full disk is an OSError here, not an encoder's silent failure
+        f.write(data)
+
+
+#: encoders that cannot write to a memory file (OpenJPEG writes nothing there)
+_NO_MEMORY_FILE = {"jp2"}
+#: what OpenImageIO's TIFF writer reports on every write (its Exif directory), harmlessly
+_HARMLESS = ("TIFFWriteCustomDirectory() of the Exif data",)
+
+
+def encode(ext: str, spec, values: np.ndarray, what) -> bytes:
+    """The bytes of ``values`` encoded as ``ext``, encoded in memory (a memfd).
+
+    A full disk therefore never reaches the encoder (libjpeg ends the process on a
+    failed write, libwebp spins); the caller writes the bytes with Python, which
+    raises on a short write.
+    """
+    fd = os.memfd_create("posecore-encode", os.MFD_CLOEXEC)
     try:
-        if not out.write_image(values):
-            raise PosecoreError(f"cannot write {path}: {_first_line(out.geterror(), 'write failed')}")
+        _encode(f"/proc/self/fd/{fd}", ext, spec, values, what)
+        size = os.fstat(fd).st_size
+        chunks, pos = [], 0
+        while pos < size:
+            chunk = os.pread(fd, min(size - pos, 1 << 30), pos)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            pos += len(chunk)
+        return b"".join(chunks)
     finally:
-        out.close()
+        os.close(fd)
+
+
+def _encode(target, ext: str, spec, values: np.ndarray, what) -> None:
+    out = oiio.ImageOutput.create(ext)
+    if out is None:
+        raise PosecoreError(f"cannot write {what}: {_first_line(oiio.geterror(), 'unknown format')}")
+    if not out.open(str(target), spec):
+        raise PosecoreError(f"cannot write {what}: {_first_line(out.geterror(), 'cannot open for writing')}")
+    try:
+        ok = out.write_image(values)
+    finally:
+        closed = out.close()
+    err = "\n".join(line for line in out.geterror().splitlines()
+                    if not any(h in line for h in _HARMLESS))
+    if not ok or not closed or err.strip():
+        raise PosecoreError(f"cannot write {what}: {_first_line(err, 'write failed')}")
 
 
 def _associated(pixels: np.ndarray, fmt: PixelFormat) -> np.ndarray:

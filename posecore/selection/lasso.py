@@ -9,11 +9,9 @@ steps of coverage.
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
-from skimage.draw import line, polygon as draw_polygon
 
 from ..errors import PosecoreError
-from ..geometry import points_in_polygon
+from ..limits import Limits
 from ..spec import points
 
 SAMPLES = 16
@@ -23,26 +21,46 @@ ROOKS = np.column_stack([(np.arange(SAMPLES) + 0.5) / SAMPLES,
 
 
 def rasterize_polygon(poly: np.ndarray, height: int, width: int) -> np.ndarray:
-    """Soft coverage (H, W) float32 of an even-odd polygon in pixel coordinates."""
+    """Soft coverage (H, W) float32 of an even-odd polygon in pixel coordinates.
+
+    Every pixel's 16 samples are tested by scanlines: the samples with the same
+    sub-row offset lie on one horizontal line, each polygon edge toggles the
+    inside state of the samples right of where it crosses that line, and a running
+    parity along the line gives inside/outside.  The cost is the number of
+    (edge, scanline) crossings plus the pixels, never edges x samples.
+    """
     poly = np.asarray(poly, np.float64)
     cov = np.zeros((height, width), np.float32)
-    # Pixel centres are at +0.5: sample row r at y = r + 0.5.
-    rr, cc = draw_polygon(poly[:, 1] - 0.5, poly[:, 0] - 0.5, shape=(height, width))
-    cov[rr, cc] = 1.0
-    band = np.zeros((height, width), bool)
-    closed = np.vstack([poly, poly[:1]])
-    for (x0, y0), (x1, y1) in zip(closed[:-1], closed[1:]):
-        # clip the edge's samples to a generous box before drawing
-        r, c = line(int(np.floor(y0)), int(np.floor(x0)), int(np.floor(y1)), int(np.floor(x1)))
-        ok = (r >= 0) & (r < height) & (c >= 0) & (c < width)
-        band[r[ok], c[ok]] = True
-    band = ndimage.binary_dilation(band, iterations=1)
-    ys, xs = np.nonzero(band)
-    if ys.size:
-        sub = np.column_stack([(xs[:, None] + ROOKS[None, :, 0]).ravel(),
-                               (ys[:, None] + ROOKS[None, :, 1]).ravel()])
-        inside = points_in_polygon(sub, poly).reshape(len(xs), SAMPLES)
-        cov[ys, xs] = inside.mean(axis=1)
+    if len(poly) < 3 or height <= 0 or width <= 0:
+        return cov
+    a, b = poly, np.roll(poly, -1, axis=0)
+    keep = a[:, 1] != b[:, 1]  # horizontal edges cross no scanline
+    a, b = a[keep], b[keep]
+    # scanline j (0 <= j < 16 H) is at y = (j + 0.5) / 16; it holds sample i = 13 m mod 16,
+    # m = j mod 16, of row j // 16 (the rooks' y offset (5 i mod 16 + 0.5) / 16)
+    ylo, yhi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    first = np.clip(np.ceil(ylo * SAMPLES - 0.5), 0, SAMPLES * height).astype(np.int64)
+    last = np.clip(np.ceil(yhi * SAMPLES - 0.5), 0, SAMPLES * height).astype(np.int64)  # exclusive
+    x_offset = ROOKS[(np.arange(SAMPLES) * 13) % SAMPLES, 0]
+    rows = max(1, (1 << 22) // (SAMPLES * (width + 1)))
+    for r0 in range(0, height, rows):
+        r1 = min(height, r0 + rows)
+        j0, j1 = r0 * SAMPLES, r1 * SAMPLES
+        hit = np.nonzero((first < j1) & (last > j0))[0]
+        toggles = np.zeros((j1 - j0) * (width + 1), np.int64)
+        for chunk in np.array_split(hit, max(1, int(np.sum(np.minimum(last[hit], j1)
+                                                           - np.maximum(first[hit], j0))) // (1 << 20) + 1)):
+            lo, hi = np.maximum(first[chunk], j0), np.minimum(last[chunk], j1)
+            counts = hi - lo
+            edge = np.repeat(chunk, counts)
+            j = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(int(counts.sum()))
+            y = (j + 0.5) / SAMPLES
+            ax, ay, bx, by = a[edge, 0], a[edge, 1], b[edge, 0], b[edge, 1]
+            x = ax + (y - ay) * (bx - ax) / (by - ay)
+            col = np.clip(np.ceil(x - x_offset[j % SAMPLES]), 0, width).astype(np.int64)
+            toggles += np.bincount((j - j0) * (width + 1) + col, minlength=toggles.size)
+        inside = (np.cumsum(toggles.reshape(j1 - j0, width + 1) & 1, axis=1) & 1)[:, :width]
+        cov[r0:r1] = inside.reshape(r1 - r0, SAMPLES, width).mean(axis=1)
     return cov
 
 
@@ -52,6 +70,10 @@ class PolygonSource:
     name = "polygon"
 
     def parse(self, raw, where, base_dir):
+        cap = Limits.from_env().max_lasso_points
+        if isinstance(raw, list) and len(raw) > cap:
+            raise PosecoreError(f"{where}: {len(raw)} lasso points, over the cap of {cap} "
+                                f"(set POSECORE_MAX_LASSO_POINTS to raise it)")
         pts = points(raw, where)
         if len(pts) < 3:
             raise PosecoreError(f"{where}: a lasso needs at least 3 points, got {len(pts)}")

@@ -10,10 +10,9 @@ malformed raises :class:`~posecore.errors.PosecoreError` with a one-line message
 from __future__ import annotations
 
 import math
-import struct
-import tempfile
 import zipfile
 import zlib
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path, PurePosixPath
 from xml.etree import ElementTree as ET
@@ -28,6 +27,8 @@ from posecore.document import Document, Group, Layer
 from posecore.errors import PosecoreError
 from posecore.pixels import from_working, to_working
 
+from .png import PNG_CHANNELS, decode_png, encode_png, png_size
+
 MIMETYPE = b"image/openraster"
 VERSION = "0.0.5"
 ATTACHMENT_DIR = "posecore/"
@@ -36,7 +37,6 @@ MAX_DEPTH = 64          # nested stacks
 MAX_NODES = 100_000     # stack.xml elements
 MAX_OFFSET = 1 << 20    # |x|, |y| of a layer or stack, in pixels
 MAX_STACK_XML = 64 * 1024 * 1024
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 # attributes with a field of their own; the rest go to .attrs and are written back
 _LAYER_KEYS = {"src", "name", "x", "y", "opacity", "visibility", "composite-op"}
@@ -66,11 +66,10 @@ class OraFormat:
 # --------------------------------------------------------------------------- reading
 
 class _Reader:
-    def __init__(self, path: Path, zf: zipfile.ZipFile, limits, tmpdir: Path):
+    def __init__(self, path: Path, zf: zipfile.ZipFile, limits):
         self.path = path
         self.zf = zf
         self.limits = limits
-        self.tmpdir = tmpdir
         self.budget = limits.max_archive_bytes
         self.nodes = 0
         self.depth16 = False
@@ -236,11 +235,29 @@ class _Reader:
             self.limits.check_pixels(width, height, what)
         except PosecoreError as exc:
             raise self.fail(str(exc)) from None
-        values, fmt = decode_png(data, self.tmpdir, lambda m: self.fail(f"{what} is corrupt: {m}"))
+        values, fmt = decode_png(data, lambda m: self.fail(f"{what} is corrupt: {m}"))
         if values.shape[:2] != (height, width):
             raise self.fail(f"{what} is corrupt: its header and pixels disagree on the size")
         self.depth16 |= fmt.dtype == "uint16"
         return to_working(values, fmt)
+
+    def layer_headers(self, root: ET.Element) -> list:
+        """``(width, height, channels, dtype)`` of every layer, from its PNG's IHDR alone
+        (for the memory budget, before any layer is decoded; what is malformed is left to
+        the full reading, which names it)."""
+        rows = []
+        for el in root.iter("layer"):
+            try:
+                member = self.confine(el.get("src") or "", "")
+                with self.zf.open(self.members[member]) as f:
+                    head = f.read(26)
+            except (PosecoreError, zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError,
+                    NotImplementedError, RuntimeError):
+                continue
+            width, height = png_size(head)
+            if width and height and width * height <= self.limits.max_pixels and len(head) == 26:
+                rows.append((width, height, PNG_CHANNELS.get(head[25], 4), "uint16" if head[24] == 16 else "uint8"))
+        return rows
 
     # ---- attachments
 
@@ -265,11 +282,12 @@ def read_ora(path: Path, limits) -> Document:
         raise PosecoreError(f"{prefix}: it is not a zip archive") from None
     except (OSError, ValueError, EOFError) as exc:
         raise PosecoreError(f"{prefix}: {_first_line(exc)}") from None
-    with zf, tempfile.TemporaryDirectory(prefix="posecore-ora-") as tmp:
+    with zf:
         infos = zf.infolist()
         names = [i.filename for i in infos]
-        if len(set(names)) != len(names):
-            dup = next(n for n in names if names.count(n) > 1)
+        seen = Counter(names)
+        if len(seen) != len(names):
+            dup = next(n for n in names if seen[n] > 1)
             raise PosecoreError(f"{prefix}: the archive holds {dup!r} twice")
         if "mimetype" not in names:
             raise PosecoreError(f"{prefix}: the 'mimetype' entry is missing")
@@ -280,7 +298,7 @@ def read_ora(path: Path, limits) -> Document:
             raise PosecoreError(
                 f"{prefix}: it would inflate to {claimed} bytes, over the decompressed size cap of "
                 f"{limits.max_archive_bytes} bytes (zip bomb?; set POSECORE_MAX_ARCHIVE_BYTES to raise it)")
-        r = _Reader(path, zf, limits, Path(tmp))
+        r = _Reader(path, zf, limits)
         if infos[0].file_size > 1024:
             raise PosecoreError(f"{prefix}: its mimetype is not {MIMETYPE.decode()!r}")
         mimetype = r.read_member("mimetype", "mimetype")
@@ -299,6 +317,10 @@ def read_ora(path: Path, limits) -> Document:
         stacks = [c for c in image if c.tag == "stack"]
         if len(stacks) != 1:
             raise PosecoreError(f"{prefix}: stack.xml must hold exactly one root <stack>, found {len(stacks)}")
+        try:
+            limits.check_memory(width, height, r.layer_headers(stacks[0]), "it")
+        except PosecoreError as exc:
+            raise PosecoreError(f"{prefix}: {exc}") from None
         root = r.stack(stacks[0], "the root stack", 1)
         extra = {_IMAGE_PREFIX + k: v for k, v in image.attrib.items() if k not in _IMAGE_KEYS}
         if extra:
@@ -323,9 +345,7 @@ def write_ora(path: Path, document: Document) -> None:
             image.set(key[len(_IMAGE_PREFIX):], str(value))
     for name in document.attachments:
         _check_attachment_name(name)
-    with tempfile.TemporaryDirectory(prefix="posecore-ora-") as tmp, \
-            zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        tmpdir = Path(tmp)
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         _put(zf, "mimetype", MIMETYPE, zipfile.ZIP_STORED)  # first, uncompressed (spec)
         counter = [0]
 
@@ -352,7 +372,7 @@ def write_ora(path: Path, document: Document) -> None:
             pixels = node.pixels
             if pixels.shape[0] == 0 or pixels.shape[1] == 0:
                 pixels = np.zeros((1, 1, 4), np.float32)  # PNG cannot be empty
-            _put(zf, src, encode_png(from_working(pixels, layer_fmt), tmpdir), zipfile.ZIP_STORED)
+            _put(zf, src, encode_png(from_working(pixels, layer_fmt)), zipfile.ZIP_STORED)
             el = ET.SubElement(parent, "layer")
             _set_attrs(el, node.attrs, _LAYER_KEYS)
             el.set("src", src)
@@ -364,12 +384,12 @@ def write_ora(path: Path, document: Document) -> None:
         image.append(stack(root, None))
         _put(zf, "stack.xml", ET.tostring(image, encoding="UTF-8", xml_declaration=True))
         merged = document.composite()
-        _put(zf, "mergedimage.png", encode_png(from_working(merged, layer_fmt), tmpdir), zipfile.ZIP_STORED)
+        _put(zf, "mergedimage.png", encode_png(from_working(merged, layer_fmt)), zipfile.ZIP_STORED)
         thumb = thumbnail(merged, THUMBNAIL_MAX)
         _put(zf, "Thumbnails/thumbnail.png",
-             encode_png(from_working(thumb, PixelFormat("uint8", 4, True)), tmpdir), zipfile.ZIP_STORED)
+             encode_png(from_working(thumb, PixelFormat("uint8", 4, True))), zipfile.ZIP_STORED)
         for name, data in document.attachments.items():
-            _put(zf, ATTACHMENT_DIR + name, bytes(data))
+            _put(zf, ATTACHMENT_DIR + name, bytes(data))  # rig.json -> posecore/rig.json
 
 
 def _put(zf: zipfile.ZipFile, name: str, data: bytes, compress=zipfile.ZIP_DEFLATED) -> None:
@@ -409,64 +429,6 @@ def thumbnail(pixels: np.ndarray, size: int) -> np.ndarray:
     dst = oiio.ImageBufAlgo.resize(src, roi=oiio.ROI(0, tw, 0, th, 0, 1, 0, 4))
     out = np.asarray(dst.get_pixels(oiio.FLOAT), np.float32).reshape(th, tw, 4)
     return np.clip(out, 0.0, 1.0)
-
-
-# --------------------------------------------------------------------------- PNG
-
-def png_size(data: bytes) -> tuple[int | None, int | None]:
-    """Width and height from a PNG's IHDR, or ``(None, None)`` when it is no PNG."""
-    if len(data) < 24 or data[:8] != PNG_SIGNATURE or data[12:16] != b"IHDR":
-        return None, None
-    return struct.unpack(">II", data[16:24])
-
-
-def decode_png(data: bytes, tmpdir: Path, fail) -> tuple[np.ndarray, PixelFormat]:
-    """PNG bytes -> stored pixels (native 8/16 bit, straight alpha) and their format."""
-    tmp = tmpdir / "layer.png"
-    tmp.write_bytes(data)
-    cfg = oiio.ImageSpec()
-    cfg.attribute("oiio:UnassociatedAlpha", 1)
-    inp = oiio.ImageInput.open(str(tmp), cfg)
-    if inp is None:
-        raise fail(_first_line(oiio.geterror()) or "unreadable PNG")
-    try:
-        spec = inp.spec()
-        dtype = "uint16" if str(spec.format) == "uint16" else "uint8"
-        nch = min(spec.nchannels, 4)
-        values = inp.read_image(0, 0, 0, nch, dtype)
-        err = inp.geterror()
-        if values is None or err:
-            raise fail(_first_line(err or oiio.geterror()) or "unreadable pixel data")
-    finally:
-        inp.close()
-        tmp.unlink()
-    values = np.asarray(values)
-    if values.ndim == 2:
-        values = values[..., None]
-    alpha = spec.alpha_channel >= 0 or nch in (2, 4)
-    return values, PixelFormat(dtype, nch, alpha)
-
-
-def encode_png(values: np.ndarray, tmpdir: Path) -> bytes:
-    """Stored pixels (uint8/uint16, straight alpha, RGBA) -> PNG bytes."""
-    tmp = tmpdir / "out.png"
-    values = np.ascontiguousarray(values)
-    h, w, c = values.shape
-    spec = oiio.ImageSpec(w, h, c, "uint16" if values.dtype == np.uint16 else "uint8")
-    if c in (2, 4):
-        spec.alpha_channel = c - 1
-    spec.attribute("oiio:UnassociatedAlpha", 1)
-    out = oiio.ImageOutput.create(str(tmp))
-    if out is None or not out.open(str(tmp), spec):
-        raise PosecoreError(f"cannot encode a layer as PNG: {_first_line(oiio.geterror())}")
-    try:
-        if not out.write_image(values):
-            raise PosecoreError(f"cannot encode a layer as PNG: {_first_line(out.geterror())}")
-    finally:
-        out.close()
-    data = tmp.read_bytes()
-    tmp.unlink()
-    return data
 
 
 def _first_line(what) -> str:

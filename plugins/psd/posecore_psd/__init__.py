@@ -40,6 +40,17 @@ class PsdFormat:
         from the file's header and layer records (no pixel is decoded)."""
         return header_rows(Path(path), limits)
 
+    def verify(self, path: Path) -> str | None:
+        """Why a written PSD's header and layer records do not read back (``None``: they do)."""
+        from posecore.errors import PosecoreError
+        from posecore.limits import Limits
+        unbounded = Limits(max_pixels=1 << 62, max_archive_bytes=1 << 62, max_memory=1 << 62)
+        try:
+            read_header(Path(path), unbounded)
+        except PosecoreError as exc:
+            return f"the written PSD does not read back ({str(exc).split(': ', 1)[-1]})"
+        return None
+
 
 class PsbFormat(PsdFormat):
     """Photoshop's large documents (``.psb``): read like a PSD; posecore writes PSD only."""

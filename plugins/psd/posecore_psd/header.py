@@ -48,6 +48,11 @@ class Header:
     def dtype(self) -> str:
         return DTYPE[self.depth]
 
+    @property
+    def rows(self) -> list[tuple[int, int, int, str]]:
+        """See :func:`header_rows`."""
+        return _rows(self)
+
 
 class _Reader:
     def __init__(self, data: bytes, fail):
@@ -133,7 +138,9 @@ def read_header(path: Path, limits) -> Header:
         raise fail(f"its layers would decode to {total} bytes, over the decompressed size cap of "
                    f"{limits.max_archive_bytes} bytes (decompression bomb?; set POSECORE_MAX_ARCHIVE_BYTES "
                    f"to raise it)")
-    return Header(version, width, height, channels, depth, mode, tuple(layers))
+    head = Header(version, width, height, channels, depth, mode, tuple(layers))
+    limits.check_memory(width, height, head.rows, f"image {path}")
+    return head
 
 
 def _layer_info(r: _Reader, end: int, long: bool, depth: int, path: Path, limits, budget) -> list:
@@ -207,8 +214,13 @@ def _is_section(r: _Reader, end: int, long: bool) -> bool:
 
 def header_rows(path: Path, limits) -> list[tuple[int, int, int, str]]:
     """``(width, height, channels, dtype)`` of the canvas, then of every layer (paint layers,
-    in file order: bottom first; a group's records are no layer and are left out)."""
-    head = read_header(path, limits)
+    in file order: bottom first).  A group's records are no layer and are left out, and so
+    are 0x0 records (adjustment and empty layers have them: they hold no pixels)."""
+    return read_header(path, limits).rows
+
+
+def _rows(head: "Header") -> list[tuple[int, int, int, str]]:
     rows = [(head.width, head.height, head.channels, head.dtype)]
-    rows += [(l.width, l.height, l.channels, head.dtype) for l in head.layers if not l.group]
+    rows += [(l.width, l.height, l.channels, head.dtype) for l in head.layers
+             if not l.group and l.width and l.height]
     return rows
