@@ -34,6 +34,7 @@ import numpy as np
 import pytest
 
 from psd_bad_input import psd_cases
+from reliability_bad_input import reliability_cases
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "bad-input.md"
@@ -559,13 +560,20 @@ CASES: list[Case] = [
 CASES += psd_cases(Case, E, GOOD, write_spec, output_ok)  # the PSD rows (tests/psd_bad_input.py)
 
 
+def psd_cmd():
+    return ["pose", "in.psd", "-s", "spec.json", "-o", "out.png"]
+
+
+CASES += reliability_cases(sys.modules[__name__])  # issue 18's rows (tests/reliability_bad_input.py)
+
+
 # --------------------------------------------------------------------------- running
 
 def snapshot(d: Path) -> dict:
     out = {}
     for p in sorted(d.rglob("*")):
         rel = p.relative_to(d).as_posix()
-        out[rel] = "dir" if p.is_dir() else hashlib.sha256(p.read_bytes()).hexdigest()
+        out[rel] = "dir" if p.is_dir() else "fifo" if p.is_fifo() else hashlib.sha256(p.read_bytes()).hexdigest()
     return out
 
 

@@ -131,8 +131,8 @@ class _Input:
         values = np.asarray(values)
         if dtype in ("half", "float") and not np.isfinite(values).all():
             bad = int(np.count_nonzero(~np.isfinite(values)))
-            raise PosecoreError(f"cannot read {what}: {bad} sample{'s' if bad != 1 else ''} "
-                                f"are NaN or infinite (posecore needs finite values)")
+            raise PosecoreError(f"cannot read {what}: {bad} of its samples {'are' if bad != 1 else 'is'} "
+                                f"NaN or infinite (posecore needs finite values)")
         return values
 
     def read_cmyk(self, subimage, spec, dtype, what):
