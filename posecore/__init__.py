@@ -10,22 +10,41 @@ The public API (see :mod:`posecore.pipeline` for the pipeline, top to bottom)::
     # interactive: build once, pose many times
     rig = posecore.build_rig(layer_pixels, spec.parts[0], spec)
     posed = posecore.pose_part(rig, new_joints)       # posed.patch holds the pixels
+
+Names are imported on first use, so that ``posecore`` on the command line can refuse a
+bad file from its header before the numerical stack (numba, scipy) is loaded: a refused
+bomb then costs a few tens of MB, not hundreds.
 """
+import importlib
+
 __version__ = "0.1.0"
 
-from .data import Cage, Patch, PixelFormat, Rig, Selection, Weights  # noqa: E402
-from .document import Document, Group, Layer  # noqa: E402
-from .errors import PosecoreError, PosecoreWarning  # noqa: E402
-from .formats import read_document, write_document  # noqa: E402
-from .limits import Limits  # noqa: E402
-from .pipeline import (Composition, PosedPart, apply_spec, build_rig, compose,  # noqa: E402
-                       pose_part)
-from .plugins import hookimpl, registry  # noqa: E402
-from .spec import PartSpec, SelectionStep, Spec, load_spec  # noqa: E402
+_EXPORTS = {
+    ".data": ("Cage", "Patch", "PixelFormat", "Rig", "Selection", "Weights"),
+    ".document": ("Document", "Group", "Layer"),
+    ".errors": ("PosecoreError", "PosecoreWarning"),
+    ".formats": ("read_document", "write_document"),
+    ".limits": ("Limits",),
+    ".pipeline": ("Composition", "PosedPart", "apply_spec", "build_rig", "compose", "pose_part"),
+    ".plugins": ("hookimpl", "registry"),
+    ".spec": ("PartSpec", "SelectionStep", "Spec", "load_spec"),
+}
+_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
+__all__ = sorted(_WHERE)
 
-__all__ = [
-    "Cage", "Composition", "Document", "Group", "Layer", "Limits", "PartSpec", "Patch",
-    "PixelFormat", "PosecoreError", "PosecoreWarning", "PosedPart", "Rig", "Selection",
-    "SelectionStep", "Spec", "Weights", "apply_spec", "build_rig", "compose", "hookimpl",
-    "load_spec", "pose_part", "read_document", "registry", "write_document",
-]
+
+def __getattr__(name):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(_WHERE[name], __name__), name)
+        globals()[name] = value
+        return value
+    try:  # a submodule: posecore.pipeline, posecore.formats, ...
+        return importlib.import_module(f".{name}", __name__)
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__name__}.{name}":
+            raise
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_WHERE))

@@ -166,11 +166,14 @@ def spec_files(spec) -> list[Path]:
 
 
 def cmd_pose(args) -> int:
+    from .headers import preflight
+    from .limits import Limits
+    src, out = Path(args.input), Path(args.output)
+    limits = Limits.from_env()
+    preflight(src, limits)  # a bomb is refused from its header before numba & co. are loaded
     from . import apply_spec, load_spec, read_document, write_document
     from .formats import format_for
-    from .limits import Limits
     from .progress import ProgressBar
-    src, out = Path(args.input), Path(args.output)
     if same_file(src, out) and not args.force:
         raise PosecoreError(f"output {out} is the input file; refusing to overwrite it (use --force)")
     fmt = format_for(out, "write")  # unknown output extension fails before any work
@@ -180,7 +183,6 @@ def cmd_pose(args) -> int:
         raise PosecoreError(f"output {out} is a folder, not a file")
     if same_file(Path(args.spec), out):
         raise PosecoreError(f"output {out} is the spec file; refusing to overwrite it")
-    limits = Limits.from_env()
     spec = load_spec(Path(args.spec), limits=limits)
     for used in spec_files(spec):
         if same_file(used, out):

@@ -18,6 +18,7 @@ import numpy as np
 from .. import plugins
 from ..document import Document
 from ..errors import PosecoreError
+from ..headers import check_png
 from ..limits import Limits, check_regular_file
 from ..pixels import to_straight_float
 from .verify import verify_written
@@ -132,9 +133,6 @@ def _fsync(path) -> None:
         os.close(fd)
 
 
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
-
 def check_claimed_size(path: Path, limits: Limits) -> None:
     """Apply the pixel cap and the memory budget to the size a PNG's header claims,
     before any decoder sees it.
@@ -147,16 +145,7 @@ def check_claimed_size(path: Path, limits: Limits) -> None:
             head = f.read(26)
     except OSError as exc:
         raise PosecoreError(f"cannot read image {path}: {exc.strerror or exc}") from None
-    if len(head) == 26 and head[:8] == PNG_SIGNATURE and head[12:16] == b"IHDR":
-        width, height = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
-        limits.check_pixels(width, height, f"image {path}")
-        channels = PNG_CHANNELS.get(head[25], 4)
-        dtype = "uint16" if head[24] == 16 else "uint8"
-        limits.check_memory(width, height, [(width, height, channels, dtype)], f"image {path}")
-
-
-#: channels of each PNG colour type (grey, RGB, palette, grey+alpha, RGBA)
-PNG_CHANNELS = {0: 1, 2: 3, 3: 4, 4: 2, 6: 4}
+    check_png(path, head, limits)
 
 
 @contextlib.contextmanager

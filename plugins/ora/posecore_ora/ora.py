@@ -27,7 +27,8 @@ from posecore.document import Document, Group, Layer
 from posecore.errors import PosecoreError
 from posecore.pixels import from_working, to_working
 
-from .png import PNG_CHANNELS, decode_png, encode_png, png_size
+from .header import check_memory, layer_rows
+from .png import decode_png, encode_png, png_size
 
 MIMETYPE = b"image/openraster"
 VERSION = "0.0.5"
@@ -45,22 +46,6 @@ _IMAGE_KEYS = {"w", "h", "version"}
 # extra <image> attributes (xres, yres, ...) live in the root group's attrs under
 # this prefix while Document has no attrs of its own ('/' is not legal in an XML name)
 _IMAGE_PREFIX = "image/"
-
-
-class OraFormat:
-    """The ``ora`` image format strategy."""
-
-    name = "ora"
-    extensions = ("ora",)
-    can_read = True
-    can_write = True
-    layered = True  # the CLI writes the whole layer stack, not just the composite
-
-    def read(self, path: Path, limits) -> Document:
-        return read_ora(Path(path), limits)
-
-    def write(self, path: Path, document: Document) -> None:
-        write_ora(Path(path), document)
 
 
 # --------------------------------------------------------------------------- reading
@@ -241,24 +226,6 @@ class _Reader:
         self.depth16 |= fmt.dtype == "uint16"
         return to_working(values, fmt)
 
-    def layer_headers(self, root: ET.Element) -> list:
-        """``(width, height, channels, dtype)`` of every layer, from its PNG's IHDR alone
-        (for the memory budget, before any layer is decoded; what is malformed is left to
-        the full reading, which names it)."""
-        rows = []
-        for el in root.iter("layer"):
-            try:
-                member = self.confine(el.get("src") or "", "")
-                with self.zf.open(self.members[member]) as f:
-                    head = f.read(26)
-            except (PosecoreError, zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError,
-                    NotImplementedError, RuntimeError):
-                continue
-            width, height = png_size(head)
-            if width and height and width * height <= self.limits.max_pixels and len(head) == 26:
-                rows.append((width, height, PNG_CHANNELS.get(head[25], 4), "uint16" if head[24] == 16 else "uint8"))
-        return rows
-
     # ---- attachments
 
     def attachments(self) -> dict:
@@ -317,10 +284,7 @@ def read_ora(path: Path, limits) -> Document:
         stacks = [c for c in image if c.tag == "stack"]
         if len(stacks) != 1:
             raise PosecoreError(f"{prefix}: stack.xml must hold exactly one root <stack>, found {len(stacks)}")
-        try:
-            limits.check_memory(width, height, r.layer_headers(stacks[0]), "it")
-        except PosecoreError as exc:
-            raise PosecoreError(f"{prefix}: {exc}") from None
+        check_memory(path, width, height, layer_rows(zf, stacks[0], limits), limits)
         root = r.stack(stacks[0], "the root stack", 1)
         extra = {_IMAGE_PREFIX + k: v for k, v in image.attrib.items() if k not in _IMAGE_KEYS}
         if extra:

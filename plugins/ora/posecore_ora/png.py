@@ -11,7 +11,7 @@ import OpenImageIO as oiio
 from posecore.data import PixelFormat
 from posecore.errors import PosecoreError
 
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+from .header import PNG_SIGNATURE
 
 
 def _first_line(text) -> str:
@@ -24,10 +24,6 @@ def png_size(data: bytes) -> tuple[int | None, int | None]:
     if len(data) < 24 or data[:8] != PNG_SIGNATURE or data[12:16] != b"IHDR":
         return None, None
     return struct.unpack(">II", data[16:24])
-
-
-#: channels of each PNG colour type (grey, RGB, palette, grey+alpha, RGBA)
-PNG_CHANNELS = {0: 1, 2: 3, 3: 4, 4: 2, 6: 4}
 
 
 def decode_png(data: bytes, fail) -> tuple[np.ndarray, PixelFormat]:

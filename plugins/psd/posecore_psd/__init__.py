@@ -13,11 +13,19 @@ from pathlib import Path
 from posecore.plugins import hookimpl
 
 from .header import header_rows, read_header
-from .read import read_psd, stored_composite
-from .write import write_psd
 
 __all__ = ["PsdFormat", "PsbFormat", "read_psd", "write_psd", "read_header", "stored_composite",
            "posecore_register_image_formats"]
+
+
+def __getattr__(name):  # the reader and writer (psd-tools, numpy) are imported on first use
+    if name in ("read_psd", "stored_composite"):
+        from . import read
+        return getattr(read, name)
+    if name == "write_psd":
+        from .write import write_psd
+        return write_psd
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class PsdFormat:
@@ -30,9 +38,11 @@ class PsdFormat:
     layered = True  # the CLI writes the whole layer stack, not just the composite
 
     def read(self, path: Path, limits):
+        from .read import read_psd
         return read_psd(Path(path), limits)
 
     def write(self, path: Path, document) -> None:
+        from .write import write_psd
         write_psd(Path(path), document)
 
     def header(self, path: Path, limits) -> list[tuple[int, int, int, str]]:
