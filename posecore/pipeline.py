@@ -190,8 +190,8 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart]
     composite = filled
     for p in posed:
         composite = disjoint_over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), composite)
-    hdr = composite[..., :3].max(axis=2) > 1.0  # float images may hold colour above 1: kept
-    composite = np.where(hdr[..., None], np.maximum(composite, 0.0), np.clip(composite, 0.0, 1.0))
+    hdr = bool((layer[..., :3] > layer[..., 3:4] + 1e-4).any())  # float colour above 1: kept
+    composite = np.maximum(composite, 0.0) if hdr else np.clip(composite, 0.0, 1.0)
     composite[..., 3] = np.clip(composite[..., 3], 0.0, 1.0)
     # the layer under the parts, so that src-over of the part layers reproduces the composite
     a = parts_all[..., 3:4]
@@ -199,9 +199,10 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart]
     under = filled.copy()
     with np.errstate(divide="ignore", invalid="ignore"):
         solved = (composite - parts_all) / (1.0 - a)
-    solved = np.where(hdr[..., None], np.maximum(solved, 0.0), np.clip(solved, 0.0, 1.0))
+    solved = np.maximum(solved, 0.0) if hdr else np.clip(solved, 0.0, 1.0)
     solved[..., 3] = np.clip(solved[..., 3], 0.0, 1.0)
-    solved[..., :3] = np.where(hdr[..., None], solved[..., :3], np.minimum(solved[..., :3], solved[..., 3:4]))
+    if not hdr:
+        solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
     under[open_] = solved[open_]
     return composite.astype(np.float32), under.astype(np.float32), hole
 

@@ -3,10 +3,13 @@
 Mutations start from two valid files — one posecore wrote (groups, blend modes, a
 rig resource) and one written by hand — and change bytes (flips, cuts, insertions)
 or fields that matter (header sizes, depth, channel counts, colour mode, layer
-rectangles, channel lengths and compression).  Every run must exit 0 with an image
-of the file's size, or 2 with exactly one ``posecore: error:`` line; the input is
-never modified and no stray file is left.  Runs use a small pixel cap, so a mutated
-size claim is refused instead of being allocated.
+rectangles, 0x0 layers as adjustment and empty layers have, channel lengths and
+compression).  Every run must exit 0 with an image of the file's size, or 2 with
+exactly one ``posecore: error:`` line; the input is never modified and no stray file
+is left.  Runs keep the default pixel cap and use a small memory budget
+(``POSECORE_MAX_MEMORY``), so a mutated size claim is refused by the budget from the
+header, as a user's would be.  A few mutations also go through a real ``posecore``
+process, with its peak memory measured.
 """
 from __future__ import annotations
 
@@ -32,6 +35,7 @@ from test_fuzz import COUNTS, assert_both_outcomes, count, fuzz, fuzz_report, ru
 pytestmark = pytest.mark.skipif("psd" not in registry().families["image_formats"] and not os.environ.get("CI"),
                                 reason="the 'psd' image format (plugins/psd) is not registered")
 FW, FH = 64, 48
+BUDGET = 256 * 1024 * 1024  # the memory budget of the fuzzed runs
 NAME = "PSD files (mutated)"
 SPEC = {"version": 1, "parts": [{
     "name": "bar", "layer": "ink",
@@ -92,7 +96,7 @@ def layer_records(data: bytes):
 @st.composite
 def psd_mutations(draw, bases):
     data = bytearray(draw(st.sampled_from(bases["blobs"])))
-    kind = draw(st.sampled_from(["bytes", "header", "record", "record", "channels"]))
+    kind = draw(st.sampled_from(["bytes", "header", "record", "record", "channels", "empty"]))
     big = st.integers(-2**31, 2**31 - 1)
     if kind == "header":
         field = draw(st.sampled_from([(4, "H"), (12, "H"), (14, "I"), (18, "I"), (22, "H"), (24, "H")]))
@@ -101,6 +105,11 @@ def psd_mutations(draw, bases):
         data[field[0]:field[0] + struct.calcsize(field[1])] = struct.pack(">" + field[1], value)
         return bytes(data)
     records = layer_records(bytes(data))
+    if kind == "empty" and records:  # a 0x0 record (its channel data left as it was)
+        rect, _, _ = draw(st.sampled_from(records))
+        y, x = draw(st.integers(-50, 100)), draw(st.integers(-50, 100))
+        data[rect:rect + 16] = struct.pack(">iiii", y, x, y, x)
+        return bytes(data)
     if kind in ("record", "channels") and records:
         rect, table, n = draw(st.sampled_from(records))
         if kind == "record":
@@ -133,7 +142,7 @@ def psd_mutations(draw, bases):
 @fuzz(400)
 @given(data=st.data())
 def test_mutated_psd_files(data, psd_bases, capfd, monkeypatch):
-    monkeypatch.setenv("POSECORE_MAX_PIXELS", "200000")
+    monkeypatch.setenv("POSECORE_MAX_MEMORY", str(BUDGET))
     monkeypatch.setenv("POSECORE_MAX_ARCHIVE_BYTES", "20000000")
     blob = data.draw(psd_mutations(psd_bases))
     with tempfile.TemporaryDirectory(dir=psd_bases["folder"]) as t:
@@ -167,3 +176,25 @@ def test_psd_cases_ran():
     if COUNTS[NAME]["run"] == 0:
         pytest.skip("run together with test_mutated_psd_files")
     assert_both_outcomes(NAME, 200)
+
+
+@fuzz(8)
+@given(data=st.data())
+def test_mutated_psd_through_a_real_process(data, psd_bases):
+    """A few through the command in a fresh process: one line, and the peak memory of a
+    refusal stays small (the header is refused before the numerical stack loads)."""
+    from test_reliability import peak_of_cli
+    blob = data.draw(psd_mutations(psd_bases))
+    with tempfile.TemporaryDirectory(dir=psd_bases["folder"]) as t:
+        d = Path(t)
+        (d / "in.psd").write_bytes(blob)
+        (d / "spec.json").write_text(json.dumps(SPEC))
+        rc, err, peak = peak_of_cli(["pose", "in.psd", "-s", "spec.json", "-o", "out.png"], d,
+                                    {"POSECORE_MAX_MEMORY": str(BUDGET)})
+        assert "Traceback" not in err and rc in (0, 2), err
+        if rc == 2:
+            assert err.count("\n") == 1 and err.startswith("posecore: error: "), err
+            assert not (d / "out.png").exists()
+        assert (d / "in.psd").read_bytes() == blob
+        assert peak <= BUDGET // (1024 * 1024) + 300, f"peak {peak} MB"
+    count(NAME + " (subprocess)", rc == 0)
