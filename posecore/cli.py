@@ -73,7 +73,7 @@ def one_line(text) -> str:
 
 
 def say(kind: str, message) -> None:
-    print(f"posecore: {kind}: {one_line(message)}", file=sys.stderr)
+    print(f"posecore: {kind}: {one_line(message)}", file=sys.stderr, flush=True)
 
 
 def main(argv=None) -> int:

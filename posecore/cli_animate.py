@@ -7,7 +7,6 @@
 """
 from __future__ import annotations
 
-import sys
 
 
 def add_commands(sub) -> None:
@@ -80,10 +79,11 @@ def cmd_batch(args) -> int:
     def on_result(result):
         done[0] += 1
         bar(done[0] / len(jobs), f"{result.status}: {result.job.input.name}")
+        from .cli import say  # one line each, whatever the names hold
         if result.status == "failed":
-            print(f"posecore: error: {result.job.label()}: {result.message}", file=sys.stderr, flush=True)
+            say("error", f"{result.job.label()}: {result.message}")
         for message in result.warnings:
-            print(f"posecore: warning: {result.job.label()}: {message}", file=sys.stderr, flush=True)
+            say("warning", f"{result.job.label()}: {message}")
 
     try:
         summary = run_batch(jobs, workers=args.workers, scheduler=args.scheduler, force=args.force,

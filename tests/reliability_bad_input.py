@@ -11,7 +11,6 @@ import atexit
 import json
 import os
 import signal
-import struct
 import subprocess
 import threading
 import time
