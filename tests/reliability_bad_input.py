@@ -86,6 +86,11 @@ def ora_ok(path: Path) -> None:
     assert (doc.width, doc.height) == (120, 80) and doc.root.children
 
 
+def nothing_written(d: Path) -> None:
+    """After a signal mid-write: no output and no temp file, only the inputs."""
+    assert sorted(p.name for p in d.iterdir()) == ["in.png", "spec.json"]
+
+
 def kill_when_writing(d: Path, out: str, sig: int) -> None:
     """Send ``sig`` to the posecore process working in ``d`` once its temp file for ``out``
     exists (that is, in the middle of writing the output)."""
@@ -294,9 +299,11 @@ def reliability_cases(t) -> list:
              code=0, changes=(long_name,), check=lambda d: t.output_ok(d, long_name)),
         # 13: signals mid-write
         Case("sigterm-mid-write", "reliability", "SIGTERM while the output's temp file exists",
-             E + "terminated by SIGTERM", signal_row(signal.SIGTERM), code=128 + signal.SIGTERM),
+             E + "terminated by SIGTERM", signal_row(signal.SIGTERM), code=128 + signal.SIGTERM,
+             check=nothing_written),
         Case("sighup-mid-write", "reliability", "SIGHUP while the output's temp file exists",
-             E + "terminated by SIGHUP", signal_row(signal.SIGHUP), code=128 + signal.SIGHUP),
+             E + "terminated by SIGHUP", signal_row(signal.SIGHUP), code=128 + signal.SIGHUP,
+             check=nothing_written),
         # 14: no hanging on what is not a file
         Case("fifo-input", "reliability", "in.png is a named pipe (FIFO)",
              E + "input in.png is a named pipe (FIFO), not a regular file",

@@ -610,6 +610,8 @@ def test_catalogue_row(case: Case, tmp_path: Path):
         case.check(tmp_path)
     else:
         assert not (tmp_path / "out.png").is_file() or "out.png" in before
+        if case.check is not None:  # rows ended by a signal: what they must leave
+            case.check(tmp_path)
 
 
 def test_catalogue_is_big_enough():
