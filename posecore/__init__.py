@@ -11,6 +11,10 @@ The public API (see :mod:`posecore.pipeline` for the pipeline, top to bottom)::
     rig = posecore.build_rig(layer_pixels, spec.parts[0], spec)
     posed = posecore.pose_part(rig, new_joints)       # posed.patch holds the pixels
 
+Plugins (``docs/plugins.md``): :data:`hookimpl`, the Protocols of
+:mod:`posecore.strategies`, :class:`CageBase` for cage generators and :class:`FillerBase`
+for hole-fillers.
+
 Names are imported on first use, so that ``posecore`` on the command line can refuse a
 bad file from its header before the numerical stack (numba, scipy) is loaded: a refused
 bomb then costs a few tens of MB, not hundreds.
@@ -20,6 +24,8 @@ import importlib
 __version__ = "0.1.0"
 
 _EXPORTS = {
+    ".cages.base": ("CageBase",),
+    ".fillers.base": ("FillerBase",),
     ".data": ("Cage", "Patch", "PixelFormat", "Rig", "Selection", "Weights"),
     ".document": ("Document", "Group", "Layer"),
     ".errors": ("PosecoreError", "PosecoreWarning"),

@@ -18,7 +18,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from .errors import PosecoreError, PosecoreWarning
+from .errors import PosecoreError, PosecoreWarning, describe
 
 
 class _Parser(argparse.ArgumentParser):
@@ -100,7 +100,7 @@ def _main(argv) -> int:
             if issubclass(w.category, PosecoreWarning):
                 say("warning", w.message)
         return code
-    except PosecoreError as exc:
+    except PosecoreError as exc:  # bad input: its whole message, control characters escaped
         say("error", exc)
         return 2
     except KeyboardInterrupt:
@@ -109,14 +109,13 @@ def _main(argv) -> int:
     except Terminated as exc:
         say("error", f"terminated by {signal.Signals(exc.signum).name}")
         return 128 + exc.signum
-    except MemoryError:
-        say("error", "out of memory (try a smaller image or part, or lower POSECORE_MAX_MEMORY)")
-        return 2
-    except Exception as exc:  # a bug: still one line, unless asked for the traceback
-        if os.environ.get("POSECORE_DEBUG"):
+    except Exception as exc:  # out of memory, or a bug: one line (posecore.errors.describe)
+        code, message = describe(exc)
+        if code == 1 and os.environ.get("POSECORE_DEBUG"):
             raise
-        say("error", f"internal error: {type(exc).__name__}: {exc} (set POSECORE_DEBUG=1 for a traceback)")
-        return 1
+        hint = " (set POSECORE_DEBUG=1 for a traceback)" if code == 1 else ""
+        say("error", f"{message}{hint}")
+        return code
 
 
 def run(argv) -> int:

@@ -67,16 +67,8 @@ def interactive(image, layer, config, client):
 
 
 def apply(session, bones, joints, mode, fill, output):
-    Gimp.progress_init("Pose")
-
-    def progress(fraction, message):
-        Gimp.progress_update(max(0.0, min(1.0, fraction)))
-        if message:
-            Gimp.progress_set_text(f"Pose: {message}")
-    try:
+    with gimpdoc.progress_bar("Pose") as progress:
         return session.apply(bones, joints, mode, fill, output, progress)
-    finally:
-        Gimp.progress_end()
 
 
 def scripted(image, layer, config, client):
@@ -152,6 +144,16 @@ def guarded(procedure, drawables, work):
     return values
 
 
+def add_mode_and_fill(procedure, info):
+    """The mode and fill arguments, with the choices posecore's worker offers."""
+    procedure.add_choice_argument("mode", "Mode", "How the part follows the bones",
+                                  _choice([(m, m.capitalize()) for m in info["modes"]]),
+                                  info["modes"][0], GObject.ParamFlags.READWRITE)
+    procedure.add_choice_argument("fill", "Fill", "How the vacated area is filled (posecore's "
+                                  "hole-fillers)", _choice([(f, f) for f in info["fills"]]),
+                                  info["default_fill"], GObject.ParamFlags.READWRITE)
+
+
 def _choice(pairs):
     choice = Gimp.Choice.new()
     for i, (nick, label) in enumerate(pairs):
@@ -169,34 +171,25 @@ class PosecorePose(Gimp.PlugIn):
     def do_create_procedure(self, name):
         info = engine_module.installed_info()
         if name == animation.PROC_NAME:
-            return animation.create_procedure(self, name, info, guarded, _choice)
-        procedure = Gimp.ImageProcedure.new(self, name, Gimp.PDBProcType.PLUGIN, run, None)
-        procedure.set_image_types("RGB*, GRAY*")
-        procedure.set_sensitivity_mask(Gimp.ProcedureSensitivityMask.DRAWABLE)
-        procedure.set_menu_label("_Pose...")
-        procedure.add_menu_path("<Image>/Filters/Distorts")
-        procedure.set_documentation(
-            "Change the pose of a selected body part by its bones (posecore)",
-            "Select the part, draw the rest bone chain as an open path whose anchors are the joints "
-            "(root first) and the target pose as a second path with as many anchors (or as a second "
-            "stroke of the first path); interactively, drag the joints on the dialog's preview "
-            "instead. posecore builds a cage around the selection from the bones, ties the pixels to "
-            "it with harmonic coordinates, renders the posed part and fills the area it left. The "
-            "result comes as new layers (the original kept, hidden) or in place, in one undo step.",
-            name)
-        procedure.set_attribution("posecore", "posecore", "2025")
+            return animation.create_procedure(self, name, info, guarded, _choice, add_mode_and_fill)
+        procedure = gimpdoc.image_procedure(
+            self, name, run, label="_Pose...", menu="<Image>/Filters/Distorts",
+            blurb="Change the pose of a selected body part by its bones (posecore)",
+            help_text=(
+                "Select the part, draw the rest bone chain as an open path whose anchors are the joints "
+                "(root first) and the target pose as a second path with as many anchors (or as a second "
+                "stroke of the first path); interactively, drag the joints on the dialog's preview "
+                "instead. posecore builds a cage around the selection from the bones, ties the pixels to "
+                "it with harmonic coordinates, renders the posed part and fills the area it left. The "
+                "result comes as new layers (the original kept, hidden) or in place, in one undo step."),
+            year="2025")
         procedure.add_path_argument("bones-path", "Rest bones",
                                     "Open path: one anchor per joint at rest, root first", True,
                                     GObject.ParamFlags.READWRITE)
         procedure.add_path_argument("pose-path", "Target pose",
                                     "Path with as many anchors, where the joints go (none: the rest "
                                     "path's second stroke)", True, GObject.ParamFlags.READWRITE)
-        procedure.add_choice_argument("mode", "Mode", "How the part follows the bones",
-                                      _choice([(m, m.capitalize()) for m in info["modes"]]),
-                                      info["modes"][0], GObject.ParamFlags.READWRITE)
-        procedure.add_choice_argument("fill", "Fill", "How the vacated area is filled (posecore's "
-                                      "hole-fillers)", _choice([(f, f) for f in info["fills"]]),
-                                      info["default_fill"], GObject.ParamFlags.READWRITE)
+        add_mode_and_fill(procedure, info)
         procedure.add_choice_argument("output", "Output", "Where the result goes", _choice(OUTPUTS),
                                       "new-layers", GObject.ParamFlags.READWRITE)
         for key, blurb in (("rest-name", "Name of the rest path used last"),
