@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -52,25 +53,70 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived: unwind like Ctrl-C (temp files are removed on the way)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate(signum, frame):
+    raise Terminated(signum)
+
+
+def one_line(text) -> str:
+    """``text`` with control characters (newlines above all) shown as escapes, so a name
+    or path holding one cannot split a message or forge a second ``posecore:`` line."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def say(kind: str, message) -> None:
+    print(f"posecore: {kind}: {one_line(message)}", file=sys.stderr, flush=True)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    saved = {}
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        try:
+            saved[sig] = signal.signal(sig, _terminate)
+        except (ValueError, OSError):  # not the main thread: leave the host's handlers
+            pass
+    try:
+        return _main(argv)
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv) -> int:
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PosecoreWarning)
             code = run(argv)
         for w in caught:
             if issubclass(w.category, PosecoreWarning):
-                print(f"posecore: warning: {w.message}", file=sys.stderr)
+                say("warning", w.message)
         return code
+    except PosecoreError as exc:  # bad input: its whole message, control characters escaped
+        say("error", exc)
+        return 2
     except KeyboardInterrupt:
-        print("posecore: error: interrupted", file=sys.stderr)
+        say("error", "interrupted")
         return 130
-    except Exception as exc:  # bad input, or a bug: one line (posecore.errors.describe)
+    except Terminated as exc:
+        say("error", f"terminated by {signal.Signals(exc.signum).name}")
+        return 128 + exc.signum
+    except Exception as exc:  # out of memory, or a bug: one line (posecore.errors.describe)
         code, message = describe(exc)
         if code == 1 and os.environ.get("POSECORE_DEBUG"):
             raise
         hint = " (set POSECORE_DEBUG=1 for a traceback)" if code == 1 else ""
-        print(f"posecore: error: {message}{hint}", file=sys.stderr)
+        say("error", f"{message}{hint}")
         return code
 
 
@@ -114,11 +160,21 @@ def same_file(a: Path, b: Path) -> bool:
         return False
 
 
+def spec_files(spec) -> list[Path]:
+    """The files a spec reads besides the image (its mask images)."""
+    return [Path(step.params.path) for part in spec.parts for step in part.selection
+            if isinstance(step.params, str) and hasattr(step.params, "path")]
+
+
 def cmd_pose(args) -> int:
+    from .headers import preflight
+    from .limits import Limits
+    src, out = Path(args.input), Path(args.output)
+    limits = Limits.from_env()
+    preflight(src, limits)  # a bomb is refused from its header before numba & co. are loaded
     from . import apply_spec, load_spec, read_document, write_document
     from .formats import format_for
     from .progress import ProgressBar
-    src, out = Path(args.input), Path(args.output)
     if same_file(src, out) and not args.force:
         raise PosecoreError(f"output {out} is the input file; refusing to overwrite it (use --force)")
     fmt = format_for(out, "write")  # unknown output extension fails before any work
@@ -126,8 +182,13 @@ def cmd_pose(args) -> int:
         raise PosecoreError(f"output folder does not exist: {out.parent}")
     if out.is_dir():
         raise PosecoreError(f"output {out} is a folder, not a file")
-    spec = load_spec(Path(args.spec))
-    document = read_document(src)
+    if same_file(Path(args.spec), out):
+        raise PosecoreError(f"output {out} is the spec file; refusing to overwrite it")
+    spec = load_spec(Path(args.spec), limits=limits)
+    for used in spec_files(spec):
+        if same_file(used, out):
+            raise PosecoreError(f"output {out} is the spec's mask {used}; refusing to overwrite it")
+    document = read_document(src, limits.for_parts(len(spec.parts)))
     bar = ProgressBar()
     try:
         result = apply_spec(document, spec, progress=bar)

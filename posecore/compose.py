@@ -69,17 +69,27 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart
     for p, (bx0, by0, bx1, by1) in zip(posed, boxes):  # disjoint-over on each part's own box
         top = p.patch.pixels[by0 - p.patch.y:by1 - p.patch.y, bx0 - p.patch.x:bx1 - p.patch.x]
         composite[by0:by1, bx0:bx1] = disjoint_over(top, composite[by0:by1, bx0:bx1])
-    np.clip(composite, 0.0, 1.0, out=composite)
+    hdr = bool((layer[..., :3] > layer[..., 3:4] + 1e-4).any())  # float colour above 1: kept
+    if hdr:
+        np.maximum(composite, 0.0, out=composite)
+        np.clip(composite[..., 3], 0.0, 1.0, out=composite[..., 3])
+    else:
+        np.clip(composite, 0.0, 1.0, out=composite)
     # the layer under the parts, so that src-over of the part layers reproduces the composite;
     # outside the parts' box (no part there) that is the composite itself
     under = composite.copy()
-    np.minimum(under[..., :3], under[..., 3:4], out=under[..., :3])
+    if not hdr:
+        np.minimum(under[..., :3], under[..., 3:4], out=under[..., :3])
     a = parts_all[..., 3:4]
     open_ = a[..., 0] < 1.0 - 1e-4
     with np.errstate(divide="ignore", invalid="ignore"):
         solved = (composite[y0:y1, x0:x1] - parts_all) / (1.0 - a)
-    solved = np.clip(solved, 0.0, 1.0)
-    solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
+    if hdr:
+        solved = np.maximum(solved, 0.0)
+        solved[..., 3] = np.clip(solved[..., 3], 0.0, 1.0)
+    else:
+        solved = np.clip(solved, 0.0, 1.0)
+        solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
     under[y0:y1, x0:x1] = np.where(open_[..., None], solved, filled[y0:y1, x0:x1])
     return composite, under, hole
 

@@ -35,6 +35,7 @@ import pytest
 
 from plugin_bad_input import plugin_cases
 from psd_bad_input import psd_cases
+from reliability_bad_input import reliability_cases
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs" / "bad-input.md"
@@ -561,13 +562,20 @@ CASES += psd_cases(Case, E, GOOD, write_spec, output_ok)  # the PSD rows (tests/
 CASES += plugin_cases(Case, E, GOOD, write_spec, bar)  # plugin misuse (tests/plugin_bad_input.py)
 
 
+def psd_cmd():
+    return ["pose", "in.psd", "-s", "spec.json", "-o", "out.png"]
+
+
+CASES += reliability_cases(sys.modules[__name__])  # issue 18's rows (tests/reliability_bad_input.py)
+
+
 # --------------------------------------------------------------------------- running
 
 def snapshot(d: Path) -> dict:
     out = {}
     for p in sorted(d.rglob("*")):
         rel = p.relative_to(d).as_posix()
-        out[rel] = "dir" if p.is_dir() else hashlib.sha256(p.read_bytes()).hexdigest()
+        out[rel] = "dir" if p.is_dir() else "fifo" if p.is_fifo() else hashlib.sha256(p.read_bytes()).hexdigest()
     return out
 
 
@@ -604,6 +612,8 @@ def test_catalogue_row(case: Case, tmp_path: Path):
         case.check(tmp_path)
     else:
         assert not (tmp_path / "out.png").is_file() or "out.png" in before
+        if case.check is not None:  # rows ended by a signal: what they must leave
+            case.check(tmp_path)
 
 
 def test_catalogue_is_big_enough():
