@@ -17,6 +17,7 @@ from posecore.warpers.raster import sample_bilinear
 
 H, W = 60, 90
 BOX = (15, 12, 75, 48)  # the part's rectangle x0, y0, x1, y1
+ROOT_CLEARANCE = 16     # px from the root end of the part (its left edge) left out of the comparison
 RNG = np.random.default_rng(11)
 NOISE = RNG.random((H, W, 3)).astype(np.float32)
 
@@ -66,11 +67,13 @@ def test_half_pixel_translation_is_one_bilinear_remap(offset, cage_generator):
     x0, y0, x1, y1 = BOX
     gy, gx = np.mgrid[0:H, 0:W] + 0.5
     want = bilinear_reference(picture(), np.stack([gx - offset[0], gy - offset[1]], axis=-1))
-    inner = (slice(y0 + 3, y1 - 3), slice(x0 + 3, x1 - 3))
+    # away from the part's edge, and from its root end: there the root-seam rule (posecore.selection
+    # .art.leave_root_seam) leaves pixels that continue the body (here: noise of a matching colour)
+    inner = (slice(y0 + 3, y1 - 3), slice(x0 + ROOT_CLEARANCE, x1 - 3))
     diff = np.abs(out[inner][..., :3] - want[inner][..., :3])
     assert diff.max() < 1e-4, f"max |diff| {diff.max():.4f}; {int((diff > 1e-4).sum())} samples differ"
     # the picture is not the translated copy's nearest-neighbour reading either way
-    nearest = picture()[y0 + 3:y1 - 3, x0 + 3:x1 - 3, :3]
+    nearest = picture()[inner][..., :3]
     assert np.abs(out[inner][..., :3] - nearest).max() > 0.1
 
 

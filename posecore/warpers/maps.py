@@ -19,6 +19,8 @@ import threading
 import numpy as np
 from numba import njit
 
+from .raster import triangle_at
+
 #: source coordinate of the pixels no triangle covers (every bilinear tap outside the part)
 OUTSIDE = np.float32(-16.0)
 #: pixel centres this close to a triangle (in pixels) count as inside it
@@ -34,13 +36,7 @@ def _slope(xa, ya, xb, yb):
 def _source_map(screen, tris, order, attr, x0, y0, h, w, sx, sy, out):
     flat = out.reshape(-1)
     for oi in range(order.shape[0]):
-        t = order[oi]
-        a = tris[t, 0]
-        b = tris[t, 1]
-        c = tris[t, 2]
-        ax = screen[a, 0]; ay = screen[a, 1]
-        bx = screen[b, 0]; by = screen[b, 1]
-        cx = screen[c, 0]; cy = screen[c, 1]
+        a, b, c, ax, ay, bx, by, cx, cy = triangle_at(screen, tris, order[oi])
         # vertices sorted by y: (qx0, qy0) lowest, (qx2, qy2) highest
         qx0, qy0, qx1, qy1, qx2, qy2 = ax, ay, bx, by, cx, cy
         if qy1 < qy0:

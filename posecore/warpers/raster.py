@@ -14,17 +14,18 @@ from numba import njit
 EPS = 1e-9
 
 
+@njit(cache=True, nogil=True, inline="always")
+def triangle_at(screen, tris, t):
+    """Triangle ``t``'s vertex indices and their screen positions: a, b, c, ax, ay, bx, by, cx, cy."""
+    a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+    return a, b, c, screen[a, 0], screen[a, 1], screen[b, 0], screen[b, 1], screen[c, 0], screen[c, 1]
+
+
 @njit(cache=True, nogil=True)
 def _rasterize(screen, tris, order, attr, x0, y0, h, w, out, hit):
     na = attr.shape[1]
     for oi in range(order.shape[0]):
-        t = order[oi]
-        a = tris[t, 0]
-        b = tris[t, 1]
-        c = tris[t, 2]
-        ax = screen[a, 0]; ay = screen[a, 1]
-        bx = screen[b, 0]; by = screen[b, 1]
-        cx = screen[c, 0]; cy = screen[c, 1]
+        a, b, c, ax, ay, bx, by, cx, cy = triangle_at(screen, tris, order[oi])
         area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
         if abs(area) < 1e-12:
             continue
