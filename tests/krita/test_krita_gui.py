@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gui_harness import KRITA, XDOTOOL, XVFB, KritaGUI
+from krita_gui_harness import KRITA, XDOTOOL, XVFB, KritaGUI
 from krita_harness import ARTIFACTS, REPO
 
 pytestmark = [pytest.mark.krita, pytest.mark.slow]
