@@ -52,7 +52,8 @@ def test_install_krita_from_the_wheel(venv, tmp_path):
     assert proc.returncode == 0, proc.stderr
     plugin = res / "pykrita" / "posecore_krita"
     assert (res / "pykrita" / "posecore_krita.desktop").is_file()
-    assert (plugin / "__init__.py").is_file() and (plugin / "controller.py").is_file()
+    shipped = {p.name for p in (ROOT / "plugins" / "krita" / "posecore_krita").glob("*.py")}
+    assert shipped and shipped <= {p.name for p in plugin.glob("*.py")}, sorted(shipped)  # every module of the docker
     config = json.loads((plugin / "config.json").read_text())
     assert config["python"].startswith(str(venv))
     assert "enable_posecore_krita=true" in (tmp_path / "config" / "kritarc").read_text()
