@@ -42,6 +42,12 @@ def layers(cmd):
             "paths": [p.get_name() for p in image.get_paths()]}
 
 
+def names(cmd):
+    """The layer names only: reads no pixels, so it can be polled while a plug-in writes them."""
+    image = images[cmd["tag"]][0]
+    return {"layers": [la.get_name() for la in image.get_layers()]}
+
+
 def close(cmd):
     image, display = images.pop(cmd["tag"])
     image.clean_all()
@@ -67,7 +73,7 @@ def all_images(cmd):
                        for im in Gimp.get_images()]}
 
 
-OPS = {"open": open_image, "layers": layers, "close": close, "selection": selection, "images": all_images}
+OPS = {"open": open_image, "layers": layers, "names": names, "close": close, "selection": selection, "images": all_images}
 
 
 def serve():

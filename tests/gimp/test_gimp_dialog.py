@@ -131,19 +131,31 @@ def press_ok(g: GimpGui, window: int, tag: str, layers_expected: int, timeout: f
     g.keys(window, "alt+o")                                 # _OK
     t0 = time.monotonic()
     while True:
-        got = g.cmd("layers", tag=tag, dump=f"{tag}-poll")
-        if len(got["layers"]) == layers_expected and not g.windows("^Pose$"):
+        # names only while the plug-in works: its new layers exist before their pixels are written
+        names = g.cmd("names", tag=tag)["layers"]
+        if len(names) == layers_expected and not g.windows("^Pose$"):
             break
         if time.monotonic() - t0 > timeout:
-            raise TimeoutError(f"no result after OK: {[l['name'] for l in got['layers']]}")
+            raise TimeoutError(f"no result after OK: {names}")
         time.sleep(0.5)
-    time.sleep(1.0)
+    plugin_done(timeout)
+    got = g.cmd("layers", tag=tag, dump=f"{tag}-poll")
     # posecore's warnings (e.g. a pose folding the part) come as GIMP messages: keep and close them
     got["messages"] = []
     for w in g.windows("^GIMP Message$"):
         got["messages"].append(str(shoot(g, w, f"message-{tag}.png")))
         g.keys(w, "Return")
     return got
+
+
+def plugin_done(timeout: float = 300):
+    """Wait until no posecore plug-in process runs (it has written its layers and returned)."""
+    t0 = time.monotonic()
+    while subprocess.run(["pgrep", "-f", "posecore_pose.py"], capture_output=True).returncode == 0:
+        if time.monotonic() - t0 > timeout:
+            raise TimeoutError("the posecore plug-in did not finish")
+        time.sleep(0.3)
+    time.sleep(0.5)
 
 
 def shoot(g: GimpGui, window: int, name: str) -> Path:
@@ -249,7 +261,7 @@ def story(gimp, tmp_path_factory):
             if time.monotonic() - t0 > 300:
                 raise TimeoutError("Pose Animation made no image")
             time.sleep(0.5)
-        time.sleep(2.0)
+        plugin_done()
         rec["e_images"] = g.cmd("images")["images"]
         frames_window = [w for w in g.windows("GIMP$") if w not in known and w != main]
         shot = frames_window[-1] if frames_window else g.wait_window("GIMP$")
