@@ -23,8 +23,8 @@ VACATED = 1.0 / 512
 FILL_MARGIN = 72
 
 
-def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart"], fill: str
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart"], fill: str,
+            unread: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fill the vacated area and put the posed parts back.
 
     Parameters
@@ -33,6 +33,11 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart
     remaining : the layer with the parts taken off (``layer * (1 - coverage)``).
     posed : posed parts from this layer, in z-order (later on top).
     fill : a registered hole-filler's name.
+    unread : (H, W) bool, pixels of ``remaining`` the filler must not read as context besides
+        the parts' rest footprints: the root seams the parts left with the body
+        (:func:`unread_seams`).  They are cut art -- a strip of the body's outline along the
+        lasso, the end of the limb's outline where it joins the body's -- that the filler
+        would continue as if drawn so.  They stay as they are (they are not vacated).
 
     Returns
     -------
@@ -58,7 +63,8 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart
     if hole.any():
         given = remaining.view()
         given.flags.writeable = False  # the filler reads it (and must return a new array)
-        filled = np.array(plugins.get("hole_fillers", fill).fill(given, hole.copy(), footprint.copy()),
+        avoid = footprint if unread is None else footprint | unread
+        filled = np.array(plugins.get("hole_fillers", fill).fill(given, hole.copy(), avoid.copy()),
                           np.float32, copy=True)
         keep = ~hole
         filled[keep] = remaining[keep]
@@ -92,6 +98,19 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart
         solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
     under[y0:y1, x0:x1] = np.where(open_[..., None], solved, filled[y0:y1, x0:x1])
     return composite, under, hole
+
+
+def unread_seams(rigs: Sequence[Rig], box=None) -> np.ndarray | None:
+    """The rigs' root seams (:attr:`~posecore.data.Rig.seam`) as one (H, W) mask, cut to
+    ``box`` ``(x0, y0, x1, y1)`` when given; None when no rig has one."""
+    seams = [r.seam for r in rigs if r.seam is not None]
+    if not seams:
+        return None
+    out = np.logical_or.reduce(seams) if len(seams) > 1 else seams[0]
+    if box is not None:
+        x0, y0, x1, y1 = box
+        out = out[y0:y1, x0:x1]
+    return np.array(out, bool)
 
 
 def _patch_box(patch: Patch, width: int, height: int) -> tuple[int, int, int, int]:
@@ -142,5 +161,5 @@ def compose_window(layer, rigs: Sequence[Rig], posed: Sequence["PosedPart"], fil
     for rig in rigs:  # the parts taken off one after another, as apply_spec takes them
         remaining = (remaining * (1.0 - rig.selection.coverage[y0:y1, x0:x1, None])).astype(np.float32)
     moved = [replace(p, patch=Patch(p.patch.pixels, p.patch.x - x0, p.patch.y - y0)) for p in posed]
-    composite, under, hole = compose(canvas, remaining, moved, fill)
+    composite, under, hole = compose(canvas, remaining, moved, fill, unread_seams(rigs, box))
     return PastedCanvas(layer, composite, x0, y0), PastedCanvas(layer, under, x0, y0), hole, box

@@ -115,6 +115,9 @@ class Rig:
     joint_rule : which cage vertices a moved joint rebuilds (``"moved"`` or ``"neighbours"``;
         the spec's, :attr:`posecore.Spec.joint_rule`).
     draw_order : order in which warpers draw the mesh's triangles (later on top).
+    seam : (H, W) bool, the pixels the selection held that stay with the body at the chain's
+        root (:func:`posecore.selection.leave_root_seam`): art cut through, not context a
+        hole-filler may read (:func:`posecore.compose.compose`); None when there are none.
     """
 
     name: str
@@ -126,6 +129,7 @@ class Rig:
     generator: "CageGenerator" = field(repr=False)
     joint_rule: str
     draw_order: np.ndarray | None = field(default=None, repr=False)
+    seam: np.ndarray | None = field(default=None, repr=False)
 
     def pose_cage(self, joints: np.ndarray, mode: str = "natural",
                   cage: np.ndarray | None = None, where: str | None = None) -> np.ndarray:

@@ -19,7 +19,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import __version__, plugins
-from .compose import FILL_MARGIN, VACATED, compose, compose_window, work_window  # noqa: F401 (their home)
+from .compose import FILL_MARGIN, VACATED, compose, compose_window, unread_seams, work_window  # noqa: F401
 from .data import Patch, Rig, Selection
 from .document import Document, Group, Layer
 from .errors import PosecoreError, PosecoreWarning
@@ -97,9 +97,13 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     bones = np.asarray(part.bones, np.float64)
     origin = np.array([bx0, by0], np.float64)
     near = window_of(layer, by0, by1, bx0, bx1)
-    local = capture_severed(near, capture_fringe(near, coverage[by0:by1, bx0:bx1]))
-    local = leave_root_seam(near, local, bones - origin, drawn=drawn[by0:by1, bx0:bx1])
+    taken = capture_severed(near, capture_fringe(near, coverage[by0:by1, bx0:bx1]))
+    local = leave_root_seam(near, taken, bones - origin, drawn=drawn[by0:by1, bx0:bx1])
     coverage[by0:by1, bx0:bx1] = local
+    seam = None
+    if (kept := (taken > 0) & (local <= 0)).any():  # the cut art the body keeps: no fill context
+        seam = np.zeros((h, w), bool)
+        seam[by0:by1, bx0:bx1] = kept
     selection = Selection(coverage)
     if Selection(local).bbox() is None:
         raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
@@ -120,7 +124,7 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     return Rig(name=part.name, bones=bones, selection=selection,
                part=Patch(pixels.astype(np.float32), x0, y0), cage=cage, weights=weights,
                generator=generator, joint_rule=spec.joint_rule,
-               draw_order=draw_order(weights, bones))
+               draw_order=draw_order(weights, bones), seam=seam)
 
 
 def selection_window(coverage: np.ndarray) -> tuple[int, int, int, int] | None:
@@ -251,7 +255,8 @@ def apply_spec(document: Document, spec: Spec, rigs: Sequence[Rig] | None = None
             composite_l, under, *_ = compose_window(canvas, [built[i] for i in indices],
                                                     [posed[i] for i in indices], spec.fill)
         else:
-            composite_l, under, _ = compose(canvas, remaining, [posed[i] for i in indices], spec.fill)
+            composite_l, under, _ = compose(canvas, remaining, [posed[i] for i in indices], spec.fill,
+                                            unread_seams([built[i] for i in indices]))
         per_layer[key] = (src, indices, composite_l, under)
 
     part_layers = [None] * n

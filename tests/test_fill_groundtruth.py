@@ -42,15 +42,23 @@ def test_cel_shading_and_outline_come_back_where_the_forearm_was():
 
 
 @pytest.mark.parametrize("pose", ["raise", "lower"])
-def test_flat_torso_comes_back_up_to_its_covered_side(pose, monkeypatch):
+def test_flat_torso_comes_back_up_to_its_covered_side(pose):
     """The arm hid the torso's whole right side: its top and bottom outlines are joined across
     the hole and the legs' outline meets the bottom one (a junction), so the torso is restored.
 
-    The filler's own property, on the hole the lasso leaves: the root-seam rule of the selection
-    stage (which keeps torso-coloured pixels along the cut with the body) makes this hole end in
-    a strip the filler does not pair yet (body share 0.61 instead of 0.87 here: an open point of
-    the fill and pose-quality issues, measured in the fill benchmark)."""
-    import posecore.pipeline
-    monkeypatch.setattr(posecore.pipeline, "leave_root_seam", lambda layer, coverage, bones, **_: coverage)
-    auto = scores("flat", pose, ["auto"])["auto"]
+    Posed by the pipeline with the default fill: the root-seam rule keeps torso pixels along the
+    cut with the body (``Rig.seam``) and compose does not let the filler read them as context
+    (cut art: read, the torso's outline ended in a stub there and was continued the wrong way,
+    body share 0.61 instead of 0.87)."""
+    import posecore
+    from posecore.document import Document
+    case = fill_art.family(fill.TUNE_SEED, styles=("flat",), poses=(pose,))[0]
+    spec = posecore.load_spec({"version": 1, "parts": [{
+        "name": "arm", "selection": [{"op": "add", "polygon": case.lasso.tolist()}],
+        "bones": case.bones.tolist(), "pose": case.target.tolist()}]})
+    composition = posecore.apply_spec(Document.single(case.image, "float32"), spec)
+    assert composition.rigs[0].seam is not None and composition.rigs[0].seam.any()  # the interplay
+    _, hole, _, arm = fill.engine_hole(case)
+    area = hole & (arm[..., 3] <= 1.0 / 255)
+    auto = fill.quality(composition.composite, case.truth, area)
     assert auto["body"] >= 0.8 and auto["lines"] >= 0.8, auto
