@@ -34,10 +34,10 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart
     posed : posed parts from this layer, in z-order (later on top).
     fill : a registered hole-filler's name.
     unread : (H, W) bool, pixels of ``remaining`` the filler must not read as context besides
-        the parts' rest footprints: the root seams the parts left with the body
-        (:func:`unread_seams`).  They are cut art -- a strip of the body's outline along the
-        lasso, the end of the limb's outline where it joins the body's -- that the filler
-        would continue as if drawn so.  They stay as they are (they are not vacated).
+        the parts' rest footprints: the cut art of the root seams the parts left with the body
+        (:func:`unread_seams`) -- a sliver of the body's edge along the lasso, the end of the
+        limb's outline where it joins the body's -- that the filler would continue as if
+        drawn so.  They stay as they are (they are not vacated).
 
     Returns
     -------

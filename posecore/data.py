@@ -115,9 +115,10 @@ class Rig:
     joint_rule : which cage vertices a moved joint rebuilds (``"moved"`` or ``"neighbours"``;
         the spec's, :attr:`posecore.Spec.joint_rule`).
     draw_order : order in which warpers draw the mesh's triangles (later on top).
-    seam : (H, W) bool, the pixels the selection held that stay with the body at the chain's
-        root (:func:`posecore.selection.leave_root_seam`): art cut through, not context a
-        hole-filler may read (:func:`posecore.compose.compose`); None when there are none.
+    seam : (H, W) bool, of the pixels the root seam keeps with the body
+        (:func:`posecore.selection.leave_root_seam`) those a hole-filler must not read as
+        drawn (:func:`posecore.selection.cut_art`, :func:`posecore.compose.compose`); None
+        when there are none.
     """
 
     name: str

@@ -24,7 +24,7 @@ from .data import Patch, Rig, Selection
 from .document import Document, Group, Layer
 from .errors import PosecoreError, PosecoreWarning
 from .pixels import TakenCanvas, window_of
-from .selection import art_within, capture_fringe, capture_severed, leave_root_seam, select
+from .selection import art_within, capture_fringe, capture_severed, cut_art, leave_root_seam, select
 from .spec import PartSpec, Spec, check_against_image
 
 Progress = Callable[[float, str], None]
@@ -100,8 +100,8 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     taken = capture_severed(near, capture_fringe(near, coverage[by0:by1, bx0:bx1]))
     local = leave_root_seam(near, taken, bones - origin, drawn=drawn[by0:by1, bx0:bx1])
     coverage[by0:by1, bx0:bx1] = local
-    seam = None
-    if (kept := (taken > 0) & (local <= 0)).any():  # the cut art the body keeps: no fill context
+    seam = None  # what the body keeps of the cut that a filler must not read
+    if (kept := cut_art(near, (taken > 0) & (local <= 0), drawn[by0:by1, bx0:bx1])).any():
         seam = np.zeros((h, w), bool)
         seam[by0:by1, bx0:bx1] = kept
     selection = Selection(coverage)

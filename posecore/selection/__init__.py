@@ -13,7 +13,7 @@ from scipy import ndimage
 from .. import plugins
 from ..data import Selection
 from ..errors import PosecoreError
-from .art import art_within, leave_root_seam, severed_pieces  # noqa: F401 - public here
+from .art import art_within, cut_art, leave_root_seam, severed_pieces  # noqa: F401 - public here
 
 
 def select(layer: np.ndarray, steps, where: str = "selection") -> Selection:
