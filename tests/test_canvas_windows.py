@@ -21,9 +21,10 @@ from posecore.pixels import CanvasView, StoredCanvas, from_working, to_working
 U8 = PixelFormat("uint8", 4, True)
 
 
-def old_compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart], fill: str
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """pipeline.compose as it was before windows (whole float canvases), kept as the reference."""
+def old_compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedPart], fill: str,
+                unread: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """pipeline.compose as it was before windows (whole float canvases), kept as the reference
+    (with the root seams' cut art, ``unread``, hidden from the filler as compose does)."""
     h, w = layer.shape[:2]
     parts_all = np.zeros((h, w, 4), np.float32)
     for p in posed:
@@ -33,7 +34,8 @@ def old_compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedP
     hole = footprint & (rest_parts_alpha - parts_all[..., 3] > posecore.pipeline.VACATED)
     filled = remaining
     if hole.any():
-        result = posecore.plugins.get("hole_fillers", fill).fill(remaining.copy(), hole.copy(), footprint.copy())
+        avoid = footprint if unread is None else footprint | unread
+        result = posecore.plugins.get("hole_fillers", fill).fill(remaining.copy(), hole.copy(), avoid)
         filled = remaining.copy()
         filled[hole] = np.asarray(result, np.float32)[hole]
     composite = filled
