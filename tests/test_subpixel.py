@@ -17,7 +17,7 @@ from posecore.warpers.raster import sample_bilinear
 
 H, W = 60, 90
 BOX = (15, 12, 75, 48)  # the part's rectangle x0, y0, x1, y1
-ROOT_CLEARANCE = 16     # px from the root end of the part (its left edge) left out of the comparison
+ROOT_CLEARANCE = 18     # px from the root end left out: the root seam reaches the first bone's middle (x 32.5)
 RNG = np.random.default_rng(11)
 NOISE = RNG.random((H, W, 3)).astype(np.float32)
 

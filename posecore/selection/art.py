@@ -86,7 +86,10 @@ SAME_ART = 0.12
 #: ... or lie behind a strip of the body's edge at most this wide (px) that the selection left
 EDGE_STRIP = 3.0
 #: ... and at least this many pixels long (not a corner where the limb meets the body's edge)
-STRIP_LENGTH = 16
+STRIP_LENGTH = 10
+#: the same colour is looked for this many times the band away: a stripe or the body's outline
+#: beside the cut can leave no pixel of the cut art's own colour within the band itself
+COLOUR_REACH = 2.0
 #: ink: straight colour whose lightest channel is at most this (an outline, a line)
 INK = 0.45
 #: ... and the seam's rim: its pixels this close (px, chessboard) to clear background
@@ -95,7 +98,7 @@ EDGE_ROWS = 1
 
 def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: int) -> np.ndarray:
     """Per pixel of ``where``: is some ``body`` pixel within ``reach`` px of the same straight colour
-    (within :data:`SAME_ART`)?"""
+    (within :data:`SAME_ART`)?  (``reach``: :data:`COLOUR_REACH` times the band.)"""
     straight = px[..., :3] / np.maximum(px[..., 3:4], 1e-6)
     h, w = body.shape
     out = np.zeros((h, w), bool)
@@ -173,7 +176,7 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
     if not body.any():
         return cov
     near = (c > 0) & (px[..., 3] >= 0.5) & (ndimage.distance_transform_edt(~body) <= band)
-    reach = int(np.ceil(band))
+    reach = int(np.ceil(COLOUR_REACH * band))
     strips = edge_strip(px, body, first)
     seam = near & (continues_body(px, body, near, reach) | (ndimage.distance_transform_edt(~strips) <= band))
     ys, xs = np.nonzero(seam)
