@@ -46,8 +46,9 @@ class GridSolver:
     def solve(self, cage: Cage, step: float = 1.0) -> Weights:
         C = np.asarray(cage.vertices, np.float64)
         K = len(C)
-        x0, y0 = np.floor(C.min(axis=0)) - 1
-        x1, y1 = np.ceil(C.max(axis=0)) + 2
+        # column by column: numpy 2.4's min/max along axis 0 of an (N, 2) array is 10-100x slower
+        x0, y0 = np.floor([C[:, 0].min(), C[:, 1].min()]) - 1
+        x1, y1 = np.ceil([C[:, 0].max(), C[:, 1].max()]) + 2
         xs = np.arange(x0, x1, step) + 0.5 * step
         ys = np.arange(y0, y1, step) + 0.5 * step
         gx, gy = np.meshgrid(xs, ys)

@@ -35,7 +35,8 @@ def triangulate(polygon: np.ndarray, max_area: float | None = None) -> tuple[np.
     # Mesh in coordinates relative to the cage's own corner, rounded far below a pixel: the
     # same cage placed at another whole-pixel offset (a window of the canvas, as the adapters
     # and the windowed pipeline use) then gets exactly the same mesh, shifted.
-    origin = np.floor(polygon.min(axis=0))
+    # column by column: numpy 2.4's min along axis 0 of an (N, 2) array is 10-100x slower
+    origin = np.floor(np.array([polygon[:, 0].min(), polygon[:, 1].min()]))
     local = np.round(polygon - origin, 9)
     if max_area is None:
         max_area = max(abs(polygon_area(local)) / TARGET_TRIANGLES, MIN_AREA)

@@ -17,7 +17,7 @@ import math
 import threading
 
 import numpy as np
-from numba import njit
+from numba import njit, uint64
 
 from .raster import triangle_at
 
@@ -32,9 +32,10 @@ def _slope(xa, ya, xb, yb):
     return (xb - xa) / (yb - ya) if yb > ya else 0.0
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _source_map(screen, tris, order, attr, x0, y0, h, w, sx, sy, out):
-    flat = out.reshape(-1)
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def _source_map(screen, tris, order, attr, x0, y0, h, w, sx, sy, flat):
+    ylast = y0 + h - 1
+    xlast = x0 + w - 1
     for oi in range(order.shape[0]):
         a, b, c, ax, ay, bx, by, cx, cy = triangle_at(screen, tris, order[oi])
         # vertices sorted by y: (qx0, qy0) lowest, (qx2, qy2) highest
@@ -46,53 +47,60 @@ def _source_map(screen, tris, order, attr, x0, y0, h, w, sx, sy, out):
             if qy1 < qy0:
                 qx0, qy0, qx1, qy1 = qx1, qy1, qx0, qy0
         r0 = max(int(math.ceil(qy0 - TOL - 0.5)), y0)
-        r1 = min(int(math.floor(qy2 + TOL - 0.5)), y0 + h - 1)
+        r1 = min(int(math.floor(qy2 + TOL - 0.5)), ylast)
         if r0 > r1:
             continue
         area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
         if abs(area) < 1e-12:
             continue
         inv = 1.0 / area
-        # the rest position minus the origin and the half pixel, as an affine function of the
-        # posed pixel centre, relative to vertex a: u = ua + ux * (x - ax) + uy * (y - ay)
+        # the rest position minus the origin and the half pixel is an affine function of the
+        # posed pixel (column px, row py): u = uo + ux * px + uy * py (likewise v)
         ua = attr[a, 0] - sx; ub = attr[b, 0] - sx; uc = attr[c, 0] - sx
         va = attr[a, 1] - sy; vb = attr[b, 1] - sy; vc = attr[c, 1] - sy
         ux = ((ub - ua) * (cy - ay) - (uc - ua) * (by - ay)) * inv
         uy = ((uc - ua) * (bx - ax) - (ub - ua) * (cx - ax)) * inv
         vx = ((vb - va) * (cy - ay) - (vc - va) * (by - ay)) * inv
         vy = ((vc - va) * (bx - ax) - (vb - va) * (cx - ax)) * inv
+        uo = ua + ux * (0.5 - ax) + uy * (0.5 - ay)
+        vo = va + vx * (0.5 - ax) + vy * (0.5 - ay)
         # a row's span lies between the long edge (0-2) and a short one (0-1 below vertex 1,
         # 1-2 above), each evaluated from its lower vertex up, so that triangles sharing an
         # edge agree on where a row crosses it; near vertex 1 both short edges count
         s02 = _slope(qx0, qy0, qx2, qy2)
         s01 = _slope(qx0, qy0, qx1, qy1)
         s12 = _slope(qx1, qy1, qx2, qy2)
+        below1 = qy1 + TOL
+        above1 = qy1 - TOL
+        row = (r0 - y0) * w - x0      # flat pixel index of column 0 of row r0
         for py in range(r0, r1 + 1):
             yc = py + 0.5
             ycl = min(max(yc, qy0), qy2)
             xl = xr = qx0 + (ycl - qy0) * s02
-            if yc <= qy1 + TOL:
+            if yc <= below1:
                 x = qx0 + (min(ycl, qy1) - qy0) * s01
                 xl = min(xl, x)
                 xr = max(xr, x)
-            if yc >= qy1 - TOL:
+            if yc >= above1:
                 x = qx1 + (max(ycl, qy1) - qy1) * s12
                 xl = min(xl, x)
                 xr = max(xr, x)
-                if yc <= qy1 + TOL:
+                if yc <= below1:
                     xl = min(xl, qx1)
                     xr = max(xr, qx1)
             c0 = max(int(math.ceil(xl - TOL - 0.5)), x0)
-            c1 = min(int(math.floor(xr + TOL - 0.5)), x0 + w - 1)
-            if c0 > c1:
-                continue
-            dy = yc - ay
-            u = ua + ux * (c0 + 0.5 - ax) + uy * dy
-            v = va + vx * (c0 + 0.5 - ax) + vy * dy
-            base = ((py - y0) * w + (c0 - x0)) * 2
-            for k in range(c1 - c0 + 1):
-                flat[base + 2 * k] = u + ux * k
-                flat[base + 2 * k + 1] = v + vx * k
+            c1 = min(int(math.floor(xr + TOL - 0.5)), xlast)
+            u = uo + ux * c0 + uy * py
+            v = vo + vx * c0 + vy * py
+            # unsigned indices: no negative-index wraparound in the innermost loop
+            i = uint64(2 * (row + c0))
+            row += w
+            for _ in range(c1 - c0 + 1):
+                flat[i] = u
+                flat[i + uint64(1)] = v
+                u += ux
+                v += vx
+                i += uint64(2)
 
 
 def source_map(screen: np.ndarray, triangles: np.ndarray, order: np.ndarray, attr: np.ndarray,
@@ -123,10 +131,12 @@ def source_map(screen: np.ndarray, triangles: np.ndarray, order: np.ndarray, att
 
 def fill_source_map(screen, triangles, order, attr, box, origin, out: np.ndarray) -> None:
     """:func:`source_map` into ``out`` ((h, w, 2) float32, C-contiguous, already :data:`OUTSIDE`)."""
+    if not out.flags.c_contiguous:
+        raise ValueError("fill_source_map needs a C-contiguous map")
     if out.size and len(order):
         _source_map(np.ascontiguousarray(screen, np.float64), _indices(triangles), _indices(order),
                     np.ascontiguousarray(attr, np.float64), box[0], box[1], out.shape[0], out.shape[1],
-                    float(origin[0]) + 0.5, float(origin[1]) + 0.5, out)
+                    float(origin[0]) + 0.5, float(origin[1]) + 0.5, out.reshape(-1))
 
 
 def _indices(a: np.ndarray) -> np.ndarray:
