@@ -72,35 +72,51 @@ def _source_map(screen, tris, order, attr, x0, y0, h, w, sx, sy, flat):
         s12 = _slope(qx1, qy1, qx2, qy2)
         below1 = qy1 + TOL
         above1 = qy1 - TOL
-        row = (r0 - y0) * w - x0      # flat pixel index of column 0 of row r0
-        for py in range(r0, r1 + 1):
-            yc = py + 0.5
-            ycl = min(max(yc, qy0), qy2)
-            xl = xr = qx0 + (ycl - qy0) * s02
-            if yc <= below1:
-                x = qx0 + (min(ycl, qy1) - qy0) * s01
-                xl = min(xl, x)
-                xr = max(xr, x)
-            if yc >= above1:
-                x = qx1 + (max(ycl, qy1) - qy1) * s12
-                xl = min(xl, x)
-                xr = max(xr, x)
-                if yc <= below1:
-                    xl = min(xl, qx1)
-                    xr = max(xr, qx1)
-            c0 = max(int(math.ceil(xl - TOL - 0.5)), x0)
-            c1 = min(int(math.floor(xr + TOL - 0.5)), xlast)
-            u = uo + ux * c0 + uy * py
-            v = vo + vx * c0 + vy * py
-            # unsigned indices: no negative-index wraparound in the innermost loop
-            i = uint64(2 * (row + c0))
+        row = (r0 - y0) * w - x0      # flat pixel index of column 0 of row py
+        py = r0
+        # rows below vertex 1: the long edge and edge 0-1
+        while py <= r1 and py + 0.5 < above1:
+            dy = max(py + 0.5, qy0) - qy0
+            xa = qx0 + dy * s02
+            xb = qx0 + dy * s01
+            _span(flat, row, min(xa, xb), max(xa, xb), x0, xlast, uo, ux, uy, vo, vx, vy, py)
             row += w
-            for _ in range(c1 - c0 + 1):
-                flat[i] = u
-                flat[i + uint64(1)] = v
-                u += ux
-                v += vx
-                i += uint64(2)
+            py += 1
+        # rows at vertex 1 (within TOL of it): both short edges and the vertex itself
+        while py <= r1 and py + 0.5 <= below1:
+            ycl = min(max(py + 0.5, qy0), qy2)
+            xa = qx0 + (ycl - qy0) * s02
+            xb = qx0 + (min(ycl, qy1) - qy0) * s01
+            xc = qx1 + (max(ycl, qy1) - qy1) * s12
+            _span(flat, row, min(min(min(xa, xb), xc), qx1), max(max(max(xa, xb), xc), qx1),
+                  x0, xlast, uo, ux, uy, vo, vx, vy, py)
+            row += w
+            py += 1
+        # rows above vertex 1: the long edge and edge 1-2
+        while py <= r1:
+            ycl = min(py + 0.5, qy2)
+            xa = qx0 + (ycl - qy0) * s02
+            xb = qx1 + (ycl - qy1) * s12
+            _span(flat, row, min(xa, xb), max(xa, xb), x0, xlast, uo, ux, uy, vo, vx, vy, py)
+            row += w
+            py += 1
+
+
+@njit(cache=True, nogil=True, inline="always", error_model="numpy", boundscheck=False)
+def _span(flat, row, xl, xr, x0, xlast, uo, ux, uy, vo, vx, vy, py):
+    """Fill the pixels of row ``py`` whose centres lie in [xl - TOL, xr + TOL]."""
+    c0 = max(int(math.ceil(xl - TOL - 0.5)), x0)
+    c1 = min(int(math.floor(xr + TOL - 0.5)), xlast)
+    u = uo + ux * c0 + uy * py
+    v = vo + vx * c0 + vy * py
+    # unsigned indices: no negative-index wraparound in the innermost loop
+    i = uint64(2 * (row + c0))
+    for _ in range(c1 - c0 + 1):
+        flat[i] = u
+        flat[i + uint64(1)] = v
+        u += ux
+        v += vx
+        i += uint64(2)
 
 
 def source_map(screen: np.ndarray, triangles: np.ndarray, order: np.ndarray, attr: np.ndarray,
