@@ -84,6 +84,19 @@ def reach(points: np.ndarray, bones: np.ndarray, owner: int, direction: np.ndarr
     return max(0.0, float((d[near] @ direction).max()))
 
 
+def tight_layout(bones: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Owners, frames and local coordinates of the paper's vertices (:func:`paper_layout`),
+    each as far out in its direction as ``points`` reach near its joint, plus ``TARGET``."""
+    owners, frames, dirs = paper_layout(len(bones))
+    tangents = fr.joint_tangents(bones)
+    local = np.empty_like(dirs)
+    for i, (k, (u, v)) in enumerate(zip(owners, dirs)):
+        t = tangents[k]
+        world = u * t + v * np.array([-t[1], t[0]])
+        local[i] = dirs[i] * (reach(points, bones, k, world, t) + TARGET)
+    return owners, frames, local
+
+
 class BonesCage(CageBase):
     """The paper's cage: 3 vertices per chain end, 2 per inner joint, tight offsets."""
 
@@ -92,13 +105,7 @@ class BonesCage(CageBase):
     def build(self, bones: np.ndarray, selection: Selection) -> Cage:
         bones = np.asarray(bones, np.float64)
         pts = selected_points(selection)
-        owners, frames, dirs = paper_layout(len(bones))
-        tangents = fr.joint_tangents(bones)
-        local = np.empty_like(dirs)
-        for i, (k, (u, v)) in enumerate(zip(owners, dirs)):
-            t = tangents[k]
-            world = u * t + v * np.array([-t[1], t[0]])
-            local[i] = dirs[i] * (reach(pts, bones, k, world, t) + TARGET)
+        owners, frames, local = tight_layout(bones, pts)
         return fit_cage(self.name, bones, pts, owners, frames, local,
                         np.zeros(len(owners), bool))
 

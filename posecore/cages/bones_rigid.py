@@ -36,7 +36,7 @@ import numpy as np
 from ..data import Cage, Selection
 from . import frames as fr
 from .base import CageBase, deform_cage
-from .bones import TARGET, fit_cage, paper_layout, reach, selected_points
+from .bones import TARGET, fit_cage, selected_points, tight_layout
 
 #: a pair sits this many times its side's offset away from an inner joint
 #: (beyond the inner corner of a right-angle bend, so the cage does not fold there)
@@ -107,14 +107,7 @@ def rigid_layout(bones: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.
     owners, frames, local, extra : per vertex (see :class:`~posecore.data.Cage`).
     """
     n = len(bones)
-    p_owners, _, p_dirs = paper_layout(n)
-    tangents = fr.joint_tangents(bones)
-    # the paper's vertices, tight (same rule as ``bones``)
-    paper_local = np.empty_like(p_dirs)
-    for i, (k, (u, v)) in enumerate(zip(p_owners, p_dirs)):
-        t = tangents[k]
-        world = u * t + v * np.array([-t[1], t[0]])
-        paper_local[i] = p_dirs[i] * (reach(points, bones, k, world, t) + TARGET)
+    p_owners, _, paper_local = tight_layout(bones, points)  # the paper's vertices, as ``bones``
     left = {k: paper_local[k, 1] for k in range(n)}                 # v > 0 side
     right = {k: -paper_local[n + 1 + (n - 1 - k), 1] for k in range(n)}  # v < 0 side, as distance
 
