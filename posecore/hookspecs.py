@@ -14,42 +14,43 @@ A plugin is a module (or object) with functions decorated by
 
 The built-in strategies are registered in exactly this way.  A hook with a name not
 listed here, or with an argument other than ``register``, is an error naming the plugin.
+
+There is one hook per family of :data:`posecore.strategies.PROTOCOLS`, made here from that
+table: ``posecore_register_<family>(register: Register[<Protocol>]) -> None``, documented by
+the Protocol's docstring.  A new family is one row there and gets its hook, its check
+(:mod:`posecore.contract`) and its line in ``posecore plugins``.
 """
 from __future__ import annotations
 
+import inspect
+from typing import Callable
+
 import pluggy
 
-from .strategies import (CageGenerator, HoleFiller, ImageFormat, Register, SelectionSource,
-                         Warper, WeightSolver)
+from .strategies import PROTOCOLS, Register
 
 hookspec = pluggy.HookspecMarker("posecore")
 
 
-@hookspec
-def posecore_register_selection_sources(register: Register[SelectionSource]) -> None:
-    """Register selection sources: the key of a selection entry, e.g. ``{"op": "add", "polygon": ...}``."""
+def hook_name(family: str) -> str:
+    """``hole_fillers`` -> ``posecore_register_hole_fillers``."""
+    return f"posecore_register_{family}"
 
 
-@hookspec
-def posecore_register_cage_generators(register: Register[CageGenerator]) -> None:
-    """Register cage generators (bones -> rest cage, posed bones -> posed cage; see ``CageBase``)."""
+def _hookspec(family: str, protocol: type) -> Callable[..., None]:
+    """The typed, documented hookspec of one family."""
+    def hook(register):
+        """(documented below)"""
+    hook.__name__ = hook.__qualname__ = hook_name(family)
+    hook.__annotations__ = {"register": Register[protocol], "return": None}
+    hook.__doc__ = (f"Register {family.replace('_', ' ')}: call ``register`` once with each "
+                    f"strategy, a :class:`posecore.strategies.{protocol.__name__}`.\n\n"
+                    + inspect.getdoc(protocol))
+    return hookspec(hook)
 
 
-@hookspec
-def posecore_register_weight_solvers(register: Register[WeightSolver]) -> None:
-    """Register weight solvers (cage -> mesh with per-vertex cage coordinates)."""
-
-
-@hookspec
-def posecore_register_warpers(register: Register[Warper]) -> None:
-    """Register warpers (part pixels + rest/posed mesh -> posed pixels)."""
-
-
-@hookspec
-def posecore_register_hole_fillers(register: Register[HoleFiller]) -> None:
-    """Register hole-fillers (fill the area a part moved away from; see ``FillerBase``)."""
-
-
-@hookspec
-def posecore_register_image_formats(register: Register[ImageFormat]) -> None:
-    """Register image formats (read and write files by extension)."""
+#: family -> its hookspec, in the pipeline's order
+HOOKS: dict[str, Callable[..., None]] = {family: _hookspec(family, protocol)
+                                         for family, protocol in PROTOCOLS.items()}
+globals().update({hook.__name__: hook for hook in HOOKS.values()})
+__all__ = ["hookspec", "hook_name", "HOOKS", *(hook.__name__ for hook in HOOKS.values())]

@@ -28,7 +28,7 @@ hookimpl = pluggy.HookimplMarker("posecore")
 ENTRY_POINT_GROUP = "posecore"
 
 #: family name -> hook name (``posecore_register_<family>``); the order is the pipeline's order.
-FAMILIES = {family: f"posecore_register_{family}" for family in PROTOCOLS}
+FAMILIES = {family: hookspecs.hook_name(family) for family in PROTOCOLS}
 
 
 def builtin_modules() -> dict[str, str]:

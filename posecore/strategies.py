@@ -19,7 +19,7 @@ from .limits import Limits
 
 
 class SelectionSource(Protocol):
-    """Selected by the key of a selection entry: ``{"op": "add", "<name>": params}``."""
+    """A selection source: the key of a selection entry, ``{"op": "add", "<name>": params}``."""
 
     name: str
 
@@ -31,7 +31,8 @@ class SelectionSource(Protocol):
 
 
 class CageGenerator(Protocol):
-    """Bones + selection -> a cage (:meth:`build`), posed bones -> posed cage (:meth:`deform`)."""
+    """A cage generator (spec key ``cage_generator``): bones + selection -> a cage
+    (:meth:`build`), posed bones -> posed cage (:meth:`deform`); see ``posecore.CageBase``."""
 
     name: str
 
@@ -46,6 +47,8 @@ class CageGenerator(Protocol):
 
 
 class WeightSolver(Protocol):
+    """A weight solver (spec key ``solver``): cage -> mesh with per-vertex cage coordinates."""
+
     name: str
 
     def solve(self, cage: Cage) -> Weights:
@@ -53,6 +56,8 @@ class WeightSolver(Protocol):
 
 
 class Warper(Protocol):
+    """A warper (spec key ``warper``): part pixels + rest / posed mesh -> posed pixels."""
+
     name: str
 
     def warp(self, part: Patch, rest: np.ndarray, posed: np.ndarray, triangles: np.ndarray,
@@ -62,6 +67,9 @@ class Warper(Protocol):
 
 
 class HoleFiller(Protocol):
+    """A hole-filler (spec key ``fill``): fills the area a part moved away from; see
+    ``posecore.FillerBase``."""
+
     name: str
 
     def fill(self, layer: np.ndarray, hole: np.ndarray, avoid: np.ndarray) -> np.ndarray:
@@ -71,6 +79,8 @@ class HoleFiller(Protocol):
 
 
 class ImageFormat(Protocol):
+    """An image format: reads and writes files by their extension; see ``posecore.FormatBase``."""
+
     name: str
     extensions: tuple[str, ...]
     can_read: bool = True     # (attributes with a value here are optional)
