@@ -12,8 +12,8 @@ The public API (see :mod:`posecore.pipeline` for the pipeline, top to bottom)::
     posed = posecore.pose_part(rig, new_joints)       # posed.patch holds the pixels
 
 Plugins (``docs/plugins.md``): :data:`hookimpl`, the Protocols of
-:mod:`posecore.strategies`, :class:`CageBase` for cage generators and :class:`FillerBase`
-for hole-fillers.
+:mod:`posecore.strategies`, :class:`CageBase` for cage generators, :class:`FillerBase`
+for hole-fillers and :class:`FormatBase` for image formats.
 
 Names are imported on first use, so that ``posecore`` on the command line can refuse a
 bad file from its header before the numerical stack (numba, scipy) is loaded: a refused
@@ -26,6 +26,7 @@ __version__ = "0.1.0"
 _EXPORTS = {
     ".cages.base": ("CageBase",),
     ".fillers.base": ("FillerBase",),
+    ".formats.base": ("FormatBase",),
     ".data": ("Cage", "Patch", "PixelFormat", "Rig", "Selection", "Weights"),
     ".document": ("Document", "Group", "Layer"),
     ".errors": ("PosecoreError", "PosecoreWarning"),

@@ -14,6 +14,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .data import Cage, Patch, Weights
+from .document import Document
 from .errors import PosecoreError
 from .strategies import PROTOCOLS
 
@@ -53,7 +54,28 @@ def check_strategy(strategy: Any, family: str, plugin: str) -> str:
         if not callable(getattr(strategy, method, None)):
             raise PosecoreError(f"plugin {plugin!r}: {pretty(family)} {name!r} has no method "
                                 f"{method!r} (see posecore.strategies.{PROTOCOLS[family].__name__})")
+    problem = FAMILY_CHECKS[family](strategy) if family in FAMILY_CHECKS else None
+    if problem:
+        raise PosecoreError(f"plugin {plugin!r}: {pretty(family)} {name!r}: {problem}")
     return name
+
+
+def _format_problem(strategy: Any) -> str | None:
+    """What is wrong with an image format beyond its Protocol (``None``: nothing)."""
+    from .formats.base import FormatBase, target_problem
+    if not (getattr(strategy, "can_read", True) or getattr(strategy, "can_write", True)):
+        return "it can neither read nor write (a FormatBase names a `reader` or a `writer`)"
+    if isinstance(strategy, FormatBase):
+        for attr in ("reader", "writer", "header_reader"):
+            value = getattr(strategy, attr)
+            problem = value and target_problem(value)
+            if problem:
+                return f"{attr} {problem}"
+    return None
+
+
+#: family -> check(strategy) giving None or what is wrong, run after the Protocol's
+FAMILY_CHECKS: dict[str, Callable[[Any], str | None]] = {"image_formats": _format_problem}
 
 
 # --------------------------------------------------------------------------- results
@@ -108,6 +130,10 @@ def _filled(result, layer, *_, **__) -> str | None:
     return _array(result, layer.shape, "the filled layer")
 
 
+def _document(result, *_, **__) -> str | None:
+    return None if isinstance(result, Document) else f"{type(result).__name__}, not a posecore.Document"
+
+
 #: (family, method) -> check(result, *the call's arguments) giving None or what is wrong (extra
 #: arguments a strategy takes beyond its Protocol's pass through unchecked)
 RESULT_CHECKS: dict[tuple[str, str], Callable[..., str | None]] = {
@@ -116,6 +142,7 @@ RESULT_CHECKS: dict[tuple[str, str], Callable[..., str | None]] = {
     ("weight_solvers", "solve"): _weights,
     ("warpers", "warp"): _patch,
     ("hole_fillers", "fill"): _filled,
+    ("image_formats", "read"): _document,
 }
 
 

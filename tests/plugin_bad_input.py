@@ -49,6 +49,14 @@ ROWS = [
      "        return [[0, 0], [10, 0], [10, 10]]\n\n\n" + HOOK.format(family="cage_generators", obj="Square()"),
      {"cage_generator": "square"},
      "spec parts[0] (bar): cage generator 'square' (plugin 'bad'): build() returned list, not a posecore.Cage"),
+    ("plugin-format-bad-reader", "a plugin's `FormatBase` names its reader `posecore_bad.read` (no `:`)",
+     "class Tga(posecore.FormatBase):\n    name = 'tga2'\n    extensions = ('tga',)\n"
+     "    reader = 'posecore_bad.read'\n\n\n" + HOOK.format(family="image_formats", obj="Tga()"), {},
+     "plugin 'bad': image format 'tga2': reader 'posecore_bad.read' is not 'module:function'"),
+    ("plugin-format-missing-module", "a plugin's `FormatBase` names a writer in a module that is not there",
+     "class Tga(posecore.FormatBase):\n    name = 'tga2'\n    extensions = ('tga',)\n"
+     "    writer = 'posecore_bad_io:write'\n\n\n" + HOOK.format(family="image_formats", obj="Tga()"), {},
+     "plugin 'bad': image format 'tga2': writer 'posecore_bad_io:write': no module named 'posecore_bad_io'"),
 ]
 
 

@@ -215,3 +215,76 @@ def test_misuse_is_refused_when_the_plugin_registers():
         plugins.register_plugin(Typo(), name="typo")
     assert not plugins.pm.has_plugin("typo")
     assert "mesh" in plugins.registry().names("warpers")
+
+
+# --------------------------------------------------------------------------- format plugins
+
+class FlipFormat(posecore.FormatBase):
+    """A throwaway format: ``.flip`` files are PNGs read upside down (functions named, not imported)."""
+    name = "flip"
+    extensions = ("flip",)
+    reader = "test_plugins:read_flip"
+    writer = "test_plugins:write_flip"
+
+
+def read_flip(path, limits):
+    import shutil
+    png = path.with_suffix(".tmp.png")
+    shutil.copyfile(path, png)
+    doc = posecore.read_document(png, limits)
+    png.unlink()
+    flipped = np.ascontiguousarray(doc.composite()[::-1])
+    return posecore.Document(doc.width, doc.height, posecore.Group(children=(posecore.Layer("flip", flipped),)),
+                             doc.pixel_format)
+
+
+def write_flip(path, document):
+    path.write_bytes(b"FLIP" + document.composite().tobytes())
+
+
+class FormatPlugin:
+    def __init__(self, fmt):
+        self.fmt = fmt
+
+    @posecore.hookimpl
+    def posecore_register_image_formats(self, register):
+        register(self.fmt)
+
+
+def test_format_base_reads_and_writes_through_the_named_functions(tmp_path):
+    fmt = FlipFormat()
+    assert fmt.can_read and fmt.can_write and fmt.layered
+    plugins.register_plugin(FormatPlugin(fmt), name="flip-plugin")
+    try:
+        src = tmp_path / "in.flip"
+        src.write_bytes((SAMPLES / "man_01.png").read_bytes())
+        doc = posecore.read_document(src)
+        plain = posecore.read_document(SAMPLES / "man_01.png").composite()
+        assert np.array_equal(doc.composite(), plain[::-1])
+        posecore.write_document(tmp_path / "out.flip", doc)
+        assert (tmp_path / "out.flip").read_bytes()[:4] == b"FLIP"
+        # a reader returning something else than a Document names the plugin
+        with pytest.raises(PosecoreError, match=r"^image format 'flip' \(plugin 'flip-plugin'\): "
+                                                r"read\(\) returned ndarray, not a posecore.Document"):
+            fmt.read = lambda path, limits: np.zeros(3)
+            posecore.read_document(src)
+        del fmt.read
+        fmt.reader = "posecore:no_such_function"
+        with pytest.raises(PosecoreError, match=r"^image format 'flip': cannot load 'posecore:no_such_function'"):
+            posecore.read_document(src)
+    finally:
+        plugins.unregister_plugin("flip-plugin")
+
+
+def test_a_format_that_can_do_nothing_is_refused():
+    class Nothing(posecore.FormatBase):
+        name = "nothing"
+        extensions = ("nothing",)
+
+    plugins.register_plugin(FormatPlugin(Nothing()), name="nothing-plugin")
+    try:
+        with pytest.raises(PosecoreError, match=r"^plugin 'nothing-plugin': image format 'nothing': "
+                                                r"it can neither read nor write"):
+            plugins.registry()
+    finally:
+        plugins.unregister_plugin("nothing-plugin")

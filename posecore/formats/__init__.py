@@ -33,7 +33,7 @@ def format_for(path: str | Path, purpose: str = "read"):
     candidates.sort(key=lambda e: e.plugin == "formats")  # plugins first, built-in last
     for entry in candidates:
         if getattr(entry.strategy, f"can_{purpose}", True):
-            return entry.strategy
+            return plugins.registry().get("image_formats", entry.name)  # its results checked
     known = sorted({x for e in reg.values() for x in getattr(e.strategy, "extensions", ())})
     what = "read" if purpose == "read" else "write"
     raise PosecoreError(f"unsupported image format '.{ext}' for {str(path)!r}: cannot {what} it (known: {', '.join(known)})")

@@ -9,43 +9,23 @@ files (``Document.attachments``, e.g. the re-editable rig) travel under
 The reader and writer (:mod:`.ora`) are imported on first use; :mod:`.header`
 reads the sizes alone, cheaply.
 """
-from pathlib import Path
-
-from posecore.plugins import hookimpl
+import posecore
+from posecore.formats.base import lazy_module_attributes
 
 __all__ = ["OraFormat", "read_ora", "write_ora", "posecore_register_image_formats"]
+__getattr__ = lazy_module_attributes(__name__, {"read_ora": ".ora", "write_ora": ".ora"})
 
 
-def __getattr__(name):
-    if name in ("read_ora", "write_ora"):
-        from . import ora
-        return getattr(ora, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-class OraFormat:
-    """The ``ora`` image format strategy."""
+class OraFormat(posecore.FormatBase):
+    """The ``ora`` image format strategy: the whole layer stack is written."""
 
     name = "ora"
     extensions = ("ora",)
-    can_read = True
-    can_write = True
-    layered = True  # the CLI writes the whole layer stack, not just the composite
-
-    def read(self, path: Path, limits):
-        from .ora import read_ora
-        return read_ora(Path(path), limits)
-
-    def write(self, path: Path, document) -> None:
-        from .ora import write_ora
-        write_ora(Path(path), document)
-
-    def header(self, path: Path, limits) -> list[tuple[int, int, int, str]]:
-        """``(width, height, channels, dtype)`` of the canvas, then of every layer."""
-        from .header import header_rows
-        return header_rows(Path(path), limits)
+    reader = "posecore_ora.ora:read_ora"
+    writer = "posecore_ora.ora:write_ora"
+    header_reader = "posecore_ora.header:header_rows"
 
 
-@hookimpl
+@posecore.hookimpl
 def posecore_register_image_formats(register):
     register(OraFormat())

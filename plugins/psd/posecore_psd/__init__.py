@@ -10,45 +10,27 @@ posecore's rig record travels as a plug-in image resource.
 """
 from pathlib import Path
 
-from posecore.plugins import hookimpl
+import posecore
+from posecore.formats.base import lazy_module_attributes
 
 from .header import header_rows, read_header
 
 __all__ = ["PsdFormat", "PsbFormat", "read_psd", "write_psd", "read_header", "stored_composite",
            "posecore_register_image_formats"]
+# the reader and writer (psd-tools, numpy) are imported on first use
+__getattr__ = lazy_module_attributes(__name__, {"read_psd": ".read", "stored_composite": ".read",
+                                                "write_psd": ".write"})
 
 
-def __getattr__(name):  # the reader and writer (psd-tools, numpy) are imported on first use
-    if name in ("read_psd", "stored_composite"):
-        from . import read
-        return getattr(read, name)
-    if name == "write_psd":
-        from .write import write_psd
-        return write_psd
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-class PsdFormat:
-    """The ``psd`` image format strategy."""
+class PsdFormat(posecore.FormatBase):
+    """The ``psd`` image format strategy: the whole layer stack is written; the header rows
+    come from the file's header and layer records (no pixel is decoded)."""
 
     name = "psd"
     extensions = ("psd",)
-    can_read = True
-    can_write = True
-    layered = True  # the CLI writes the whole layer stack, not just the composite
-
-    def read(self, path: Path, limits):
-        from .read import read_psd
-        return read_psd(Path(path), limits)
-
-    def write(self, path: Path, document) -> None:
-        from .write import write_psd
-        write_psd(Path(path), document)
-
-    def header(self, path: Path, limits) -> list[tuple[int, int, int, str]]:
-        """``(width, height, channels, dtype)`` of the canvas, then of every layer record,
-        from the file's header and layer records (no pixel is decoded)."""
-        return header_rows(Path(path), limits)
+    reader = "posecore_psd.read:read_psd"
+    writer = "posecore_psd.write:write_psd"
+    header_reader = "posecore_psd.header:header_rows"
 
     def verify(self, path: Path) -> str | None:
         """Why a written PSD's header and layer records do not read back (``None``: they do)."""
@@ -67,10 +49,10 @@ class PsbFormat(PsdFormat):
 
     name = "psb"
     extensions = ("psb",)
-    can_write = False
+    writer = ""
 
 
-@hookimpl
+@posecore.hookimpl
 def posecore_register_image_formats(register):
     register(PsdFormat())
     register(PsbFormat())
