@@ -277,24 +277,31 @@ class Posing:
         for item in parts:
             item["name"] = f"{name}: {item['name']}"
 
+        def done(result):
+            if self.result is not None and self.result.present:
+                kdoc.remove_result(doc, self.result)
+            self.result = kdoc.add_result(doc, source, result["layers"])
+            self.frame.add(None, b"", True)
+            self._shown_full, self._live = False, False
+            self.say(self.warn(result, f"Applied: the group '{name}{kdoc.RESULT_SUFFIX}' is above "
+                                       f"'{name}', which is hidden. Ctrl+Z undoes it in one step."))
+        self._long_job("Apply", lambda progress: self.client.apply(key, parts, fill, self.read_layer,
+                                                                   on_progress=progress, name=name), done)
+        self.say("Applying…")
+
+    def _long_job(self, what: str, work, done) -> None:
+        """Run ``work(on_progress)`` as the one Apply / Animate job, showing its progress;
+        then ``done(result)``, or "<what> failed: ..." when it raised."""
         def progress(fraction, text=""):
             self.progress = (fraction, text)
 
-        def done(job):
+        def finished(job):
             self.progress = None
             if job.error is not None:
-                return self.say(f"Apply failed: {_one_line(job.error)}")
-            if self.result is not None and self.result.present:
-                kdoc.remove_result(doc, self.result)
-            self.result = kdoc.add_result(doc, source, job.result["layers"])
-            self.frame.add(None, b"", True)
-            self._shown_full, self._live = False, False
-            self.say(self.warn(job.result, f"Applied: the group '{name}{kdoc.RESULT_SUFFIX}' is above "
-                                           f"'{name}', which is hidden. Ctrl+Z undoes it in one step."))
+                return self.say(f"{what} failed: {_one_line(job.error)}")
+            return done(job.result)
         self.progress = (0.0, "starting")
-        self.jobs.submit("apply", lambda: self.client.apply(key, parts, fill, self.read_layer,
-                                                            on_progress=progress, name=name), done)
-        self.say("Applying…")
+        self.jobs.submit("apply", lambda: work(progress), finished)
 
     def revert(self) -> None:
         if self.result is None or not self.result.present:
@@ -331,26 +338,19 @@ class Posing:
         name, source, doc, fmt = self.source.name(), self.source, self.doc, dict(self.fmt)
         timeline.check_format(fmt)
 
-        def progress(fraction, text=""):
-            self.progress = (fraction, text)
-
-        def done(job):
-            self.progress = None
-            if job.error is not None:
-                return self.say(f"Animate failed: {_one_line(job.error)}")
+        def done(result):
             try:
-                node, count = timeline.add_animation(doc, source, fmt, job.result)
+                node, count = timeline.add_animation(doc, source, fmt, result)
             except UserError as exc:
                 return self.say(str(exc))
             self.animated = kdoc.Result(kdoc.node_id(source), kdoc.node_id(node))
             self.frame.add(None, b"", True)
             self._shown_full = False
-            self.say(self.warn(job.result, f"Animated: {count} frames at {fps} fps in the layer "
-                                           f"'{node.name()}'; '{name}' is hidden."))
-        self.progress = (0.0, "starting")
-        self.jobs.submit("apply", lambda: self.client.animate(key, parts, fps=fps, loop=False, fill=fill,
-                                                              read_layer=self.read_layer,
-                                                              on_progress=progress, name=name), done)
+            self.say(self.warn(result, f"Animated: {count} frames at {fps} fps in the layer "
+                                       f"'{node.name()}'; '{name}' is hidden."))
+        self._long_job("Animate", lambda progress: self.client.animate(
+            key, parts, fps=fps, loop=False, fill=fill, read_layer=self.read_layer,
+            on_progress=progress, name=name), done)
         self.say("Rendering the animation…")
 
     # ------------------------------------------------------------------ the timer
