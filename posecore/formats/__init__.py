@@ -25,6 +25,11 @@ from .verify import verify_written
 
 
 def format_for(path: str | Path, purpose: str = "read"):
+    """The image format strategy that reads (``purpose="read"``) or writes a file like ``path``."""
+    return _entry_for(path, purpose).strategy
+
+
+def _entry_for(path: str | Path, purpose: str) -> plugins.Entry:
     ext = Path(path).suffix.lower().lstrip(".")
     if not ext:
         raise PosecoreError(f"cannot tell the image format of {str(path)!r}: it has no extension")
@@ -33,7 +38,7 @@ def format_for(path: str | Path, purpose: str = "read"):
     candidates.sort(key=lambda e: e.plugin == "formats")  # plugins first, built-in last
     for entry in candidates:
         if getattr(entry.strategy, f"can_{purpose}", True):
-            return plugins.registry().get("image_formats", entry.name)  # its results checked
+            return entry
     known = sorted({x for e in reg.values() for x in getattr(e.strategy, "extensions", ())})
     what = "read" if purpose == "read" else "write"
     raise PosecoreError(f"unsupported image format '.{ext}' for {str(path)!r}: cannot {what} it (known: {', '.join(known)})")
@@ -48,10 +53,10 @@ def read_document(path: str | Path, limits: Limits | None = None) -> Document:
     if path.is_dir():
         raise PosecoreError(f"input is a folder, not an image: {path}")
     check_regular_file(path, "input")
-    fmt = format_for(path, "read")
+    entry = _entry_for(path, "read")
     check_claimed_size(path, limits)
-    with quiet_native_stderr():
-        return fmt.read(path, limits)
+    with quiet_native_stderr():  # what read() returns is checked (naming the plugin)
+        return plugins.registry().get("image_formats", entry.name).read(path, limits)
 
 
 def write_document(path: str | Path, document: Document) -> None:
