@@ -40,7 +40,7 @@ def hook_name(family: str) -> str:
 def _hookspec(family: str, protocol: type) -> Callable[..., None]:
     """The typed, documented hookspec of one family."""
     def hook(register):
-        """(documented below)"""
+        """(the docstring is set below, from the Protocol)"""
     hook.__name__ = hook.__qualname__ = hook_name(family)
     hook.__annotations__ = {"register": Register[protocol], "return": None}
     hook.__doc__ = (f"Register {family.replace('_', ' ')}: call ``register`` once with each "

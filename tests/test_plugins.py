@@ -288,3 +288,18 @@ def test_a_format_that_can_do_nothing_is_refused():
             plugins.registry()
     finally:
         plugins.unregister_plugin("nothing-plugin")
+
+
+def test_every_family_has_a_typed_documented_hookspec():
+    import inspect
+    from posecore import hookspecs
+    from posecore.strategies import PROTOCOLS, Register
+    assert sorted(plugins.FAMILIES.values()) == sorted(
+        name for name in dir(plugins.pm.hook) if name.startswith("posecore_register_"))
+    for family, protocol in PROTOCOLS.items():
+        spec = getattr(hookspecs, plugins.FAMILIES[family])
+        assert list(inspect.signature(spec).parameters) == ["register"]
+        assert spec.__annotations__["register"] == Register[protocol]
+        assert protocol.__name__ in spec.__doc__ and inspect.getdoc(protocol) in spec.__doc__
+        assert vars(protocol).get("__doc__")  # its own docstring, not Protocol's
+        assert plugins.pm.hook.__dict__[plugins.FAMILIES[family]].spec.argnames == ("register",)
