@@ -266,7 +266,8 @@ def bench_weights_igl(quick: bool) -> list[dict]:
         ours_solve = lambda: solve_harmonic(P, T, B, bv)  # noqa: E731
         igl_solve = lambda: igl.harmonic(P, F, b, bv, 1)  # noqa: E731
         igl_solve()
-        runs = (5 if quick else 9) if vertices < 20000 else 3
+        # ~1 s of each per size: on a busy 2-core machine a short solve needs many runs for a median
+        runs = 5 if quick else {3300: 25, 13000: 11}.get(vertices, 5)
         t_o, t_i = interleaved(ours_solve, igl_solve, runs)
         w_ours, w_igl = ours_solve(), igl_solve()
         diff = float(np.abs(w_ours - w_igl).max())
