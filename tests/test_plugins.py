@@ -294,8 +294,8 @@ def test_every_family_has_a_typed_documented_hookspec():
     import inspect
     from posecore import hookspecs
     from posecore.strategies import PROTOCOLS, Register
-    assert sorted(plugins.FAMILIES.values()) == sorted(
-        name for name in dir(plugins.pm.hook) if name.startswith("posecore_register_"))
+    assert sorted(plugins.FAMILIES.values()) == sorted(  # (a misspelt hook leaves a caller without spec)
+        name for name, caller in vars(plugins.pm.hook).items() if getattr(caller, "spec", None))
     for family, protocol in PROTOCOLS.items():
         spec = getattr(hookspecs, plugins.FAMILIES[family])
         assert list(inspect.signature(spec).parameters) == ["register"]
