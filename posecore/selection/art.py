@@ -86,12 +86,19 @@ SAME_ART = 0.12
 #: ... or lie behind a strip of the body's edge at most this wide (px) that the selection left
 EDGE_STRIP = 3.0
 #: ... and at least this many pixels long (not a corner where the limb meets the body's edge)
-STRIP_LENGTH = 16
+STRIP_LENGTH = 10
+#: the same colour is looked for this many times the band away: a stripe or the body's outline
+#: beside the cut can leave no pixel of the cut art's own colour within the band itself
+COLOUR_REACH = 2.0
+#: ink: straight colour whose lightest channel is at most this (an outline, a line)
+INK = 0.45
+#: ... and the seam's rim: its pixels this close (px, chessboard) to clear background
+EDGE_ROWS = 1
 
 
 def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: int) -> np.ndarray:
     """Per pixel of ``where``: is some ``body`` pixel within ``reach`` px of the same straight colour
-    (within :data:`SAME_ART`)?"""
+    (within :data:`SAME_ART`)?  (``reach``: :data:`COLOUR_REACH` times the band.)"""
     straight = px[..., :3] / np.maximum(px[..., 3:4], 1e-6)
     h, w = body.shape
     out = np.zeros((h, w), bool)
@@ -169,7 +176,7 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
     if not body.any():
         return cov
     near = (c > 0) & (px[..., 3] >= 0.5) & (ndimage.distance_transform_edt(~body) <= band)
-    reach = int(np.ceil(band))
+    reach = int(np.ceil(COLOUR_REACH * band))
     strips = edge_strip(px, body, first)
     seam = near & (continues_body(px, body, near, reach) | (ndimage.distance_transform_edt(~strips) <= band))
     ys, xs = np.nonzero(seam)
@@ -183,3 +190,28 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
     out = cov.copy()
     out[ys[root] + y0, xs[root] + x0] = 0.0
     return out
+
+
+def cut_art(layer: np.ndarray, kept: np.ndarray, drawn: np.ndarray) -> np.ndarray:
+    """Of the root seam ``kept`` (:func:`leave_root_seam`), what a hole-filler must not read as
+    drawn: the pixels outside the selection as drawn (a sliver of the body's edge along the
+    lasso, captured and given back), the ink (lightest straight channel at most :data:`INK`:
+    the end of the limb's outline where it joins the body's) and the seam's rim against clear
+    background (within :data:`EDGE_ROWS` px: the body's silhouette cut off square at the far
+    side of the seam).  Their shape is the cut's, not the drawing's; a filler continues them as
+    lines (the body's outline bent into a stub, a bar's edges run on over its vacated end).
+    The body's fill colour continuing across the cut is good context and stays readable.
+
+    Parameters
+    ----------
+    layer : (H, W, 4) premultiplied pixels.
+    kept, drawn : (H, W) the seam (bool) and the selection as drawn (coverage).
+
+    Returns
+    -------
+    (H, W) bool.
+    """
+    a = layer[..., 3:4]
+    ink = (layer[..., :3] / np.maximum(a, 1e-6)).max(axis=-1) <= INK
+    edge = ndimage.binary_dilation(layer[..., 3] < 0.5, structure=np.ones((3, 3), bool), iterations=EDGE_ROWS)
+    return kept & ((np.asarray(drawn) <= 0) | ink | edge)
