@@ -41,7 +41,7 @@ from .data import Patch, Rig
 from .document import Document, Layer, place
 from .errors import PosecoreError
 from .pipeline import (VACATED, _replace_layers, build_rig, compose, part_sources, pose_part,
-                       restore_original, shown_pixels)
+                       restore_original, shown_pixels, unread_seams)
 from .pixels import disjoint_over
 from .spec import PartSpec, Spec, check_against_image
 
@@ -225,7 +225,8 @@ class Animation:
                 posed[j] = pose_part(self.rigs[j], poses[j][0], poses[j][1], None, self.spec.warper, (H, W))
             mine = [posed[j] for j in src.parts]
             if self.fill == "frame":
-                pixels, _, _ = compose(src.canvas, src.remaining, mine, self.spec.fill)
+                pixels, _, _ = compose(src.canvas, src.remaining, mine, self.spec.fill,
+                                       unread_seams([self.rigs[j] for j in src.parts]))
             else:
                 pixels = put_back(src.background, [p.patch for p in mine])
             layers.append((self._layer(src).name, pixels))
@@ -302,6 +303,8 @@ def prepare(document: Document, spec: Spec, fps: float = 24.0, *, loop: bool = T
         hole = np.zeros((H, W), bool)
         rest_alpha = canvas[..., 3] - remaining[..., 3]
         footprint = rest_alpha > 0
+        seams = unread_seams([built[i] for i in parts])
+        avoid = footprint if seams is None else footprint | seams
         for f, t in enumerate(times):
             report(0.2 + 0.3 * f / len(times), "vacated area of every frame")
             patches = [pose_part(built[i], *pose_at(spec.parts[i], t), None, spec.warper, (H, W)).patch
@@ -310,7 +313,7 @@ def prepare(document: Document, spec: Spec, fps: float = 24.0, *, loop: bool = T
         background = remaining
         if hole.any():
             report(0.5, "fill the vacated area")
-            result = plugins.get("hole_fillers", spec.fill).fill(remaining.copy(), hole.copy(), footprint.copy())
+            result = plugins.get("hole_fillers", spec.fill).fill(remaining.copy(), hole.copy(), avoid.copy())
             background = remaining.copy()
             background[hole] = np.asarray(result, np.float32)[hole]
         sources.append(Source(index, tuple(parts), None, None, np.clip(background, 0.0, 1.0).astype(np.float32)))
