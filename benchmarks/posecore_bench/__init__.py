@@ -7,8 +7,10 @@ Every timing is the median of several runs, with their min and max (``ours_min_s
 ``ours_max_s``, ``ours_runs``, same for ``baseline``); ours and the baseline run interleaved
 (ours, baseline, ours, baseline, ...) in one process on the same inputs, so machine
 noise hits both alike.  The first record (``kind: "meta"``) holds the command, machine,
-date and load.  ``python -m posecore_bench.tables FILE`` turns the records into
-benchmarks/RESULTS.md and the README's benchmark table.  ``--quick`` shrinks the inputs (seconds, for the tests).
+date, load and how long each section took (``sections``, ``total_s``).  ``python -m
+posecore_bench.tables FILE`` turns the records into every benchmark figure of README.md,
+benchmarks/RESULTS.md, benchmarks/README.md, benchmarks/fill/README.md and
+benchmarks/pose/README.md.  ``--quick`` shrinks the inputs (seconds, for the tests).
 ``--json FILE`` writes the records::
 
     {"case": "weights-512-20", "baseline": "paper-grid", "ours_s": ..., "baseline_s": ...,
@@ -53,13 +55,17 @@ def run_bench(quick: bool, json_path: str | None, only: tuple[str, ...] | None =
                             "machine": machine() + f"; OpenBLAS threads: {'1' if blas else 'default'}",
                             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                             "load": None if load is None else round(load, 1)}]
+    timed = records[0]["sections"] = []
+    start = time.perf_counter()
     for name, fn in sections():
         if only and name not in only:
             continue
         t = time.perf_counter()
         recs = fn(quick)
         records.extend(recs)
-        print(f"  {name}: {len(recs)} records in {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
+        timed.append({"name": name, "records": len(recs), "seconds": round(time.perf_counter() - t, 1)})
+        print(f"  {name}: {len(recs)} records in {timed[-1]['seconds']:.1f} s", file=sys.stderr, flush=True)
+    records[0]["total_s"] = round(time.perf_counter() - start, 1)
     from .tables import kind_table, speed_table
     print(speed_table([r for r in records if not r.get("kind")]))
     for kind in sorted({r["kind"] for r in records if r.get("kind")} - {"meta"}):

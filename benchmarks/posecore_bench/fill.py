@@ -36,7 +36,6 @@ in a 512² layer (interleaved medians), the speed target.
 """
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -250,19 +249,24 @@ def bench_speed(quick):
 
 
 def bench_fill(quick: bool) -> list[dict]:
-    """The whole fill benchmark; a full run also writes benchmarks/fill/ (README, pictures)."""
+    """The whole fill benchmark; a full run also draws the pictures of benchmarks/fill/.
+
+    The records carry everything benchmarks/fill/README.md shows (``python -m
+    posecore_bench.tables`` writes it): per case and method (``kind: "fill"``), the summary
+    (``fill-summary``), the speed rows, the pictures (``fill-picture``) and the seeds and notes
+    (``fill-about``)."""
     from . import fill_report
     keep = () if quick else fill_report.PICTURED
     recs, shots, notes = run_family(REPORT_SEED, quick, keep)
     summary = summarise(recs)
     speed = bench_speed(quick)
+    pictures = []
     if not quick:
         OUT_DIR.mkdir(exist_ok=True)
-        with open(OUT_DIR / "results.json", "w") as fh:
-            json.dump({"seed": REPORT_SEED, "tune_seed": TUNE_SEED, "records": recs,
-                       "summary": summary, "speed": speed, "notes": notes}, fh, indent=1, default=float)
-        fill_report.write(OUT_DIR, recs, summary, speed, shots, notes)
-    return summary + speed + recs
+        pictures = fill_report.write_pictures(OUT_DIR, shots)
+    about = record("fill-about", "", None, None, kind="fill-about", seed=REPORT_SEED, tune_seed=TUNE_SEED,
+                   extra_tune_seed=EXTRA_TUNE_SEED, quick=quick, notes=notes)
+    return summary + speed + recs + pictures + [about]
 
 
 #: (section name, function(quick) -> records), run in this order by `posecore bench`

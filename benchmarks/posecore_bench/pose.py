@@ -445,35 +445,15 @@ def table(records: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def replace_section(path: str, name: str, body: str) -> None:
-    """Put ``body`` between the ``<!-- name:begin -->`` and ``<!-- name:end -->`` lines of ``path``
-    (appended at the end when the markers are missing); written atomically."""
-    import os
-    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
-    with open(path, encoding="utf-8") as fh:
-        text = fh.read()
-    block = f"{begin}\n{body.rstrip()}\n{end}"
-    if begin in text and end in text:
-        text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]
-    else:
-        text = text.rstrip() + "\n\n" + block + "\n"
-    tmp = f"{path}.tmp"
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
 def main(argv=None) -> int:
-    """``python -m posecore_bench.pose [--quick] [--json FILE] [--readme FILE]``: print the table."""
+    """``python -m posecore_bench.pose [--quick] [--json FILE]``: print the table (benchmarks/pose/README.md
+    is written by ``python -m posecore_bench.tables`` from ``posecore bench``'s records)."""
     parser = argparse.ArgumentParser(prog="python -m posecore_bench.pose", description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="a subset of the cases")
     parser.add_argument("--json", help="also write the records to this file")
-    parser.add_argument("--readme", help="write the table into this markdown file (between pose-table markers)")
     args = parser.parse_args(argv)
     records = pose_records(quick=args.quick)
     print(table(records))
-    if args.readme:
-        replace_section(args.readme, "pose-table", table(records))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(records, fh, indent=1)

@@ -41,7 +41,8 @@ joint's bisector, every piece moved exactly by its bone (rotation, and stretch
 along the bone in translate mode): what a perfect joint could score with this
 drawing.
 
-``python -m posecore_bench.pose_family [--seed N] [--quick] [--json FILE] [--readme FILE]``.
+``python -m posecore_bench.pose_family [--seed N] [--quick] [--cases] [--json FILE]`` (a tuning run;
+benchmarks/pose/README.md is written by ``python -m posecore_bench.tables`` from ``posecore bench``'s records).
 Tune on seed :data:`TUNE_SEED`, report :data:`REPORT_SEED`.
 """
 from __future__ import annotations
@@ -55,7 +56,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 
-from .pose import ArapPeer, Case, fk, have_arap, replace_section, tear_pixels
+from .pose import ArapPeer, Case, fk, have_arap, tear_pixels
 
 TUNE_SEED = 1
 REPORT_SEED = 2
@@ -410,10 +411,13 @@ def case_table(records: list[dict]) -> str:
 
 
 def bench_family(quick: bool) -> list[dict]:
-    """The family's summary rows in the common record layout (``kind: "pose-family"``)."""
-    rows = summary(family_records(REPORT_SEED, quick))
-    return [{"case": f"pose-family-{r['config']}", "baseline": r["config"], "ours_s": None, "baseline_s": None,
-             "ratio": None, "kind": "pose-family", **r} for r in rows]
+    """The family in the common record layout: one summary row per configuration
+    (``kind: "pose-family"``) and every per-case record (``kind: "pose-family-case"``)."""
+    records = family_records(REPORT_SEED, quick)
+    untimed = {"ours_s": None, "baseline_s": None, "ratio": None, "seed": REPORT_SEED, "quick": quick}
+    return ([{"case": f"pose-family-{r['config']}", "baseline": r["config"], **untimed, "kind": "pose-family", **r}
+             for r in summary(records)]
+            + [{**r, "baseline": r["config"], **untimed, "kind": "pose-family-case"} for r in records])
 
 
 def main(argv=None) -> int:
@@ -422,7 +426,6 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", help="write the per-case records here")
     parser.add_argument("--cases", action="store_true", help="also print the per-case table")
-    parser.add_argument("--readme", help="write the results into this markdown file (between pose-family markers)")
     args = parser.parse_args(argv)
     records = family_records(args.seed, args.quick)
     head = (f"Seed {args.seed}{' (quick)' if args.quick else ''}: {len({r['case'] for r in records})} cases "
@@ -432,10 +435,6 @@ def main(argv=None) -> int:
     if args.cases:
         print()
         print(case_table(records))
-    if args.readme:
-        replace_section(args.readme, "pose-family", "\n\n".join([head, markdown(summary(records)),
-                                                                  "Per case (IoU; tear / seam px of the default):",
-                                                                  case_table(records)]))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(records, fh, indent=1, default=float)

@@ -211,7 +211,8 @@ def bench_weights(quick: bool) -> list[dict]:
             acc = Accuracy(C, quick)
             w = solver.solve(cage)
             mine = {"solver": ours_name, **prefixed("ours", acc.of_weights(w)),
-                    "mesh_vertices": len(w.points), "reference_triangles": acc.reference_triangles}
+                    "mesh_vertices": len(w.points),
+                    "mesh_triangles": len(w.triangles), "reference_triangles": acc.reference_triangles}
             ours = lambda: solver.solve(cage)  # noqa: E731
             # the paper's method: one CG solve per cage vertex on the pixel grid
             cols = None if box <= 512 else 4
