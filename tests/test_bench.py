@@ -129,22 +129,36 @@ def test_accuracy_column_can_fail():
     assert coarse > 3 * fine, (coarse, fine)
 
 
-def test_tables_regenerate_results_and_readme_from_the_records(quick, tmp_path):
-    """``python -m posecore_bench.tables`` writes every figure from the records, then --check passes."""
-    from posecore_bench import tables
+def test_tables_regenerate_every_readme_from_the_quick_records(quick, tmp_path):
+    """``python -m posecore_bench.tables`` writes every figure from one run's records, then --check passes;
+    the records carry what every table needs (per-case pose and fill rows, the family's cases, times)."""
+    import shutil
+    from pathlib import Path
+
+    from posecore_bench import figures, tables
     _, records = quick
+    kinds = {r.get("kind") for r in records}
+    assert {"pose", "pose-family", "pose-family-case", "fill", "fill-summary", "fill-about"} <= kinds, kinds
+    assert [s["name"] for s in records[0]["sections"]][:2] == ["weights", "weights-igl"]
+    assert records[0]["total_s"] >= sum(s["seconds"] for s in records[0]["sections"]) - 1
+    repo = Path(__file__).resolve().parents[1]
+    for rel in [*tables.SECTIONS, *tables.WHOLE]:
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(repo / rel, tmp_path / rel)
     (tmp_path / "r.json").write_text(json.dumps(records))
-    readme = tmp_path / "README.md"
-    readme.write_text(f"intro\n\n{tables.BEGIN}\nold figures\n{tables.END}\n\nafter\n")
-    argv = [str(tmp_path / "r.json"), "--results", str(tmp_path / "RESULTS.md"), "--readme", str(readme)]
+    argv = [str(tmp_path / "r.json"), "--root", str(tmp_path)]
     assert tables.main(argv) == 0
     assert tables.main(argv + ["--check"]) == 0
-    text, results = readme.read_text(), (tmp_path / "RESULTS.md").read_text()
-    assert text.startswith("intro") and text.endswith("after\n") and "old figures" not in text
+    readme, results = (tmp_path / "README.md").read_text(), (tmp_path / "benchmarks" / "RESULTS.md").read_text()
     assert "quick run" in results
     for r in records:
         if r.get("ratio") is not None and not r.get("kind"):
-            assert f"{r['ratio']:.3g}×" in results and f"{r['ratio']:.3g}×" in text, r
-    readme.write_text(text.replace("after", "edited"))
-    (tmp_path / "RESULTS.md").write_text(results + "hand edit\n")
-    assert tables.main(argv + ["--check"]) == 1
+            assert f"{r['ratio']:.3g}×" in results and f"{r['ratio']:.3g}×" in readme, r
+    pose = (tmp_path / "benchmarks" / "pose" / "README.md").read_text()
+    for r in records:
+        if r.get("kind") == "pose-family-case" and r["config"] == "default":
+            assert f"| {r['case']} | {r['iou']:.3f} |" in pose, r
+    fill = (tmp_path / "benchmarks" / "fill" / "README.md").read_text()
+    for text in (readme, pose, fill):
+        assert "records in this run" not in text  # every section had its records
+    assert set(figures.names(readme)) == set(tables.SECTIONS["README.md"])

@@ -107,7 +107,9 @@ def fill_summary(records: list[dict]) -> str:
 # --------------------------------------------------------------------------- run
 
 def minutes(seconds: float) -> str:
-    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.0f} min"
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    return f"{seconds / 60:.1f} min" if seconds < 600 else f"{seconds / 60:.0f} min"
 
 
 def run_time(meta: dict | None) -> str:

@@ -1,0 +1,183 @@
+"""``python -m posecore_bench.tables`` on a small synthetic run: every generated section of every
+benchmark README is rewritten from the records, a second run changes nothing, and a figure typed
+outside the generated sections is caught (no benchmark runs here)."""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from posecore_bench import figures, tables
+
+REPO = Path(__file__).resolve().parents[1]
+FILES = [*tables.SECTIONS, *tables.WHOLE]
+
+
+def timed(case, baseline, ours, base, **extra):
+    rec = {"case": case, "baseline": baseline, "ours_s": ours, "baseline_s": base, "ratio": base / ours,
+           "target": "", "met": None, "ours_min_s": ours * 0.9, "ours_max_s": ours * 1.1, "ours_runs": 3,
+           "baseline_min_s": base * 0.9, "baseline_max_s": base * 1.1, "baseline_runs": 3}
+    rec.update(extra)
+    return rec
+
+
+def untimed(kind, case, baseline="", **extra):
+    return {"case": case, "baseline": baseline, "ours_s": None, "baseline_s": None, "ratio": None,
+            "kind": kind, **extra}
+
+
+def synthetic_run() -> list[dict]:
+    """One record of every kind the READMEs show, with figures no real run gives."""
+    meta = untimed("meta", "meta", command="posecore bench", quick=False, only=[], machine="test machine",
+                   date="2031-01-02 03:04 UTC", load=0.5, total_s=754.0,
+                   sections=[{"name": "weights", "records": 1, "seconds": 612.0},
+                             {"name": "fill", "records": 9, "seconds": 142.0}])
+    recs = [meta,
+            timed("weights-512-20", "paper-grid", 0.0125, 0.0125 * 777, mesh_vertices=3300, mesh_triangles=6543,
+                  ours_max_dw=0.0123, baseline_max_dw=0.0456),
+            timed("fill-speed-auto", "inpaint-biharmonic", 0.5, 0.5 * 1.37, target="≥ 1× (default)", met=True,
+                  hole_pixels=20096, layer="512x512")]
+    for method, ssim in (("auto", 0.7771), ("inpaint-biharmonic", 0.4441)):
+        recs.append(untimed("fill-summary", f"fill-summary-{method}", "inpaint-biharmonic", method=method,
+                            cases=2, time_median_s=0.25,
+                            **{f"{m}_{s}": ssim for m in fills for s in ("min", "p10", "median")}))
+        for style in ("flat", "cel"):
+            recs.append(untimed("fill", f"fill-{style}-raise", "inpaint-biharmonic", method=method, seed=7,
+                                style=style, pose="raise", time_s=0.25, **{m: ssim for m in fills}))
+    recs.append(untimed("fill-picture", "fill-picture-case-flat-raise", name="flat/raise",
+                        file="case-flat-raise.png", columns=["rest", "auto"], caption="**flat/raise**"))
+    recs.append(untimed("fill-about", "fill-about", seed=7, tune_seed=5, extra_tune_seed=6, quick=False,
+                        notes=["a synthetic note"]))
+    for case in ("pose-elbow-30", "pose-elbow-60"):
+        for config, iou in (("bones/moved", 0.8011), ("bones-rigid/neighbours", 0.9122), ("arap", 0.7033)):
+            recs.append(untimed("pose", case, config, config=config, mode="natural", iou=iou, tear_px=0,
+                                band_length_pct=1.25, band_width_pct=2.5, band_err_px=0.5))
+    for config, iou in (("default", 0.9455), ("paper", 0.8566), ("ceiling", 0.9677)):
+        recs.append(untimed("pose-family", f"pose-family-{config}", config, config=config, cases=1, seed=9,
+                            iou_min=iou, iou_p10=iou, iou_median=iou))
+        recs.append(untimed("pose-family-case", "arm0-elbow+57/hugging", config, config=config, seed=9,
+                            figure="arm0", pose="arm0-elbow+57", lasso="hugging", mode="natural", bend=True,
+                            iou=iou, tear_px=None if config == "ceiling" else 0,
+                            seam_px=None if config == "ceiling" else 3))
+    return recs
+
+
+fills = ("restored", "body", "ssim", "psnr", "lines")
+#: a figure of every section above, as the tables print it
+EXPECTED = {
+    "README.md": ["777×", "6,543 triangles", "13 min (full run, 2031-01-02 03:04 UTC)", "0.777 (0.777)",
+                  "**0.912**"],
+    "benchmarks/README.md": ["| weights | 1 | 10 min |", "| fill | 9 | 2.4 min |", "took 13 min"],
+    "benchmarks/pose/README.md": ["| pose-elbow-60 | bones-rigid/neighbours | 0.912 |", "Seed 9",
+                                  "| arm0-elbow+57/hugging | 0.946 | 0.857 | 0.968 | 0 | 3 |"],
+    "benchmarks/RESULTS.md": ["777×", "2031-01-02 03:04 UTC"],
+    "benchmarks/fill/README.md": ["reported here on seed 7", "0.777 / 0.777 / 0.777", "1.37×",
+                                  "![flat/raise](case-flat-raise.png)", "a synthetic note"],
+}
+
+
+@pytest.fixture()
+def checkout(tmp_path):
+    """A copy of this checkout's benchmark READMEs and a synthetic results.json."""
+    for rel in FILES:
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(REPO / rel, tmp_path / rel)
+    (tmp_path / "benchmarks" / "results.json").write_text(json.dumps(synthetic_run()))
+    return tmp_path
+
+
+def run(root: Path, *extra) -> int:
+    return tables.main([str(root / "benchmarks" / "results.json"), "--root", str(root), *extra])
+
+
+def test_every_section_is_rewritten_from_the_records(checkout):
+    before = {}
+    for rel, sections in tables.SECTIONS.items():  # a stale figure in every section
+        text = (checkout / rel).read_text()
+        for name in sections:
+            text = figures.replace(text, name, f"STALE-{name} 9.876")
+        (checkout / rel).write_text(text)
+        before[rel] = text
+    assert run(checkout) == 0
+    for rel in FILES:
+        text = (checkout / rel).read_text()
+        for figure in EXPECTED[rel]:
+            assert figure in text, (rel, figure)
+        assert "STALE" not in text and "9.876" not in text, rel
+        if rel in tables.SECTIONS:
+            assert sorted(figures.names(text)) == sorted(tables.SECTIONS[rel])
+            # the prose around the sections is kept as it was
+            assert figures.prose(text).split() == figures.prose(before[rel]).split()
+
+
+def section(text: str, name: str) -> str:
+    begin, end = figures.markers(name)
+    return text[text.index(begin) + len(begin):text.index(end)]
+
+
+def test_a_second_run_changes_nothing_and_check_passes(checkout):
+    assert run(checkout) == 0
+    first = {rel: (checkout / rel).read_text() for rel in FILES}
+    assert run(checkout) == 0
+    assert {rel: (checkout / rel).read_text() for rel in FILES} == first
+    assert run(checkout, "--check") == 0
+
+
+def test_check_fails_on_a_hand_edited_section(checkout, capsys):
+    assert run(checkout) == 0
+    readme = checkout / "benchmarks" / "pose" / "README.md"
+    readme.write_text(readme.read_text().replace("| 0.912 |", "| 0.999 |", 1))
+    assert run(checkout, "--check") == 1
+    assert "not generated from" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("typed", ["the full run takes 25 min.", "about 2575× faster", "IoU 0.983 on average",
+                                   "~40 % slower", "it took 1.5 s"])
+def test_check_catches_a_figure_typed_outside_the_sections(checkout, capsys, typed):
+    assert run(checkout) == 0
+    readme = checkout / "README.md"
+    readme.write_text(readme.read_text().replace("## Layout\n", f"## Layout\n\nBy hand: {typed}\n", 1))
+    assert run(checkout, "--check") == 1
+    err = capsys.readouterr().err
+    assert "outside a generated section" in err and "README.md:" in err, err
+    # writing the tables does not hide it either
+    assert run(checkout) == 1
+
+
+def test_what_is_not_a_measured_figure():
+    text = "\n".join([
+        "target ≥ 10×, peak < 2048 MB, ratio >= 0.5",     # thresholds
+        "run `posecore bench --only fill` in 5 min",      # inline code (the 5 min is after the span)
+        "Python 3.13 and numpy 2.4",                      # versions
+        "```", "took 12.5 s", "```",                      # fenced code
+        "", "    posecore animate --size 50%",            # indented code
+        f"{figures.markers('x')[0]}0.983 and 40 %{figures.markers('x')[1]}",  # a generated section
+    ])
+    assert figures.stray_figures(text) == [(2, "5 min")]
+
+
+def test_the_checkouts_readmes_have_no_figure_outside_their_sections():
+    """Every figure of the benchmark READMEs is inside a section the table tool writes."""
+    for rel, sections in tables.SECTIONS.items():
+        text = (REPO / rel).read_text()
+        assert sorted(figures.names(text)) == sorted(sections), rel
+        assert figures.stray_figures(text) == [], rel
+
+
+def test_missing_kinds_say_so_instead_of_keeping_old_figures(checkout):
+    only_meta = [r for r in synthetic_run() if r.get("kind") == "meta"]
+    (checkout / "benchmarks" / "results.json").write_text(json.dumps(only_meta))
+    assert run(checkout) == 0
+    pose = (checkout / "benchmarks" / "pose" / "README.md").read_text()
+    assert "No pose records in this run" in pose and "No pose-family records in this run" in pose
+    assert "0.986" not in section(pose, "pose-table")
+    assert "No fill records in this run" in (checkout / "benchmarks" / "fill" / "README.md").read_text()
+
+
+def test_a_missing_or_doubled_marker_is_one_clear_error(checkout):
+    readme = checkout / "benchmarks" / "README.md"
+    readme.write_text(readme.read_text().replace(figures.markers("run-time")[1], ""))
+    with pytest.raises(SystemExit, match="run-time"):
+        run(checkout)
