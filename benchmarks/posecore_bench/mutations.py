@@ -2,7 +2,7 @@
 
 Each mutation is one realistic bug (a wrong sign, a rounded coordinate, a missing
 division, a coarser mesh, ...) written as an exact text replacement in one engine
-file.  For each, the source tree (``git ls-files``) is copied to a scratch folder, the
+file (``planted_bugs.json``: name, file, the bug, the tests to run first, old and new text).  For each, the source tree (``git ls-files``) is copied to a scratch folder, the
 bug planted there, and pytest runs on the scratch copy (``PYTHONPATH`` puts the copy
 before the editable install) with ``-x``: the mutation is *killed* when a test fails.
 
@@ -47,64 +47,9 @@ class Mutation:
     why: str
 
 
-MUTATIONS = (
-    Mutation("internal-error-exit-2", "posecore/cli.py",
-             '(set POSECORE_DEBUG=1 for a traceback)", file=sys.stderr)\n        return 1',
-             '(set POSECORE_DEBUG=1 for a traceback)", file=sys.stderr)\n        return 2',
-             ("tests/test_internal_error.py",), "a bug reported like bad input (exit 2)"),
-    Mutation("nearest-sampling", "posecore/warpers/raster.py",
-             "            tx = fx - ix\n            ty = fy - iy\n",
-             "            tx = 1.0 if fx - ix >= 0.5 else 0.0\n            ty = 1.0 if fy - iy >= 0.5 else 0.0\n",
-             ("tests/test_subpixel.py", "tests/test_deform.py"), "nearest-neighbour instead of bilinear"),
-    Mutation("sample-half-pixel-shift", "posecore/warpers/raster.py",
-             "fx = coords[r, c, 0] - 0.5 - sx0", "fx = coords[r, c, 0] - sx0",
-             ("tests/test_subpixel.py", "tests/test_deform.py"), "pixel centres forgotten in x"),
-    Mutation("coarse-mesh", "posecore/solvers/harmonic.py",
-             "TARGET_TRIANGLES = 4000", "TARGET_TRIANGLES = 150",
-             ("tests/test_mesh_resolution.py", "tests/test_weights.py"), "~240 triangles instead of ~6300"),
-    Mutation("raster-cracks", "posecore/warpers/raster.py",
-             "if w0 >= -EPS and w1 >= -EPS and w2 >= -EPS:", "if w0 > EPS and w1 > EPS and w2 > EPS:",
-             ("tests/test_subpixel.py", "tests/test_deform.py"), "pixels on shared edges left out (cracks)"),
-    Mutation("boundary-hat-reversed", "posecore/solvers/boundary.py",
-             "values[rows, edge] = 1.0 - t", "values[rows, edge] = t",
-             ("tests/test_weights.py",), "boundary values not the piecewise-linear hats"),
-    Mutation("hidden-layers-shown", "posecore/document.py",
-             "        if not base.visible:\n            continue  # a hidden base",
-             "        if False:\n            continue  # a hidden base",
-             ("tests/test_ora_merged.py", "tests/test_layers.py", "tests/test_blend.py"),
-             "hidden layers composited"),
-    Mutation("multiply-is-screen", "posecore/blend.py",
-             "def _multiply(b, s):\n    return b * s", "def _multiply(b, s):\n    return b + s - b * s",
-             ("tests/test_blend.py", "tests/test_ora_merged.py"), "a wrong blend formula"),
-    Mutation("hard-cut", "posecore/pipeline.py",
-             "remaining = (remaining * (1.0 - cov)).astype(np.float32)",
-             "remaining = (remaining * (cov < 0.5)).astype(np.float32)",
-             ("tests/test_repose.py", "tests/test_clean_edges.py", "tests/test_selection.py"),
-             "the part cut with a hard mask: a fringe at the antialiased edge"),
-    Mutation("vacated-threshold", "posecore/pipeline.py",
-             "VACATED = 1.0 / 512", "VACATED = 0.5",
-             ("tests/test_repose.py", "tests/test_fillers.py", "tests/test_clean_edges.py"),
-             "half-vacated pixels left unfilled"),
-    Mutation("fold-check-sign", "posecore/pipeline.py",
-             "return bool(np.any(np.sign(r) * q < -1e-9))", "return bool(np.any(np.sign(r) * q > 1e-9))",
-             ("tests/test_folds.py", "tests/test_deform.py"), "fold warning inverted"),
-    Mutation("no-rename", "posecore/formats/__init__.py",
-             "            os.replace(tmp, path)\n", "            shutil.copyfile(tmp, path)\n",
-             ("tests/test_atomic_writes.py",), "output written in place instead of renamed (needs shutil)"),
-    Mutation("straight-unclipped", "posecore/pixels.py",
-             "return values.astype(np.float32) / np.float32(SCALE[fmt.dtype])",
-             "return values.astype(np.float32) / np.float32(SCALE[fmt.dtype] + 1)",
-             ("tests/test_formats.py", "tests/test_samples.py"), "off-by-one scale (255 -> 256)"),
-    Mutation("posed-box-tight", "posecore/warpers/mesh.py",
-             "x1 = min(int(math.ceil(points[:, 0].max())) + 1, width)",
-             "x1 = min(int(math.floor(points[:, 0].max())), width)",
-             ("tests/test_deform.py", "tests/test_repose.py", "tests/test_subpixel.py"),
-             "the posed part's box cut short on the right (equivalent while the cage keeps its 2 px margin)"),
-    Mutation("default-joint-rule-moved", "posecore/spec.py",
-             '"cage_generator": "bones-rigid", "joint_rule": "neighbours"}',
-             '"cage_generator": "bones-rigid", "joint_rule": "moved"}',
-             ("tests/test_joint_rule.py", "tests/test_pose_accuracy.py"), "the weaker joint rule as default"),
-)
+#: the planted bugs (a data file: name, path, why, tests, old, new)
+PLANTED = Path(__file__).with_name("planted_bugs.json")
+MUTATIONS = tuple(Mutation(**{**m, "tests": tuple(m["tests"])}) for m in json.loads(PLANTED.read_text()))
 
 
 def scratch_copy(dest: Path) -> None:
