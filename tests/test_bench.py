@@ -139,7 +139,7 @@ def test_tables_regenerate_every_readme_from_the_quick_records(quick, tmp_path):
     _, records = quick
     kinds = {r.get("kind") for r in records}
     assert {"pose", "pose-family", "pose-family-case", "fill", "fill-summary", "fill-about"} <= kinds, kinds
-    assert [s["name"] for s in records[0]["sections"]][:2] == ["weights", "weights-igl"]
+    assert {"weights-igl", "fill", "pose", "pose-family"} <= {s["name"] for s in records[0]["sections"]}
     assert records[0]["total_s"] >= sum(s["seconds"] for s in records[0]["sections"]) - 1
     repo = Path(__file__).resolve().parents[1]
     for rel in [*tables.SECTIONS, *tables.WHOLE]:

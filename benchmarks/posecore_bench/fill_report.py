@@ -170,7 +170,8 @@ def targets_table(recs, summary, speed):
             f"{best} {fmt(others.get(best))}", best is not None and ours > others[best])
     sp = [r for r in speed if r["case"] == "fill-speed-auto"]
     if sp:
-        row("speed ≤ 1× inpaint_biharmonic (20k-pixel hole, 512²)",
+        row(f"speed ≤ 1× inpaint_biharmonic ({sp[0].get('hole_pixels', '?')}-pixel hole, "
+            f"{sp[0].get('layer', '?')} layer)",
             f"{sp[0]['ours_s'] * 1e3:.0f} ms vs {sp[0]['baseline_s'] * 1e3:.0f} ms "
             f"({sp[0]['ours_s'] / sp[0]['baseline_s']:.2f}× its time)", sp[0]["ours_s"] <= sp[0]["baseline_s"])
     return "\n".join(rows)
