@@ -6,8 +6,8 @@ A generated section is the text between ``<!-- bench:NAME:begin -->`` and
 figure of a markdown text that is *not* inside such a section: a ratio (``3.1×``, ``100x``),
 a duration (``20 min``, ``41 ms``, ``~30 s``), a percentage (``40 %``) or a decimal with two or
 more fractional digits (``0.983``).  Not counted: code (fenced or indented blocks, inline
-backticks), HTML comments, version numbers (``Python 3.13``) and thresholds, i.e. numbers right after ``≥ ≤ >= <= < >`` (a target
-is a promise, not a measurement).
+backticks), HTML comments, version numbers (``Python 3.13``) and thresholds, i.e. numbers right
+after ``≥ ≤ >= <= < >`` (a target is a promise, not a measurement).
 """
 from __future__ import annotations
 
