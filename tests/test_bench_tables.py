@@ -33,7 +33,8 @@ def synthetic_run() -> list[dict]:
     meta = untimed("meta", "meta", command="posecore bench", quick=False, only=[], machine="test machine",
                    date="2031-01-02 03:04 UTC", load=0.5, total_s=754.0,
                    sections=[{"name": "weights", "records": 1, "seconds": 612.0},
-                             {"name": "fill", "records": 9, "seconds": 142.0}])
+                             {"name": "fill", "records": 9, "seconds": 142.0},
+                             {"name": "pose", "records": 12, "seconds": 1.0}])
     recs = [meta,
             timed("weights-512-20", "paper-grid", 0.0125, 0.0125 * 777, mesh_vertices=3300, mesh_triangles=6543,
                   ours_max_dw=0.0123, baseline_max_dw=0.0456),
@@ -167,7 +168,7 @@ def test_the_checkouts_readmes_have_no_figure_outside_their_sections():
 
 
 def test_missing_kinds_say_so_instead_of_keeping_old_figures(checkout):
-    only_meta = [r for r in synthetic_run() if r.get("kind") == "meta"]
+    only_meta = [{**r, "sections": []} for r in synthetic_run() if r.get("kind") == "meta"]
     (checkout / "benchmarks" / "results.json").write_text(json.dumps(only_meta))
     assert run(checkout) == 0
     pose = (checkout / "benchmarks" / "pose" / "README.md").read_text()
@@ -181,3 +182,21 @@ def test_a_missing_or_doubled_marker_is_one_clear_error(checkout):
     readme.write_text(readme.read_text().replace(figures.markers("run-time")[1], ""))
     with pytest.raises(SystemExit, match="run-time"):
         run(checkout)
+
+
+def test_check_fails_on_records_not_from_one_run(checkout, capsys):
+    """A results.json with rows added or dropped by hand (e.g. a re-run's rows pasted in) is refused."""
+    records = synthetic_run()
+    assert run(checkout) == 0
+    (checkout / "benchmarks" / "results.json").write_text(json.dumps(records + [records[1]]))
+    assert run(checkout, "--check") == 1
+    assert "records added or removed by hand" in capsys.readouterr().err
+
+
+def test_a_partial_run_is_called_partial(checkout):
+    records = synthetic_run()
+    records[0]["only"] = ["weights", "fill"]
+    (checkout / "benchmarks" / "results.json").write_text(json.dumps(records))
+    assert run(checkout) == 0
+    readme = (checkout / "README.md").read_text()
+    assert "A partial (`--only weights fill`) run" in readme and "A full run" not in readme

@@ -112,13 +112,20 @@ def minutes(seconds: float) -> str:
     return f"{seconds / 60:.1f} min" if seconds < 600 else f"{seconds / 60:.0f} min"
 
 
+def run_kind(meta: dict) -> str:
+    """``quick``, ``full`` or ``partial (--only ...)``: what the run covered."""
+    partial = f"partial (`--only {' '.join(meta['only'])}`)" if meta.get("only") else ""
+    if meta.get("quick"):
+        return f"quick {partial}".strip()
+    return partial or "full"
+
+
 def run_time(meta: dict | None) -> str:
     """How long the run took, per section (benchmarks/README.md)."""
     if not meta or not meta.get("sections"):
         return "The records do not say how long the run took."
-    kind = "quick" if meta.get("quick") else "full"
-    lines = [f"This {kind} run (`{meta.get('command', 'posecore bench')}`, {meta.get('date', '?')}, load average "
-             f"{meta.get('load', '?')} at the start) took {minutes(meta['total_s'])}:", "",
+    lines = [f"This {run_kind(meta)} run (`{meta.get('command', 'posecore bench')}`, {meta.get('date', '?')}, "
+             f"load average {meta.get('load', '?')} at the start) took {minutes(meta['total_s'])}:", "",
              "| section | records | time |", "|---|---:|---:|"]
     lines += [f"| {s['name']} | {s['records']} | {minutes(s['seconds'])} |" for s in meta["sections"]]
     return "\n".join(lines)
@@ -128,7 +135,7 @@ def run_length(meta: dict | None) -> str:
     """README.md, inline: how long this run took."""
     if not meta or meta.get("total_s") is None:
         return "an unrecorded time"
-    return f"{minutes(meta['total_s'])} ({'quick' if meta.get('quick') else 'full'} run, {meta.get('date', '?')})"
+    return f"{minutes(meta['total_s'])} ({run_kind(meta)} run, {meta.get('date', '?')})"
 
 
 def mesh_size(records: list[dict]) -> str:

@@ -143,9 +143,24 @@ def readme_table(records: list[dict]) -> str:
 def header(meta: dict | None, source: str) -> str:
     if not meta:
         return f"Records: `{source}` (no run metadata in the file)."
-    run = "A quick run, small inputs, not the targets' sizes" if meta.get("quick") else "A full run"
+    kind = report.run_kind(meta)
+    run = "A quick run, small inputs, not the targets' sizes" if kind == "quick" else f"A {kind} run"
     return (f"{run}: `{meta.get('command', 'posecore bench')}`, {meta.get('date', '?')}, load average "
             f"{meta.get('load', '?')} at the start; records: `{source}`.\n\nMachine: {meta.get('machine', '?')}.")
+
+
+def one_run(records: list[dict]) -> list[str]:
+    """Why ``records`` are not what one ``posecore bench`` run writes (empty when they are): the meta
+    record first, and each section's records, in run order, as many as the meta record counts."""
+    meta, rows = split(records)
+    if not meta or records[0] is not meta:
+        return ["the first record is not the run's meta record"]
+    if "sections" not in meta:
+        return []  # written before runs counted their sections: nothing to compare
+    counted = sum(s["records"] for s in meta["sections"])
+    if counted != len(rows):
+        return [f"{len(rows)} records, but the run's sections wrote {counted} (records added or removed by hand?)"]
+    return []
 
 
 def split(records: list[dict]) -> tuple[dict | None, list[dict]]:
@@ -256,9 +271,10 @@ def main(argv=None) -> int:
     source = Path(args.records).resolve()
     source = str(source.relative_to(root.resolve())) if source.is_relative_to(root.resolve()) else str(source)
     outputs = render(root, records, source)
+    spliced = [f"{source}: {why}" for why in one_run(records)]
     if args.check:
-        problems = [f"{p}: not generated from {source}" for p, text in outputs.items()
-                    if not p.exists() or p.read_text() != text]
+        problems = spliced + [f"{p}: not generated from {source}" for p, text in outputs.items()
+                              if not p.exists() or p.read_text() != text]
         problems += stray(root, {p: p.read_text() for p in outputs if p.exists()})
         for line in problems:
             print(line, file=sys.stderr)
@@ -269,7 +285,7 @@ def main(argv=None) -> int:
             tmp.write_text(text)
             tmp.replace(p)
             print(p)
-    problems = stray(root, outputs)
+    problems = spliced + stray(root, outputs)
     for line in problems:
         print(line, file=sys.stderr)
     return 1 if problems else 0
