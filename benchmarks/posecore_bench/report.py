@@ -83,8 +83,9 @@ def fill_summary(records: list[dict]) -> str:
     rows = of_kind(records, "fill-summary")
     if not rows:
         return missing("fill", "fill")
-    about = next(iter(of_kind(records, "fill-about")), {})
-    cases = {r["case"] for r in of_kind(records, "fill")}
+    cases = of_kind(records, "fill")
+    about = next(iter(of_kind(records, "fill-about")), {"seed": cases[0].get("seed")} if cases else {})
+    cases = {r["case"] for r in cases}
     head = (f"Tuned on seed {about.get('tune_seed', '?')} (and {about.get('extra_tune_seed', '?')}), reported on "
             f"seed {about.get('seed', '?')}{' (quick)' if about.get('quick') else ''}, {len(cases)} cases, "
             "median (p10) per method; `auto` is the default (`illustration`):")
