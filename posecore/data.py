@@ -73,9 +73,16 @@ class Weights:
 
 @dataclass(frozen=True)
 class Selection:
-    """A soft selection: coverage in [0, 1] per pixel of the layer."""
+    """A soft selection: coverage in [0, 1] per pixel of the layer.
+
+    ``box`` ``(x0, y0, x1, y1)``, when given, holds every selected pixel: the coverage is zero
+    outside it, so the work on a selection (:meth:`bbox`, the pipeline's windows) is the box's,
+    not the canvas's.  :meth:`placed` makes one from a window's coverage without writing the
+    canvas-sized zeros (they stay untouched memory).
+    """
 
     coverage: np.ndarray  # (H, W) float32
+    box: tuple[int, int, int, int] | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -83,11 +90,33 @@ class Selection:
 
     def bbox(self) -> tuple[int, int, int, int] | None:
         """``(x0, y0, x1, y1)`` of selected pixels (exclusive end), or None when empty."""
-        rows = np.flatnonzero(self.coverage.any(axis=1))
-        if rows.size == 0:
-            return None
-        cols = np.flatnonzero(self.coverage.any(axis=0))
-        return int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1
+        return nonzero_box(self.coverage, self.box)
+
+    @classmethod
+    def placed(cls, local: np.ndarray, x0: int, y0: int, shape: tuple[int, int]) -> "Selection":
+        """The selection whose coverage is ``local`` at column ``x0``, row ``y0`` of a ``shape``
+        canvas and zero elsewhere; its :attr:`box` is the selected pixels' own."""
+        local = np.asarray(local, np.float32)
+        coverage = np.zeros(shape, np.float32)
+        box = nonzero_box(local)
+        if box is None:
+            return cls(coverage, (0, 0, 0, 0))
+        bx0, by0, bx1, by1 = box
+        coverage[y0 + by0:y0 + by1, x0 + bx0:x0 + bx1] = local[by0:by1, bx0:bx1]
+        return cls(coverage, (x0 + bx0, y0 + by0, x0 + bx1, y0 + by1))
+
+
+def nonzero_box(values: np.ndarray, within: tuple[int, int, int, int] | None = None
+                ) -> tuple[int, int, int, int] | None:
+    """``(x0, y0, x1, y1)`` of the nonzero entries of a 2-D array (searched ``within`` that box
+    only, when given), or None when there is none."""
+    x0, y0, x1, y1 = within if within is not None else (0, 0, values.shape[1], values.shape[0])
+    v = values[y0:y1, x0:x1]
+    rows = np.flatnonzero(v.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(v.any(axis=0))
+    return x0 + int(cols[0]), y0 + int(rows[0]), x0 + int(cols[-1]) + 1, y0 + int(rows[-1]) + 1
 
 
 @dataclass(frozen=True)

@@ -87,21 +87,20 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     if selection is None:
         selection = select(layer, part.selection, f"{where}.selection")
     h, w = layer.shape[:2]
-    drawn = np.asarray(selection.coverage, np.float32)
-    coverage = np.array(drawn, np.float32)  # (a copy: the captures write into it)
-    box = selection_window(coverage) if windowed else (0, 0, w, h)
+    box = selection_window(selection) if windowed else (0, 0, w, h)
     if box is None:
         raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
-    # the captures, the root seam, the cage and the weights see the selection's window (the same result)
+    # the captures, the root seam, the cage and the weights see the selection's window (the same
+    # result: nothing is selected outside it); the canvas-sized coverage is never copied
     bx0, by0, bx1, by1 = box
     bones = np.asarray(part.bones, np.float64)
     origin = np.array([bx0, by0], np.float64)
     near = window_of(layer, by0, by1, bx0, bx1)
-    local = capture_severed(near, capture_fringe(near, coverage[by0:by1, bx0:bx1]))
-    local = leave_root_seam(near, local, bones - origin, drawn=drawn[by0:by1, bx0:bx1])
-    coverage[by0:by1, bx0:bx1] = local
-    selection = Selection(coverage)
-    if Selection(local).bbox() is None:
+    drawn = np.array(selection.coverage[by0:by1, bx0:bx1], np.float32)
+    local = capture_severed(near, capture_fringe(near, drawn))
+    local = leave_root_seam(near, local, bones - origin, drawn=drawn)
+    selection = Selection.placed(local, bx0, by0, (h, w))
+    if selection.bbox() is None:
         raise PosecoreError(f"{where} ({part.name}): the selection is empty (nothing selected on the image)")
     generator = plugins.get("cage_generators", spec.cage_generator)
     try:
@@ -123,16 +122,16 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
                draw_order=draw_order(weights, bones))
 
 
-def selection_window(coverage: np.ndarray) -> tuple[int, int, int, int] | None:
+def selection_window(selection: Selection) -> tuple[int, int, int, int] | None:
     """``(x0, y0, x1, y1)``: the selection's box grown by all its fringe and severed-piece captures
     can look at (:func:`~posecore.selection.capture_severed`), clipped; None when empty."""
-    box = Selection(coverage).bbox()
+    box = selection.bbox()
     if box is None:
         return None
     x0, y0, x1, y1 = box
-    limit = max(int(0.05 * int((coverage[y0:y1, x0:x1] >= 0.5).sum())), 1)
+    limit = max(int(0.05 * int((selection.coverage[y0:y1, x0:x1] >= 0.5).sum())), 1)
     pad = 4 * int(np.sqrt(limit)) + 12
-    h, w = coverage.shape[:2]
+    h, w = selection.shape[:2]
     return max(x0 - pad, 0), max(y0 - pad, 0), min(x1 + pad, w), min(y1 + pad, h)
 
 

@@ -115,13 +115,19 @@ def _mode_for(path: Path) -> int:
 
 def read_straight(path: str | Path, limits: Limits | None = None) -> tuple[np.ndarray, object]:
     """A flat image as straight float32 (H, W, C) plus its pixel format (for masks)."""
+    values, fmt = read_flat_stored(path, limits)
+    return to_straight_float(values, fmt), fmt
+
+
+def read_flat_stored(path: str | Path, limits: Limits | None = None) -> tuple[np.ndarray, object]:
+    """A flat image's stored values (its own dtype, straight alpha) plus its pixel format: a
+    caller that needs a window converts only it (:func:`~posecore.pixels.to_straight_float`)."""
     from .oiio import read_stored
     limits = limits or Limits.from_env()
     check_regular_file(Path(path), "image")
     check_claimed_size(Path(path), limits)
     with quiet_native_stderr():
-        values, fmt = read_stored(Path(path), limits)
-    return to_straight_float(values, fmt), fmt
+        return read_stored(Path(path), limits)
 
 
 def _fsync(path) -> None:

@@ -17,15 +17,27 @@ from .art import art_within, leave_root_seam, severed_pieces  # noqa: F401 - pub
 
 
 def select(layer: np.ndarray, steps, where: str = "selection") -> Selection:
-    """Run a part's selection steps on a canvas-sized premultiplied RGBA layer."""
+    """Run a part's selection steps on a canvas-sized premultiplied RGBA layer.
+
+    The steps run on the window they can select (:func:`steps_box`): a source with a
+    ``bounds(params, layer, where)`` method (the lasso) says which box it can select in (None: anywhere),
+    one with ``coverage_in(params, layer, box, where)`` gives its coverage of that window alone
+    (else its canvas-sized ``coverage`` is cropped).  The result is a :meth:`Selection.placed`.
+    """
     h, w = layer.shape[:2]
-    coverage = np.zeros((h, w), np.float32)
+    x0, y0, x1, y1 = box = steps_box(layer, steps, where)
+    coverage = np.zeros((y1 - y0, x1 - x0), np.float32)
     for i, step in enumerate(steps):
         source = plugins.get("selection_sources", step.source)
-        cov = np.clip(np.asarray(source.coverage(step.params, layer, f"{where}[{i}].{step.source}"),
-                                 np.float32), 0.0, 1.0)
-        if cov.shape != (h, w):
-            raise PosecoreError(f"{where}[{i}].{step.source}: selection source returned {cov.shape}, expected {(h, w)}")
+        name = f"{where}[{i}].{step.source}"
+        if hasattr(source, "coverage_in"):
+            cov, expected = source.coverage_in(step.params, layer, box, name), coverage.shape
+        else:
+            cov, expected = source.coverage(step.params, layer, name), (h, w)
+        cov = np.asarray(cov, np.float32)
+        if cov.shape != expected:
+            raise PosecoreError(f"{name}: selection source returned {cov.shape}, expected {expected}")
+        cov = np.clip(cov if expected == coverage.shape else cov[y0:y1, x0:x1], 0.0, 1.0)
         if step.op == "add":
             coverage = np.maximum(coverage, cov)
         elif step.op == "subtract":
@@ -33,7 +45,29 @@ def select(layer: np.ndarray, steps, where: str = "selection") -> Selection:
         else:
             coverage = np.minimum(coverage, cov)
     coverage[coverage < 1.0 / 1024] = 0.0
-    return Selection(coverage)
+    return Selection.placed(coverage, x0, y0, (h, w))
+
+
+def steps_box(layer: np.ndarray, steps, where: str = "selection") -> tuple[int, int, int, int]:
+    """``(x0, y0, x1, y1)``: the window selection ``steps`` can select in (``add`` joins a
+    source's ``bounds``, ``intersect`` narrows to them; a source without bounds: the canvas)."""
+    h, w = layer.shape[:2]
+    box = None  # nothing selected yet
+    for i, step in enumerate(steps):
+        source = plugins.get("selection_sources", step.source)
+        name = f"{where}[{i}].{step.source}"
+        bounds = source.bounds(step.params, layer, name) if hasattr(source, "bounds") else None
+        bounds = (0, 0, w, h) if bounds is None else tuple(int(v) for v in bounds)
+        if step.op == "add":
+            box = bounds if box is None else (min(box[0], bounds[0]), min(box[1], bounds[1]),
+                                              max(box[2], bounds[2]), max(box[3], bounds[3]))
+        elif step.op == "intersect" and box is not None:
+            box = (max(box[0], bounds[0]), max(box[1], bounds[1]),
+                   min(box[2], bounds[2]), min(box[3], bounds[3]))
+    if box is None:
+        return 0, 0, 0, 0
+    x0, y0 = min(max(box[0], 0), w), min(max(box[1], 0), h)
+    return x0, y0, max(min(box[2], w), x0), max(min(box[3], h), y0)
 
 
 def capture_fringe(layer: np.ndarray, coverage: np.ndarray, reach: float = 4.0) -> np.ndarray:

@@ -20,8 +20,13 @@ ROOKS = np.column_stack([(np.arange(SAMPLES) + 0.5) / SAMPLES,
                          ((np.arange(SAMPLES) * 5) % SAMPLES + 0.5) / SAMPLES])
 
 
-def rasterize_polygon(poly: np.ndarray, height: int, width: int) -> np.ndarray:
+def rasterize_polygon(poly: np.ndarray, height: int, width: int,
+                      box: tuple[int, int, int, int] | None = None) -> np.ndarray:
     """Soft coverage (H, W) float32 of an even-odd polygon in pixel coordinates.
+
+    With ``box = (x0, y0, x1, y1)`` only that window of the (H, W) canvas is rasterised
+    (an array of ``(y1 - y0, x1 - x0)``, the same values as that window of the whole): the
+    cost is the window's, whatever the canvas.
 
     Every pixel's 16 samples are tested by scanlines: the samples with the same
     sub-row offset lie on one horizontal line, each polygon edge toggles the
@@ -30,6 +35,10 @@ def rasterize_polygon(poly: np.ndarray, height: int, width: int) -> np.ndarray:
     (edge, scanline) crossings plus the pixels, never edges x samples.
     """
     poly = np.asarray(poly, np.float64)
+    if box is not None:  # the window is a canvas of its own, the polygon moved onto it
+        x0, y0, x1, y1 = box
+        return rasterize_polygon(poly - np.array([x0, y0], np.float64) if len(poly) else poly,
+                                 max(y1 - y0, 0), max(x1 - x0, 0))
     cov = np.zeros((height, width), np.float32)
     if len(poly) < 3 or height <= 0 or width <= 0:
         return cov
@@ -82,3 +91,19 @@ class PolygonSource:
     def coverage(self, params, layer, where):
         h, w = layer.shape[:2]
         return rasterize_polygon(np.asarray(params, np.float64), h, w)
+
+    def bounds(self, params, layer, where):
+        """The polygon's pixel box on the canvas: nothing outside it is selected."""
+        h, w = layer.shape[:2]
+        return polygon_box(np.asarray(params, np.float64), w, h)
+
+    def coverage_in(self, params, layer, box, where):
+        h, w = layer.shape[:2]
+        return rasterize_polygon(np.asarray(params, np.float64), h, w, box)
+
+
+def polygon_box(poly: np.ndarray, width: int, height: int) -> tuple[int, int, int, int]:
+    """``(x0, y0, x1, y1)``: the pixels a polygon can cover, clipped to the canvas."""
+    lo, hi = np.floor(poly.min(axis=0)), np.ceil(poly.max(axis=0))
+    x0, y0 = int(min(max(lo[0], 0), width)), int(min(max(lo[1], 0), height))
+    return x0, y0, int(min(max(hi[0], x0), width)), int(min(max(hi[1], y0), height))
