@@ -166,11 +166,25 @@ def spec_files(spec) -> list[Path]:
             if isinstance(step.params, str) and hasattr(step.params, "path")]
 
 
+def raw_spec(path: Path):
+    """The spec file's JSON for the memory estimate before anything heavy loads (None when it
+    cannot be read: :func:`load_spec` says why later)."""
+    import json
+    import stat
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return None
+        with open(path, encoding="utf-8") as f:
+            return json.loads(f.read(16 * 1024 * 1024 + 1))
+    except (OSError, ValueError, RecursionError):
+        return None
+
+
 def cmd_pose(args) -> int:
     from .headers import preflight
     from .limits import Limits
     src, out = Path(args.input), Path(args.output)
-    limits = Limits.from_env()
+    limits = Limits.from_env().for_spec(raw_spec(Path(args.spec)))
     preflight(src, limits)  # a bomb is refused from its header before numba & co. are loaded
     from . import apply_spec, load_spec, read_document, write_document
     from .formats import format_for
@@ -188,7 +202,7 @@ def cmd_pose(args) -> int:
     for used in spec_files(spec):
         if same_file(used, out):
             raise PosecoreError(f"output {out} is the spec's mask {used}; refusing to overwrite it")
-    document = read_document(src, limits.for_parts(len(spec.parts)))
+    document = read_document(src, limits.for_spec(spec))
     bar = ProgressBar()
     try:
         result = apply_spec(document, spec, progress=bar)

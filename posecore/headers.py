@@ -29,7 +29,7 @@ def check_png(path: Path, head: bytes, limits: Limits) -> None:
         limits.check_pixels(width, height, f"image {path}")
         channels = PNG_CHANNELS.get(head[25], 4)
         dtype = "uint16" if head[24] == 16 else "uint8"
-        limits.check_memory(width, height, [(width, height, channels, dtype)], f"image {path}")
+        limits.check_memory(width, height, [(width, height, channels, dtype)], f"image {path}", flat=True)
 
 
 def preflight(path: Path, limits: Limits) -> None:

@@ -17,7 +17,7 @@ import posecore
 from posecore.errors import PosecoreError
 from posecore.formats import temp_prefix
 from posecore.geometry import points_in_polygon
-from posecore.limits import (PIPELINE_BYTES_PER_CANVAS_PIXEL, WORKING_BYTES_PER_LAYER_PIXEL, Limits,
+from posecore.limits import (STORED_COPIES, WINDOW_BYTES_PER_PIXEL, WORKING_BYTES_PER_LAYER_PIXEL, Limits,
                              available_memory, estimate_peak_bytes)
 from posecore.selection.lasso import ROOKS, SAMPLES, rasterize_polygon
 
@@ -71,10 +71,15 @@ def test_estimate_is_one_closed_form():
     w, h = 300, 200
     layers = [(w, h, 4, "uint8"), (100, 50, 4, "uint16")]
     expect = ((w * h + 100 * 50) * WORKING_BYTES_PER_LAYER_PIXEL + w * h * 4
-              + w * h * PIPELINE_BYTES_PER_CANVAS_PIXEL)
+              + w * h * WINDOW_BYTES_PER_PIXEL)
     assert estimate_peak_bytes(w, h, layers, parts=1) == expect
-    assert estimate_peak_bytes(w, h, layers, parts=3) > expect  # parts cost canvas pixels
-    assert estimate_peak_bytes(w, h, (), parts=1) == w * h * PIPELINE_BYTES_PER_CANVAS_PIXEL
+    # the parts cost their work window: the whole canvas when unknown, else the window's pixels
+    window = (50, 20, 150, 80)
+    assert estimate_peak_bytes(w, h, layers, work=window) == expect - (w * h - 100 * 60) * WINDOW_BYTES_PER_PIXEL
+    assert estimate_peak_bytes(w, h, (), parts=1) == w * h * WINDOW_BYTES_PER_PIXEL
+    # a flat image is kept in its stored dtype
+    flat = estimate_peak_bytes(w, h, [(w, h, 4, "uint16")], work=window, flat=True)
+    assert flat == int(w * h * 8 * STORED_COPIES) + 100 * 60 * WINDOW_BYTES_PER_PIXEL
 
 
 def test_memory_budget_default_and_variable():
@@ -85,25 +90,33 @@ def test_memory_budget_default_and_variable():
         Limits.from_env({"POSECORE_MAX_MEMORY": "4G"})
     small = Limits(max_memory=10 * MB)
     small.check_memory(100, 100, [(100, 100, 4, "uint8")])
-    with pytest.raises(PosecoreError, match=r"about 26 MB to pose \(300x300 canvas, 1 layer, 3 parts\), "
+    with pytest.raises(PosecoreError, match=r"about 21 MB to pose \(300x300 canvas, 1 layer, 3 parts\), "
                                             r"over the memory budget of 10 MB"):
         small.for_parts(3).check_memory(300, 300, [(300, 300, 4, "uint8")])
 
 
-def test_the_cli_budget_counts_the_spec_parts(tmp_path, capsys, monkeypatch):
-    """The same image passes with one part and is refused with many, from the estimate."""
+def test_the_cli_budget_counts_the_spec_window(tmp_path, capsys, monkeypatch):
+    """The same image passes with a lasso's part and is refused when a part may select anywhere
+    (by the layer's alpha: its window is the canvas), from the estimate."""
     from posecore.cli import main
+    from posecore.limits import work_box
     for k in list(os.environ):
         if k.startswith("POSECORE_"):
             monkeypatch.delenv(k)
-    write_png(tmp_path / "in.png", bar_pixels())
-    need_one = estimate_peak_bytes(120, 80, [(120, 80, 4, "uint8")], 1)
+    big = np.zeros((400, 600, 4), np.uint8)  # the bar's picture on a bigger canvas
+    big[:80, :120] = bar_pixels()
+    write_png(tmp_path / "in.png", big)
+    need_one = estimate_peak_bytes(600, 400, [(600, 400, 4, "uint8")], 1, work=work_box(GOOD), flat=True)
+    assert need_one < estimate_peak_bytes(600, 400, [(600, 400, 4, "uint8")], 1, flat=True)
     monkeypatch.setenv("POSECORE_MAX_MEMORY", str(need_one + 1))
-    many = {**GOOD, "parts": [dict(GOOD["parts"][0], name=f"p{i}") for i in range(8)]}
-    write_spec(tmp_path, many)
+    write_spec(tmp_path, GOOD)
     assert main(["pose", str(tmp_path / "in.png"), "-s", str(tmp_path / "spec.json"),
-                 "-o", str(tmp_path / "out.png")]) == 2
-    assert "8 parts), over the memory budget" in capsys.readouterr().err
+                 "-o", str(tmp_path / "out.png")]) == 0
+    anywhere = dict(GOOD["parts"][0], name="anywhere", selection=[{"op": "add", "alpha": 0.5}])
+    write_spec(tmp_path, {**GOOD, "parts": [GOOD["parts"][0], anywhere]})
+    assert main(["pose", str(tmp_path / "in.png"), "-s", str(tmp_path / "spec.json"),
+                 "-o", str(tmp_path / "out2.png")]) == 2
+    assert "2 parts), over the memory budget" in capsys.readouterr().err
 
 
 def test_psd_with_0x0_layer_records_reads(tmp_path):

@@ -101,7 +101,8 @@ class _Input:
             raise PosecoreError(f"cannot read {what}: it has no channels")
         dtype = _dtype_name(spec.format)
         nch = spec.nchannels
-        self.limits.check_memory(spec.width, spec.height, [(spec.width, spec.height, nch, dtype)], what)
+        self.limits.check_memory(spec.width, spec.height, [(spec.width, spec.height, nch, dtype)], what,
+                                flat=True)
         if _is_cmyk(spec):
             return self.read_cmyk(subimage, spec, dtype, what)
         alpha_index = spec.alpha_channel if 0 <= spec.alpha_channel < nch else -1
