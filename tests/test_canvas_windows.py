@@ -164,3 +164,50 @@ def test_layered_document_windowed_equals_whole_canvas(samples, tmp_path, monkey
         assert a[0].name == b[0].name and a[1:] == b[1:]
         assert np.abs(np.asarray(a[0].pixels) - np.asarray(b[0].pixels)).max() <= 1 / 255
     assert new.document.find_layer("paper").pixels is paper  # untouched layers are the same arrays
+
+
+def _whole_canvas_select(layer, steps):
+    """The selection steps combined on canvas-sized coverages (as before windows)."""
+    cov = np.zeros(layer.shape[:2], np.float32)
+    for step in steps:
+        c = np.clip(np.asarray(posecore.plugins.get("selection_sources", step.source).coverage(
+            step.params, layer, "test"), np.float32), 0, 1)
+        cov = np.maximum(cov, c) if step.op == "add" else cov * (1 - c) if step.op == "subtract" \
+            else np.minimum(cov, c)
+    cov[cov < 1.0 / 1024] = 0.0
+    return cov
+
+
+def test_selection_sources_in_their_window_equal_the_whole_canvas(tmp_path, monkeypatch):
+    """Every built-in source, combined every way, selects in its own window (a lasso's box, a
+    mask's nonzero box, the wand's growing window) exactly what it selects on the whole canvas."""
+    from posecore.selection import select
+    from posecore.selection import wand
+    from posecore.spec import SelectionStep
+    rng = np.random.default_rng(7)
+    h, w = 300, 420
+    layer = np.zeros((h, w, 4), np.float32)
+    layer[40:260, 60:380] = (0.8, 0.3, 0.2, 1.0)
+    layer[100:200, 150:300, 3] = rng.uniform(0.0, 1.0, (100, 150)).astype(np.float32)
+    layer[..., :3] *= layer[..., 3:4]
+    # a snake-shaped flat region for the wand: it leaves a small first window and comes back
+    layer[20:24, 10:400] = layer[20:280, 396:400] = layer[276:280, 10:400] = (0.1, 0.9, 0.1, 1.0)
+    mask = np.zeros((h, w), np.uint8)
+    mask[150:230, 90:170] = 255
+    write_flat(tmp_path / "mask.png", to_working(mask[..., None], PixelFormat("uint8", 1, False)),
+               PixelFormat("uint8", 1, False))
+    from posecore.selection.mask import MaskSource
+    lasso = ("polygon", [(50.3, 30.7), (250.2, 60.1), (230.9, 250.5), (70.4, 210.8)])
+    sources = {"lasso": lasso, "alpha": ("alpha", 0.5), "mask": ("mask", MaskSource().parse("mask.png", "m", tmp_path)),
+               "wand": ("wand", {"seed": [12.5, 21.5], "tolerance": 0.05})}
+    monkeypatch.setattr(wand, "FIRST_REACH", 8)
+    combos = [[("add", "lasso")], [("add", "alpha"), ("intersect", "lasso")], [("add", "mask")],
+              [("add", "lasso"), ("subtract", "mask")], [("add", "wand")], [("add", "lasso"), ("add", "wand")],
+              [("add", "alpha"), ("intersect", "mask")], [("intersect", "lasso"), ("add", "mask")]]
+    for combo in combos:
+        steps = [SelectionStep(op, sources[name][0], sources[name][1]) for op, name in combo]
+        sel = select(layer, steps)
+        expect = _whole_canvas_select(layer, steps)
+        assert np.array_equal(sel.coverage, expect), combo
+        assert sel.bbox() == posecore.Selection(expect).bbox(), combo  # its box is the selection's
+    assert select(layer, [SelectionStep("add", "wand", sources["wand"][1])]).coverage[278, 200] == 1

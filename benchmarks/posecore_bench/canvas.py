@@ -36,21 +36,39 @@ import json, resource, sys, time
 t0 = time.perf_counter()
 import posecore
 from posecore import apply_spec, load_spec, read_document, write_document
+from posecore.fillers.base import FillerBase
 mode, src, spec_path, out = sys.argv[1:5]
 t_import = time.perf_counter() - t0
-t = time.perf_counter()
+def cpu():
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+fill = {"cpu": 0.0, "depth": 0}
+inner = FillerBase.fill
+def timed_fill(self, *args):  # the hole-filler's CPU (outermost call: auto calls illustration)
+    fill["depth"] += 1
+    c = cpu()
+    try:
+        return inner(self, *args)
+    finally:
+        fill["depth"] -= 1
+        if not fill["depth"]:
+            fill["cpu"] += cpu() - c
+FillerBase.fill = timed_fill
+t, c = time.perf_counter(), cpu()
 doc = read_document(src)
-t_read = time.perf_counter() - t
-t_pose = 0.0
+t_read, c_read = time.perf_counter() - t, cpu() - c
+t_pose = c_pose = 0.0
 if mode != "rw":
-    t = time.perf_counter()
+    t, c = time.perf_counter(), cpu()
     result = apply_spec(doc, load_spec(spec_path), windows=(mode == "api"))
     doc = result.flat_document()
-    t_pose = time.perf_counter() - t
-t = time.perf_counter()
+    t_pose, c_pose = time.perf_counter() - t, cpu() - c
+t, c = time.perf_counter(), cpu()
 write_document(out, doc)
-t_write = time.perf_counter() - t
-print(json.dumps({"import_s": t_import, "read_s": t_read, "pose_s": t_pose, "write_s": t_write}))
+t_write, c_write = time.perf_counter() - t, cpu() - c
+print(json.dumps({"import_s": t_import, "read_s": t_read, "pose_s": t_pose, "write_s": t_write,
+                  "read_cpu_s": c_read, "pose_cpu_s": c_pose, "write_cpu_s": c_write,
+                  "fill_cpu_s": fill["cpu"], "pose_cpu_s_without_fill": c_pose - fill["cpu"]}))
 """
 
 
@@ -176,9 +194,13 @@ def bench_canvas(quick: bool, seed: int = 2) -> list[dict]:
             res = run_case(folder, src, spec_path, modes)
             rows.append((size[0] * size[1], res))
             full = res.get("full")
+            a4 = mp == 35  # the issue's A4 page at 600 dpi: <= 8 s and <= 2 GB
+            cli = res["cli"]
             out.append(record(f"pose-canvas-{mp}", "whole-canvas" if full else "read-write",
                               res["api"]["wall_s"], (full or res["rw"])["wall_s"],
-                              "", None, canvas=f"{size[0]}x{size[1]}", peak_mb=res["cli"]["peak_mb"],
+                              "<= 8 s CPU and <= 2 GB" if a4 else "",
+                              bool(cli["cpu_s"] <= 8 and cli["peak_mb"] <= 2048) if a4 else None,
+                              canvas=f"{size[0]}x{size[1]}", peak_mb=cli["peak_mb"],
                               load=os.getloadavg()[0], **_flat(res),
                               note="CLI and API end to end, each its own process (wall, cpu, peak RSS)"))
             for f in folder.glob(f"canvas-{mp}*-*.png"):
@@ -199,7 +221,7 @@ def fit_record(case: str, rows) -> dict:
         fits[f"exponent_{what}_rw"] = fit_exponent(px, rw)
         fits[f"exponent_{what}_beyond_rw"] = fit_exponent(px, beyond)
         fits[f"growth_{what}_beyond_rw"] = beyond[-1] / beyond[0] if len(rows) > 1 else None
-    growth = [fits["growth_wall_s_beyond_rw"], fits["growth_peak_mb_beyond_rw"]]
+    growth = [fits["growth_cpu_s_beyond_rw"], fits["growth_peak_mb_beyond_rw"]]
     first_16 = [i for i, p in enumerate(px) if p <= 17e6]
     met = None
     if len(first_16) > 1:
@@ -208,8 +230,9 @@ def fit_record(case: str, rows) -> dict:
             (rows[i][1]["cli"][w] - rows[i][1]["rw"][w]) / max(rows[0][1]["cli"][w] - rows[0][1]["rw"][w], 1e-3)
             <= 1.5 for w in ("cpu_s", "peak_mb"))
     return record(case, "fit", None, None, "<= 1.5x beyond read+write, 1 -> 16.8 MP", met,
-                  exponent=fits["exponent_wall_s_beyond_rw"], pixels=px, growth=growth, **fits,
-                  note="exponent: CLI wall minus read+write, in canvas pixels")
+                  exponent=fits["exponent_cpu_s_beyond_rw"], pixels=px, growth=growth, **fits,
+                  note="exponent: CLI CPU time minus read+write's, in canvas pixels (wall: shared "
+                       "machine, see the records' load)")
 
 
 def bench_kid_large(quick: bool, seed: int = 2) -> list[dict]:
@@ -222,9 +245,11 @@ def bench_kid_large(quick: bool, seed: int = 2) -> list[dict]:
         src, spec_path = make_case(folder, "kid-2896x4096", picture, spec, picture.shape[1::-1], seed)
         res = run_case(folder, src, spec_path)
     c = res["cli"]
-    return [record("pose-kid-2896x4096", "read-write", c["wall_s"], res["rw"]["wall_s"],
-                   "<= 4 s and <= 1 GB", bool(c["wall_s"] <= 4 and c["peak_mb"] <= 1024),
-                   peak_mb=c["peak_mb"], load=os.getloadavg()[0], **_flat(res))]
+    return [record("pose-kid-2896x4096", "read-write", c["cpu_s"], res["rw"]["cpu_s"],
+                   "<= 4 s CPU and <= 1 GB", bool(c["cpu_s"] <= 4 and c["peak_mb"] <= 1024),
+                   peak_mb=c["peak_mb"], load=os.getloadavg()[0], **_flat(res),
+                   note="CLI CPU time (wall beside it with the load average); api_fill_cpu_s: the "
+                        "hole-filler's share")]
 
 
 def bench_parts(quick: bool, seed: int = 2) -> list[dict]:
