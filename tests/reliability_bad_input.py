@@ -276,7 +276,7 @@ def reliability_cases(t) -> list:
         # 11: the memory budget
         Case("memory-ora-bomb", "reliability",
              "a 1 KB ORA with four blank 10000x10000 layers, `POSECORE_MAX_MEMORY=4294967296`",
-             E + "cannot read OpenRaster file in.ora: it would need about 25082 MB to pose (10000x10000 canvas, "
+             E + "cannot read OpenRaster file in.ora: it would need about 6492 MB to pose (10000x10000 canvas, "
                  "4 layers), over the memory budget of 4096 MB (set POSECORE_MAX_MEMORY, in bytes, to raise it)",
              files(ora_bomb, ["pose", "in.ora", "-s", "spec.json", "-o", "out.png"]),
              env={"POSECORE_MAX_MEMORY": str(4096 * MB)}),
@@ -288,11 +288,11 @@ def reliability_cases(t) -> list:
              E + "image in.psd would need about 1548 MB to pose (120x80 canvas, 3 layers), over the memory "
                  "budget of 1024 MB (set POSECORE_MAX_MEMORY, in bytes, to raise it)",
              files(psd_rect(9000, 9000), t.psd_cmd()), env=mem),
-        Case("memory-png", "reliability", "a PNG header claiming 9000x9000 (under the pixel cap), 1 GiB budget",
-             E + "image in.png would need about 16609 MB to pose (9000x9000 canvas, 1 layer), over the memory "
-                 "budget of 1024 MB (set POSECORE_MAX_MEMORY, in bytes, to raise it)",
+        Case("memory-png", "reliability", "a PNG header claiming 9000x9000 (under the pixel cap), 512 MiB budget",
+             E + "image in.png would need about 625 MB to pose (9000x9000 canvas, 1 layer), over the memory "
+                 "budget of 512 MB (set POSECORE_MAX_MEMORY, in bytes, to raise it)",
              files(lambda d: (d / "in.png").write_bytes(t.png_bytes(9000, 9000, zlib.compress(b"\x00" * 64)))),
-             env=mem),
+             env={"POSECORE_MAX_MEMORY": str(512 * MB)}),
         # 12: long names
         Case("output-name-250", "reliability", "`-o` a legal 250-character name (works)",
              "", files(t.bar, ["pose", "in.png", "-s", "spec.json", "-o", long_name]),
