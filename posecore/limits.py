@@ -135,7 +135,7 @@ def work_box(spec) -> tuple[int, int, int, int] | None:
                 reach = float(np.hypot(*(pts - bones[0]).T).max())
             boxes.append((*pts.min(axis=0), *pts.max(axis=0)))
             boxes.append((*(posed.min(axis=0) - reach), *(posed.max(axis=0) + reach)))
-    except (TypeError, ValueError, KeyError, IndexError, AttributeError):
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError, OverflowError):
         return None
     b = np.asarray(boxes, np.float64)
     if not len(b) or not np.isfinite(b).all():

@@ -60,7 +60,7 @@ def test_a_refused_bomb_peaks_under_200_mb(tmp_path, kind):
         name = "in.psd"
         (tmp_path / name).write_bytes(psd_bomb())
     rc, err, peak = peak_of_cli(["pose", name, "-s", "spec.json", "-o", "out.png"], tmp_path,
-                                {"POSECORE_MAX_MEMORY": str(1024 * MB)})
+                                {"POSECORE_MAX_MEMORY": str(512 * MB)})  # (a 10000x10000 PNG fits 1 GiB)
     assert rc == 2 and err.count("\n") == 1 and err.startswith("posecore: error: "), err
     assert "memory budget" in err or "size cap" in err, err
     assert peak <= 200, f"peak {peak} MB"
