@@ -42,7 +42,10 @@ op              request fields -> reply fields
                 parts posed (vacated area left empty), the rectangle that changed since the
                 last preview; ``cages``, ``folded``, ``draft`` (half resolution while
                 dragging large parts).  ``split``: the posed parts alone over ``rect``, and
-                ``base_rect`` + ``base`` (reference): the layer with the parts taken off
+                ``base_rect`` + ``base`` (reference): the layer with the parts taken off.
+                Optional ``step`` k (a draft, not split): the view shows 1/k of the layer's
+                pixels -> the frame at 1/k, ``step`` in the reply (``rect`` in layer pixels,
+                multiples of k; the pixels (w/k) x (h/k)); without it, as before
 ``apply``       ``layer``, ``parts`` [{part, joints, mode, name}] bottom first, ``fill``,
                 ``name`` -> ``layers`` [{role "part"|"filled", name, rect, buffer
                 reference}] (parts top first, then the filled layer), ``window``

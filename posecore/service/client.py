@@ -300,7 +300,7 @@ class Client:
         return self.call("pose", {"part": part, "joints": [list(j) for j in joints], "mode": mode})
 
     def preview(self, layer: str, parts, read_layer=None, full: bool = False, draft: bool = False,
-                split: bool = False) -> dict:
+                split: bool = False, step: int | None = None) -> dict:
         """The layer with its parts posed (vacated area unfilled) over the rectangle that changed.
 
         ``parts``: ``[{"part", "joints", "mode"}]`` bottom first; ``full``: the application shows
@@ -308,10 +308,15 @@ class Client:
         (large parts may come at half resolution, ``"draft": true``).  Returns ``rect`` (x, y, w, h),
         ``pixels`` (bytes in the layer's format), ``cages`` and ``folded`` per part.  ``split``: the
         posed parts alone over ``rect`` (``pixels``) and, when they changed, the layer with the
-        parts taken off over ``base_rect`` (``base_pixels``), for two layers.
+        parts taken off over ``base_rect`` (``base_pixels``), for two layers.  ``step`` (a draft,
+        not split): the application shows the layer at 1/step of its pixels; the reply's ``step``
+        k says the frame is at 1/k (``rect`` in layer pixels, multiples of k, ``pixels``
+        (w/k) x (h/k)); a worker that predates ``step`` leaves it out (full resolution).
         """
         payload = {"layer": layer, "parts": _parts(parts), "full": bool(full), "draft": bool(draft),
                    "split": bool(split)}
+        if step is not None:
+            payload["step"] = int(step)
         with self._lock:
             reply = self._with_window(layer, "preview", payload, read_layer)
             reply["pixels"] = self.fetch(reply) if reply.get("nbytes") else b""

@@ -17,7 +17,7 @@ from multiprocessing import shared_memory
 import numpy as np
 
 from .. import plugins
-from ..data import Patch, Selection
+from ..data import Selection
 from ..document import Document
 from ..errors import PosecoreError, PosecoreWarning
 from ..limits import Limits
@@ -25,6 +25,7 @@ from ..pipeline import apply_spec, build_rig, is_folded, pose_part
 from ..spec import DEFAULT_MODE, KEY_MODES
 from .animation import op_animate
 from .client import PROTOCOL
+from .drafts import Reductions, align, reduce
 from .frames import compose
 from .specs import choices, ready_spec
 from .windows import (DTYPES, check_format, clip, contains, coverage_box, crop, decode, encode, grow,
@@ -96,6 +97,7 @@ class LayerWindow:
     shown_rest: tuple | None = None
     shown_key: object = None
     view: int = 0  # changes when the application shows the layer afresh
+    reduced: dict = field(default_factory=dict)  # k -> (remaining key, pixels, stored, origin) at 1/k
 
 
 @dataclass
@@ -134,7 +136,7 @@ class Session:
         self.parts: dict[str, Part] = {}
         self.limits = Limits.from_env()
         self._revision = 0
-        self._halves = {}
+        self._reductions = Reductions()
 
     def close(self) -> None:
         self.blocks.close()
@@ -303,9 +305,11 @@ class Session:
         if not contains(lay.rect, work):
             return {"need": list(clip(grow(work, SLACK), lay.size))}
         rigs, remaining, remaining_stored = self._resolve(lay, parts)
-        draft = bool(request.get("draft"))
-        frames = [self._frame(rig, joints, mode, lay.size, draft, p.options)
+        draft, split = bool(request.get("draft")), bool(request.get("split"))
+        step = _step(request.get("step")) if draft and not split else None
+        frames = [self._frame(rig, joints, mode, lay.size, draft, p.options, step)
                   for (rig, _), (joints, mode), p in zip(rigs, posed, parts)]
+        k = max((f[5] for f in frames), default=1) if step else 1
         boxes = [clip((f[3], f[4], f[2].shape[1] * f[5], f[2].shape[0] * f[5]), lay.size) for f in frames]
         rest = union(*(box for _, box in rigs))
         key = (lay.view, tuple((i["part"], id(p.rig)) for i, p in zip(items, parts)))
@@ -315,17 +319,24 @@ class Session:
         moved = [box for k, (pose, box) in shown.items() if again or lay.shown.get(k, (None,))[0] != pose]
         before = [box for k, (pose, box) in lay.shown.items() if again or shown.get(k, (None,))[0] != pose]
         base = clip(union(rest, lay.shown_rest), lay.size) if again else None
-        split = bool(request.get("split"))
         changed = clip(union(*moved, *before, None if split else base), lay.size)
         if not contains(lay.rect, union(changed, base, rest)):
             return {"need": list(clip(grow(union(changed, base, rest, work), SLACK), lay.size))}
+        reduced = align(changed, k) if changed is not None and k > 1 else None
         reply = {"cages": [f[0].tolist() for f in frames], "folded": [f[1] for f in frames],
-                 "draft": any(f[5] > 1 for f in frames), "rect": list(changed) if changed else None,
-                 "nbytes": 0, "base_rect": list(base) if split and base else None}
+                 "draft": any(f[5] > 1 for f in frames), "nbytes": 0,
+                 "rect": list(reduced[0] if reduced else changed) if changed else None,
+                 "base_rect": list(base) if split and base else None}
+        if step:
+            reply["step"] = k
         lay.shown, lay.shown_rest, lay.shown_key = shown, rest, key
         patches = [f[2:] for f in frames if f[2].size]
         arrays = []
-        if changed is not None:
+        if reduced is not None:  # the whole frame at 1/k (what a zoomed-out view shows)
+            below, stored, origin = self._remaining_at(lay, k, remaining)
+            arrays.append(compose(reduced[1], below, stored, origin,
+                                  [(p, x // k, y // k, 1) for p, x, y, _ in patches], lay.fmt))
+        elif changed is not None:
             if split:  # the posed parts alone, over nothing
                 arrays.append(compose(changed, None, None, changed, patches, lay.fmt))
             else:
@@ -339,39 +350,36 @@ class Session:
             reply["base"] = refs[0]
         return reply
 
-    def _frame(self, rig, joints, mode, size, draft, options) -> tuple:
-        """``(posed cage, folded, patch pixels, x, y, step)`` of a part's preview frame.
+    def _frame(self, rig, joints, mode, size, draft, options, step=None) -> tuple:
+        """``(posed cage, folded, patch pixels, x, y, k)`` of a part's preview frame.
 
-        A draft of a large part (while the user drags) warps a half-resolution copy of the part
-        with the same mesh, a quarter of the pixels; the frame after the drag is full.
+        A draft (while the user drags) of a large part warps a copy of the part at 1/k (k = 2)
+        with the same mesh, a quarter of the pixels; ``step``: the application shows the layer
+        at 1/step, so the draft is warped at that resolution (at least 1/2 for a large part).
+        The frame after the drag is full.
         """
         W, H = size
         warper = options.get("warper") or "mesh"
-        if not draft or rig.part.pixels.shape[0] * rig.part.pixels.shape[1] < DRAFT_PIXELS:
+        large = rig.part.pixels.shape[0] * rig.part.pixels.shape[1] >= DRAFT_PIXELS
+        k = max(step or 1, 2 if large else 1) if draft else 1
+        if k == 1:
             f = pose_part(rig, joints, mode, warper=warper, canvas=(H, W))
             return f.cage, f.folded, f.patch.pixels, f.patch.x, f.patch.y, 1
         cage = rig.pose_cage(joints, mode)
         points = rig.weights.deform(cage)
         folded = is_folded(rig.weights.points, points, rig.weights.triangles)
-        patch = plugins.get("warpers", warper).warp(self._half(rig), rig.weights.points * 0.5, points * 0.5,
-                                                     rig.weights.triangles, rig.draw_order,
-                                                     ((H + 1) // 2, (W + 1) // 2))
-        return cage, folded, patch.pixels, patch.x * 2, patch.y * 2, 2
+        patch = plugins.get("warpers", warper).warp(self._reductions.part(rig, k), rig.weights.points / k,
+                                                     points / k, rig.weights.triangles, rig.draw_order,
+                                                     (-(-H // k), -(-W // k)))
+        return cage, folded, patch.pixels, patch.x * k, patch.y * k, k
 
-    def _half(self, rig) -> Patch:
-        """The rig's part at half resolution (2 x 2 box filter of premultiplied pixels)."""
-        cached = self._halves.get(id(rig))
-        if cached is None or cached[0] is not rig:
-            px, x, y = rig.part.pixels, rig.part.x, rig.part.y
-            ex, ey = x % 2, y % 2  # start on even pixels so that the halves line up with the layer
-            h, w = px.shape[0] + ey, px.shape[1] + ex
-            padded = np.zeros((h + h % 2, w + w % 2, 4), np.float32)
-            padded[ey:ey + px.shape[0], ex:ex + px.shape[1]] = px
-            half = padded.reshape(padded.shape[0] // 2, 2, padded.shape[1] // 2, 2, 4).mean(axis=(1, 3))
-            cached = self._halves[id(rig)] = (rig, Patch(half.astype(np.float32), (x - ex) // 2, (y - ey) // 2))
-            if len(self._halves) > 16:
-                self._halves.pop(next(iter(self._halves)))
-        return cached[1]
+    def _remaining_at(self, lay: LayerWindow, k: int, remaining) -> tuple:
+        """What the parts left of the window at 1/k: working pixels, stored pixels, origin."""
+        cached = lay.reduced.get(k)
+        if cached is None or cached[0] != lay.remaining[0]:
+            px, origin = reduce(remaining, lay.rect[:2], k)
+            cached = lay.reduced[k] = (lay.remaining[0], px, encode(px, lay.fmt), origin)
+        return cached[1:]
 
     def op_animate(self, request, progress) -> dict:
         return op_animate(self, request, progress)
@@ -444,3 +452,14 @@ def _named(fn, names):
         return fn()
     except PosecoreError as exc:
         raise PosecoreError(_named_all([str(exc)], names)[0]) from None
+
+
+def _step(value):
+    """A preview request's ``step``: the application's view shows 1/step of the layer's pixels."""
+    try:
+        step = int(value) if value is not None else None
+    except (TypeError, ValueError):
+        raise PosecoreError(f"preview step: expected a whole number, got {value!r}") from None
+    if step is not None and not 1 <= step <= 64:
+        raise PosecoreError(f"preview step {step} is not between 1 and 64")
+    return step

@@ -23,6 +23,10 @@ XDOTOOL = shutil.which("xdotool")
 
 
 def free_display() -> int:
+    """``$POSECORE_GUI_DISPLAY`` (a number) when set and free, else the first free one from :80."""
+    wanted = os.environ.get("POSECORE_GUI_DISPLAY", "").lstrip(":")
+    if wanted.isdigit() and not Path(f"/tmp/.X{wanted}-lock").exists():
+        return int(wanted)
     for n in range(80, 200):
         if not Path(f"/tmp/.X{n}-lock").exists() and not Path(f"/tmp/.X11-unix/X{n}").exists():
             return n

@@ -357,10 +357,25 @@ def test_pose_on_the_canvas_apply_undo_save_reopen(tmp_path):
         gui.close()
 
 
+def _cpu_seconds(pid) -> float:
+    """User + system CPU time of a process so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _rate(times) -> dict:
+    return {"frames": len(times), "seconds": times[-1] - times[0] if len(times) > 1 else 0.0,
+            "rate_per_s": (len(times) - 1) / (times[-1] - times[0]) if len(times) > 2 else 0.0}
+
+
 def _drag_rate(s, gui, start, end, steps=150, pause=0.02):
-    """Hold the button on ``start`` and move to ``end`` in ``steps`` (one xdotool run, ~50 Hz);
-    the preview frames that reached the docker per second while the button was held."""
-    s.run(PANEL + "posing.preview_times.clear()\nresult = True")
+    """Hold the button on ``start`` and move to ``end`` in ``steps`` (one xdotool run, ~50 Hz).
+
+    Returns the preview frames per second that reached the docker (``arrived``) and that the
+    overlay painted on the canvas (the headline ``rate_per_s``), the CPU time per painted frame
+    of Krita's process and of the worker, and the load average (the machine is shared)."""
+    worker = s.run(PANEL + "posing.preview_times.clear()\npanel.overlay.frame_paints.clear()\n"
+                   "result = panel.service.client._proc.pid")
     gui.xdo("mousemove", "--sync", round(start[0]), round(start[1]))
     gui.xdo("mousedown", 1)
     args = []
@@ -368,12 +383,17 @@ def _drag_rate(s, gui, start, end, steps=150, pause=0.02):
         t = i / steps
         args += ["mousemove", round(start[0] + t * (end[0] - start[0])),
                  round(start[1] + t * (end[1] - start[1])), "sleep", str(pause)]
+    cpu0 = (_cpu_seconds(gui.krita.pid), _cpu_seconds(worker))
     gui.xdo(*args)
-    held = s.run(PANEL + "import time\nresult = [list(posing.preview_times), time.monotonic()]")
+    cpu1 = (_cpu_seconds(gui.krita.pid), _cpu_seconds(worker))
+    held = s.run(PANEL + "result = [list(posing.preview_times), list(panel.overlay.frame_paints), "
+                 "posing._shown_step]")
     gui.xdo("mouseup", 1)
-    times = held[0]
-    return {"frames": len(times), "seconds": times[-1] - times[0] if len(times) > 1 else 0.0,
-            "rate_per_s": (len(times) - 1) / (times[-1] - times[0]) if len(times) > 2 else 0.0}
+    out = {**_rate(held[1]), "arrived": _rate(held[0]), "draft_step": held[2],
+           "load_average": list(os.getloadavg())}
+    n = max(out["frames"], 1)
+    out["cpu_ms_per_frame"] = {"krita": 1000 * (cpu1[0] - cpu0[0]) / n, "worker": 1000 * (cpu1[1] - cpu0[1]) / n}
+    return out
 
 
 @pytest.mark.skipif(not (KRITA and XVFB and XDOTOOL) and not os.environ.get("CI"),

@@ -103,6 +103,7 @@ class PosePanel(QWidget):
         root.addStretch(1)
 
         self._seen = -1
+        self.posing.jobs.on_done = self.tick  # a finished preview is painted at once
         self.timer = QTimer(self)
         self.timer.setInterval(30)
         self.timer.timeout.connect(self.tick)
@@ -160,7 +161,18 @@ class PosePanel(QWidget):
         self._guard(lambda: self.posing.press(x, y, radius))()
 
     def drag(self, x, y, ik=False):
-        self._guard(lambda: self.posing.drag(x, y, ik))()
+        """A mouse move while dragging: the newest pose to the worker (a waiting request is
+        replaced), the joints redrawn - the docker's widgets are left alone (50 moves a second)."""
+        try:
+            if self.overlay is not None:
+                self.posing.view_step = self.overlay.step()
+            self.posing.drag(x, y, ik)
+        except UserError as exc:
+            self.posing.say(str(exc))
+        except Exception as exc:  # never a traceback in the user's face
+            self.posing.say(f"posecore: {_one_line(exc)}")
+        if self.overlay is not None:
+            self.overlay.update()
 
     def release(self):
         self._guard(self.posing.release)()

@@ -37,6 +37,7 @@ class Jobs:
         self._preview = None  # the newest preview job not yet started
         self._running = None
         self._hop = _Hop()
+        self.on_done = None  # called on Qt's thread as soon as a job finished (the docker's tick)
         self._main = threading.current_thread()
         self._thread = threading.Thread(target=self._loop, name="posecore-jobs", daemon=True)
         self._thread.start()
@@ -70,6 +71,8 @@ class Jobs:
                 self._running = None
                 self._done.append(job)
             job.finished.set()
+            if self.on_done is not None:  # collected at once, not at the timer's next beat
+                self._hop.call.emit(self.on_done)
 
     def poll(self) -> list:
         """Finished jobs (their ``done`` callbacks run here, on the caller's thread)."""

@@ -6,11 +6,16 @@ image's bounding box put at the origin, then the scroll position), so what it dr
 picture at any zoom, pan, rotation or mirroring.  While a part is being placed or posed it takes
 the left button (click: a joint; drag: pose), wheel and other buttons go on to Krita.  The live
 result is the worker's preview window (the layer with the parts posed, the vacated area shown
-as a checkerboard), updated in place, drawn at the view's transform.
+as a checkerboard), updated in place, drawn at the view's transform.  While dragging, the worker
+renders at the view's resolution (:meth:`CanvasOverlay.step`: a view at 35 % gets frames at 1/2
+of the layer's pixels), so a frame costs what the screen shows, not what the document holds.
 """
 from __future__ import annotations
 
-from .qt import (ANTIALIAS, EV_RESIZE, FORMAT_ARGB32, FORMAT_RGBA64, LEFT_BUTTON, NO_BRUSH,
+import math
+import time
+
+from .qt import (ANTIALIAS, EV_RESIZE, FORMAT_ARGB32, FORMAT_ARGB32_PREMULTIPLIED, FORMAT_RGBA64, LEFT_BUTTON, NO_BRUSH,
                  NO_SYSTEM_BG, SHIFT, SMOOTH, SOURCE_MODE, SOURCE_OVER, TRANSPARENT_MOUSE, QAbstractScrollArea,
                  QBrush, QColor, QImage, QMdiArea, QObject, QPainter, QPen, QPointF, QPolygonF, QRectF,
                  QTransform, QWidget, event_pos)
@@ -101,10 +106,12 @@ class CanvasOverlay(QWidget):
         self.setGeometry(canvas_widget.rect())
         self._follow = _Follow(self)
         canvas_widget.installEventFilter(self._follow)
-        self._image, self._rect = None, None  # the live result so far, and where it lies
+        self._image, self._rect, self._step = None, None, 1  # the live result so far, where, at 1/step
         self._view = None
         self._checker = checker()
         self.paints = 0
+        self._frames = self._painted = 0  # frames taken / the last one painted
+        self.frame_paints = []  # when each new frame reached the canvas (the live rate)
         self.show()
         self.raise_()
 
@@ -123,6 +130,10 @@ class CanvasOverlay(QWidget):
     def scale(self) -> float:
         t = self.transform()
         return max((t.m11() ** 2 + t.m12() ** 2) ** 0.5, 1e-6)
+
+    def step(self) -> int:
+        """The coarsest 1/k of the layer's resolution that still has a pixel per screen pixel."""
+        return max(1, min(int(math.floor(1.0 / self.scale() + 1e-6)), 16))
 
     def sync_input(self):
         """Take the mouse only while a part of this view's document is placed or posed."""
@@ -146,33 +157,46 @@ class CanvasOverlay(QWidget):
             self._draw_part(painter, t, part, i == posing.rig.active)
         painter.end()
         self.paints += 1
+        if self._painted != self._frames:
+            self._painted = self._frames
+            self.frame_paints.append(time.monotonic())
+            del self.frame_paints[:-400]
 
     def take_frame(self) -> bool:
-        """Fold the preview windows that arrived into the live image; True when it changed."""
+        """Fold the preview windows that arrived into the live image; True when it changed.
+
+        The image is premultiplied (what QPainter draws without converting) at the pieces'
+        resolution, 1/k of the layer's; a fresh frame may change k."""
         pieces, fresh = self.posing.frame.take()
         if fresh:
             self._image, self._rect = None, None
-        for rect, pixels in pieces:
-            img = frame_image(rect, pixels, self.posing.fmt)
+        for rect, pixels, k in pieces:
+            if self._image is not None and k != self._step:
+                self._image, self._rect = None, None  # (a fresh frame comes with a new k)
+            self._step = k
+            img = frame_image((rect[0], rect[1], rect[2] // k, rect[3] // k), pixels, self.posing.fmt)
             if img is None:
                 continue
             if self._image is None or not _inside(rect, self._rect):
                 box = rect if self._image is None else _union(self._rect, rect)
-                grown = QImage(box[2], box[3], FORMAT_ARGB32)
+                grown = QImage(box[2] // k, box[3] // k, FORMAT_ARGB32_PREMULTIPLIED)
                 grown.fill(0)
                 p = QPainter(grown)
                 if self._image is not None:
-                    p.drawImage(self._rect[0] - box[0], self._rect[1] - box[1], self._image)
+                    p.drawImage((self._rect[0] - box[0]) // k, (self._rect[1] - box[1]) // k, self._image)
                 p.end()
                 self._image, self._rect = grown, box
             p = QPainter(self._image)
-            x, y = rect[0] - self._rect[0], rect[1] - self._rect[1]
+            x, y = (rect[0] - self._rect[0]) // k, (rect[1] - self._rect[1]) // k
             p.setCompositionMode(SOURCE_MODE)  # this window replaces what was there
-            self._checker.setTransform(QTransform.fromTranslate(-self._rect[0], -self._rect[1]))
-            p.fillRect(x, y, rect[2], rect[3], self._checker)  # the vacated area shows as transparent
+            self._checker.setTransform(QTransform.fromTranslate(-self._rect[0], -self._rect[1])
+                                       * QTransform.fromScale(1.0 / k, 1.0 / k))
+            p.fillRect(x, y, img.width(), img.height(), self._checker)  # the vacated area: transparent
             p.setCompositionMode(SOURCE_OVER)
             p.drawImage(x, y, img)
             p.end()
+        if pieces or fresh:
+            self._frames += 1
         return bool(pieces) or fresh
 
     def view_changed(self) -> bool:
@@ -190,7 +214,10 @@ class CanvasOverlay(QWidget):
             return
         painter.setRenderHint(SMOOTH, False)
         painter.setRenderHint(ANTIALIAS, False)
-        painter.drawImage(QPointF(self._rect[0], self._rect[1]), self._image)
+        k = self._step
+        if k != 1:
+            painter.setTransform(QTransform.fromScale(k, k) * painter.transform())
+        painter.drawImage(QPointF(self._rect[0] / k, self._rect[1] / k), self._image)
         painter.setRenderHint(ANTIALIAS)
 
     def _draw_part(self, painter, t, part, active):

@@ -31,17 +31,18 @@ def plain(text: str) -> str:
 
 class Frame:
     """Preview windows on their way to the overlay: layer pixels over ``rect`` in the layer's
-    format, each newer one over the older ones; ``fresh``: start again from nothing."""
+    format at 1/``step`` of the layer's resolution, each newer one over the older ones;
+    ``fresh``: start again from nothing."""
 
     def __init__(self):
         self.pieces = []
         self.fresh = True
 
-    def add(self, rect, pixels, fresh: bool):
+    def add(self, rect, pixels, fresh: bool, step: int = 1):
         if fresh:
             self.pieces, self.fresh = [], True
         if rect:
-            self.pieces.append((tuple(rect), pixels))
+            self.pieces.append((tuple(rect), pixels, int(step or 1)))
 
     def take(self):
         pieces, fresh = self.pieces, self.fresh
@@ -64,7 +65,9 @@ class Posing:
         self.revision = 0  # bumped on every visible change
         self.saved_text = ""  # the rig as last saved in / read from the document
         self.preview_times = []  # when each preview frame arrived (the live rate)
+        self.view_step = 1  # the view shows 1/view_step of the layer's pixels (drafts come so)
         self._shown_full = False
+        self._shown_step = 1
         self._live = True  # show the live result (not over an Apply's result the pose matches)
 
     # ------------------------------------------------------------------ plumbing
@@ -205,11 +208,15 @@ class Posing:
         if not parts or self.source is None:
             self.frame.add(None, b"", True)
             return self.changed()
-        key, full, draft = self.layer_key(), not self._shown_full, self.rig.dragging
-        self._shown_full = True
+        key, draft = self.layer_key(), self.rig.dragging
+        # a drag's frames come at the view's resolution; a change of it starts the picture afresh
+        step = max(int(self.view_step), 1) if draft else 1
+        full = not self._shown_full or step != self._shown_step
+        self._shown_full, self._shown_step = True, step
 
         def work():
-            return self.client.preview(key, parts, self.read_layer, full=full, draft=draft)
+            return self.client.preview(key, parts, self.read_layer, full=full, draft=draft,
+                                       step=step if draft else None)
 
         def done(job):
             if job.error is not None:
@@ -217,17 +224,21 @@ class Posing:
                 return self.say(f"Preview: {_one_line(job.error)}")
             reply = job.result
             by_key = {item["part"]: i for i, item in enumerate(parts)}
+            was = [p.folded for p in self.rig.parts]
             for p in self.rig.parts:
                 if p.key in by_key:
                     i = by_key[p.key]
                     p.cage, p.folded = reply["cages"][i], bool(reply["folded"][i])
-            self.frame.add(reply.get("rect"), reply.get("pixels", b""), full)
+            self.frame.add(reply.get("rect"), reply.get("pixels", b""), full, reply.get("step", 1))
             self.preview_times.append(time.monotonic())
             del self.preview_times[:-200]
             folded = [p.name for p in self.rig.parts if p.ready and p.folded]
             if folded:
-                self.say(f"{', '.join(folded)}: " + PLAIN["folds the cage over itself"])
-            self.changed()
+                said = f"{', '.join(folded)}: " + PLAIN["folds the cage over itself"]
+                if said != self.message:
+                    self.say(said)
+            if was != [p.folded for p in self.rig.parts] or not draft:
+                self.changed()  # the docker's widgets change; a drag frame alone is the overlay's
         self.jobs.submit("preview", work, done)
 
     def press(self, x, y, radius) -> None:

@@ -27,6 +27,7 @@ if QT_MAJOR >= 6:  # pragma: no cover - exercised only by a Qt6 Krita
                                  QAbstractScrollArea, QMdiArea)
     FORMAT_RGBA8888_PREMULTIPLIED = QImage.Format.Format_RGBA8888_Premultiplied
     FORMAT_ARGB32 = QImage.Format.Format_ARGB32
+    FORMAT_ARGB32_PREMULTIPLIED = QImage.Format.Format_ARGB32_Premultiplied
     FORMAT_RGBA64 = QImage.Format.Format_RGBA64
     TRANSPARENT_MOUSE = Qt.WidgetAttribute.WA_TransparentForMouseEvents
     NO_SYSTEM_BG = Qt.WidgetAttribute.WA_NoSystemBackground
@@ -59,6 +60,7 @@ else:
                                  QAbstractScrollArea, QMdiArea)
     FORMAT_RGBA8888_PREMULTIPLIED = QImage.Format_RGBA8888_Premultiplied
     FORMAT_ARGB32 = QImage.Format_ARGB32
+    FORMAT_ARGB32_PREMULTIPLIED = QImage.Format_ARGB32_Premultiplied
     FORMAT_RGBA64 = QImage.Format_RGBA64
     TRANSPARENT_MOUSE = Qt.WA_TransparentForMouseEvents
     NO_SYSTEM_BG = Qt.WA_NoSystemBackground
