@@ -497,3 +497,164 @@ result = {{"message": posing.message, "animated": bool(layer.animated()), "name"
         s.shot("animated")
     finally:
         gui.close()
+
+
+VIEW = PANEL + '''
+from posecore_krita.overlay import canvas_widget, view_transform
+_cw = canvas_widget(Krita.instance().activeWindow())
+_cv = Krita.instance().activeWindow().activeView().canvas()
+_t = view_transform(_cv, (doc.width(), doc.height()), _cw)
+_g = _cw.mapToGlobal(_cw.rect().topLeft())
+result = {"m": [_t.m11(), _t.m12(), _t.m21(), _t.m22(), _t.dx(), _t.dy()],
+          "widget": [_g.x(), _g.y(), _cw.width(), _cw.height()],
+          "visible": list(_cw.visibleRegion().boundingRect().getRect()),
+          "rotation": _cv.rotation(), "mirror": bool(_cv.mirror())}
+'''
+
+
+def _near(x, y, lines, pad):
+    """Screen pixels within ``pad`` of the overlay's drawing: ``lines`` [(points (n, 2), radius)]
+    (widget pixels; a closed polygon repeats its first point)."""
+    out = np.zeros(x.shape, bool)
+    for pts, radius in lines:
+        pts = np.asarray(pts, float)
+        for a, b in zip(pts[:-1], pts[1:]) if len(pts) > 1 else [(pts[0], pts[0])]:
+            d = b - a
+            t = np.clip(((x - a[0]) * d[0] + (y - a[1]) * d[1]) / max(d @ d, 1e-9), 0, 1)
+            out |= np.hypot(x - a[0] - t * d[0], y - a[1] - t * d[1]) <= radius + pad
+    return out
+
+
+def _matches(shot: Path, view, picture, mask, m=None, avoid=()) -> float:
+    """The share of the screen pixels over ``mask`` (image pixels) whose colour in the screenshot
+    is ``picture``'s there, where the view transform ``m`` (Qt's m11 m12 m21 m22 dx dy: image ->
+    canvas widget) puts them.  Krita's own drawing (or the overlay's) tells whether ``m`` is right.
+    ``avoid``: the overlay's joints, bones and cage (:func:`_near`), left out."""
+    from PIL import Image
+    m11, m12, m21, m22, dx, dy = m or view["m"]
+    gx, gy = view["widget"][:2]
+    vx, vy, w, h = view["visible"]  # the part of the canvas widget on screen
+    screen = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    w, h = min(w, screen.shape[1] - gx - vx), min(h, screen.shape[0] - gy - vy)
+    sy, sx = np.mgrid[vy:vy + h, vx:vx + w] + 0.5  # pixel centres, widget coordinates
+    det = m11 * m22 - m12 * m21
+    u = ((sx - dx) * m22 - (sy - dy) * m21) / det  # the inverse of x' = m11 x + m21 y + dx, ...
+    v = ((sy - dy) * m11 - (sx - dx) * m12) / det
+    iu, iv = np.floor(u).astype(int), np.floor(v).astype(int)
+    inside = (iu >= 0) & (iv >= 0) & (iu < mask.shape[1]) & (iv < mask.shape[0])
+    hit = np.zeros_like(inside)
+    hit[inside] = mask[iv[inside], iu[inside]]
+    if avoid:
+        hit[hit] = ~_near(sx[hit], sy[hit], avoid, 2.0)
+    got = screen[gy + vy:gy + vy + h, gx + vx:gx + vx + w][hit]
+    want = picture[..., :3].astype(int)[iv[hit], iu[hit]]
+    return float((np.abs(got - want).max(axis=1) <= 24).mean()) if len(got) else 0.0
+
+
+def _interior(alpha, r=3):
+    """Opaque pixels at least ``r`` pixels from any less opaque one (the comparison avoids edges)."""
+    inner = alpha >= 250
+    out = inner.copy()
+    for dy in range(-r, r + 1):
+        for dx in range(-r, r + 1):
+            out &= np.roll(np.roll(inner, dy, 0), dx, 1)
+    return out
+
+
+@pytest.mark.skipif(not (KRITA and XVFB and XDOTOOL) and not os.environ.get("CI"),
+                    reason="krita, Xvfb or xdotool missing (.ci/setup-krita.sh installs them)")
+def test_rotated_and_mirrored_view_poses_where_the_user_drags(tmp_path):
+    """Krita's view rotated (its action rotate_canvas_right, twice) and then also mirrored
+    (mirror_canvas): the overlay's view transform predicts where Krita draws every pixel of the
+    figure (the screenshot says), joints clicked and dragged at the screen positions it gives
+    land on the picture's joints, and the live result shows the posed arm where Apply puts it."""
+    from PIL import Image
+    assert KRITA and XVFB and XDOTOOL
+    work, temp, image, box, mask, gui = _sample_gui(tmp_path)
+    picture = np.asarray(Image.open(SAMPLE).convert("RGBA"))
+    figure = _interior(picture[..., 3])
+    record = {}
+    try:
+        gui.start(image)
+        s = Session(gui, ARTIFACTS)
+        _layout(s)
+        gui.wait_for(_panel_expr("posing.service.ready.is_set()"), 300)
+        plain = s.run(VIEW)
+        for _ in range(2):
+            s.run("Krita.instance().action('rotate_canvas_right').trigger()\nresult = True")
+        time.sleep(1.0)
+        rotated = s.run(VIEW)
+        shot = s.shot("view-rotated")
+        record["rotated"] = {"rotation": rotated["rotation"], "mirror": rotated["mirror"],
+                             "match": _matches(shot, rotated, picture, figure),
+                             "match_unrotated_transform": _matches(shot, rotated, picture, figure, plain["m"])}
+        s.run("Krita.instance().action('mirror_canvas').trigger()\nresult = True")
+        time.sleep(1.0)
+        view = s.run(VIEW)
+        shot = s.shot("view-rotated-mirrored")
+        record["mirrored"] = {"rotation": view["rotation"], "mirror": view["mirror"],
+                              "match": _matches(shot, view, picture, figure),
+                              "match_unmirrored_transform": _matches(shot, view, picture, figure, rotated["m"])}
+        assert abs(rotated["rotation"] - plain["rotation"]) > 10 and not rotated["mirror"], record
+        assert view["mirror"] and abs(view["rotation"] - plain["rotation"]) > 10, record
+        for key in ("rotated", "mirrored"):  # the transform is Krita's; a wrong one matches far less
+            assert record[key]["match"] >= 0.9, record
+        assert record["rotated"]["match_unrotated_transform"] < 0.6, record
+        assert record["mirrored"]["match_unmirrored_transform"] < 0.6, record
+
+        # ---- the arm's joints clicked, Rig, the elbow dragged, in the rotated and mirrored view
+        s.use_selection(work / "sel.bin", box)
+        bones = ARM["bones"]
+        for x, y in s.to_screen(bones):
+            gui.click(x, y)
+            time.sleep(0.25)
+        placed = s.run(PANEL + "result = posing.rig.parts[0].bones")
+        record["placed_error_px"] = float(np.abs(np.array(placed) - np.array(bones)).max())
+        assert record["placed_error_px"] <= 1.5, record
+        s.button("Rig")
+        gui.wait_for(_panel_expr("posing.rig.parts[0].status != 'building' and not posing.jobs.busy()"), 300)
+        assert s.run(PANEL + "result = posing.rig.parts[0].status") == "ready"
+        target = ARM["pose"][1]
+        elbow, aim = s.to_screen([bones[1], target])
+        gui.drag(elbow, aim, steps=15)
+        gui.wait_for(_panel_expr("not posing.jobs.busy()"), 120)
+        time.sleep(1.0)
+        pose = np.array(s.run(PANEL + "result = posing.rig.parts[0].pose"))
+        want = np.arctan2(target[1] - pose[0][1], target[0] - pose[0][0])
+        got = np.arctan2(pose[1][1] - pose[0][1], pose[1][0] - pose[0][0])
+        record["fk_angle_error_deg"] = float(np.degrees(abs((got - want + np.pi) % (2 * np.pi) - np.pi)))
+        assert record["fk_angle_error_deg"] < 4.0, record  # FK: the upper arm points at the mouse
+        np.testing.assert_allclose(pose[0], placed[0], atol=1e-6)
+        live = s.shot("view-rotated-mirrored-dragged")
+
+        # ---- Apply: the posed arm's pixels; the live result showed them where Krita now draws them
+        s.button("Apply")
+        gui.wait_for(_panel_expr("posing.result is not None and not posing.jobs.busy()"), 600)
+        s.run(PANEL + f'''
+from posecore_krita import document as kdoc
+_g = kdoc.find_node(doc, posing.result.group_id)
+_p = [n for n in _g.childNodes() if n.name().endswith("part 1")][0]
+open({str(work / "part.bin")!r}, "wb").write(bytes(_p.pixelData(0, 0, doc.width(), doc.height())))
+result = True
+''')
+        part = np.frombuffer((work / "part.bin").read_bytes(), np.uint8).reshape(1123, 794, 4)[..., [2, 1, 0, 3]]
+        arm = _interior(part[..., 3], 2)
+        moved = arm & ~_interior(picture[..., 3], 0)  # where the arm is now and was not before
+        applied = s.shot("view-rotated-mirrored-applied")
+        m11, m12, m21, m22, dx, dy = view["m"]
+        cage, joints = s.run(PANEL + "result = [posing.rig.parts[0].cage, posing.rig.parts[0].pose]")
+        on = [[m11 * x + m21 * y + dx, m12 * x + m22 * y + dy] for x, y in cage + cage[:1] + joints]
+        drawn = [(on[:len(cage) + 1], 1.5), (on[len(cage) + 1:], 2.0)] + [([p], 8.5) for p in on[len(cage) + 1:]]
+        record["posed_arm"] = {"pixels": int(arm.sum()), "newly_covered": int(moved.sum()),
+                               "live_match": _matches(live, view, part, arm, avoid=drawn),
+                               "applied_match": _matches(applied, view, part, arm, avoid=drawn),
+                               "live_match_unmirrored_transform": _matches(live, view, part, moved, rotated["m"]),
+                               "live_match_newly_covered": _matches(live, view, part, moved, avoid=drawn)}
+        assert moved.sum() > 200, record  # the drag really moved the arm somewhere new
+        assert record["posed_arm"]["applied_match"] >= 0.9, record
+        assert record["posed_arm"]["live_match"] >= 0.85, record  # (the bones are drawn over it)
+        assert record["posed_arm"]["live_match_newly_covered"] >= 0.85, record
+        assert record["posed_arm"]["live_match_unmirrored_transform"] < 0.6, record
+    finally:
+        (ARTIFACTS / "gui-view-transform.json").write_text(json.dumps(record, indent=1))
+        gui.close()

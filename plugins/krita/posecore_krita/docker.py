@@ -103,6 +103,7 @@ class PosePanel(QWidget):
         root.addStretch(1)
 
         self._seen = -1
+        self._sub = None  # the view's sub-window the overlay was put on
         self.posing.jobs.on_done = self.tick  # a finished preview is painted at once
         self.timer = QTimer(self)
         self.timer.setInterval(30)
@@ -172,7 +173,7 @@ class PosePanel(QWidget):
         except Exception as exc:  # never a traceback in the user's face
             self.posing.say(f"posecore: {_one_line(exc)}")
         if self.overlay is not None:
-            self.overlay.update()
+            self.overlay.update_frame()
 
     def release(self):
         self._guard(self.posing.release)()
@@ -189,7 +190,12 @@ class PosePanel(QWidget):
         from .overlay import CanvasOverlay, canvas_widget
         window = Krita.instance().activeWindow()
         view = window.activeView() if window is not None else None
+        sub = _active_sub(window)
+        if view is not None and self.overlay is not None and sub is not None and self._sub == (sub, self.posing.doc) \
+                and self.overlay.parentWidget().isVisible():
+            return  # the same view (finding Krita's canvas widget costs ~5 ms: not every tick)
         widget = canvas_widget(window) if view is not None else None
+        self._sub = (sub, self.posing.doc)
         same = view is not None and self.posing.doc is not None and _same_doc(view.document(), self.posing.doc)
         if self.overlay is not None and (not same or self.overlay.parentWidget() is not widget):
             self.overlay.detach()
@@ -207,8 +213,10 @@ class PosePanel(QWidget):
             self._follow_view()
             if self.overlay is not None:
                 frame = self.overlay.take_frame()
-                if frame or self.overlay.view_changed() or changed:
+                if self.overlay.view_changed() or changed:
                     self.overlay.update()
+                elif frame:
+                    self.overlay.update_frame()
             if changed or posing.revision != self._seen:
                 self.refresh()
                 posing.persist()
@@ -274,6 +282,13 @@ class PosePanel(QWidget):
             pass
         self.posing.close()
         self.service.close()
+
+
+def _active_sub(window):
+    """The active view's QMdiSubWindow (the same Python object while the view stays)."""
+    from .overlay import mdi_area
+    mdi = mdi_area(window)
+    return mdi.activeSubWindow() if mdi is not None else None
 
 
 def _same_doc(a, b) -> bool:

@@ -25,11 +25,25 @@ CAGE, BONE, JOINT, ROOT = QColor(255, 170, 0), QColor(40, 160, 255), QColor(255,
 CANVAS_CLASSES = ("KisQPainterCanvas", "KisOpenGLCanvas2")
 
 
+_MDI = {}  # id of a Krita main window -> (the window, its QMdiArea)
+
+
+def mdi_area(window):
+    """The QMdiArea of a Krita Window (looked up once per window)."""
+    if window is None:
+        return None
+    qwindow = window.qwindow()
+    known = _MDI.get(id(qwindow))
+    if known is None or known[0] is not qwindow:
+        known = _MDI[id(qwindow)] = (qwindow, qwindow.findChild(QMdiArea))
+    return known[1]
+
+
 def canvas_widget(window):
     """The active view's canvas widget in a Krita Window, or None."""
     if window is None:
         return None
-    mdi = window.qwindow().findChild(QMdiArea)
+    mdi = mdi_area(window)
     sub = mdi.activeSubWindow() if mdi is not None else None
     if sub is None:
         return None
@@ -111,6 +125,8 @@ class CanvasOverlay(QWidget):
         self._checker = checker()
         self.paints = 0
         self._frames = self._painted = 0  # frames taken / the last one painted
+        self._pending = []  # layer rects of windows taken but not painted yet
+        self._drawn = QRectF()  # where the joints and cages were last painted (widget pixels)
         self.frame_paints = []  # when each new frame reached the canvas (the live rate)
         self.show()
         self.raise_()
@@ -132,8 +148,28 @@ class CanvasOverlay(QWidget):
         return max((t.m11() ** 2 + t.m12() ** 2) ** 0.5, 1e-6)
 
     def step(self) -> int:
-        """The coarsest 1/k of the layer's resolution that still has a pixel per screen pixel."""
-        return max(1, min(int(math.floor(1.0 / self.scale() + 1e-6)), 16))
+        """The 1/k of the layer's resolution nearest the view's, never coarser than 87 % of it
+        (a view at 35 % drafts at 1/3; at 50 % to 100 % at 1/2 and 1/1)."""
+        return max(1, min(int(math.floor(1.15 / self.scale() + 1e-6)), 16))
+
+    def update_frame(self):
+        """Repaint only where the live result or the joints changed (Krita repaints its canvas
+        under that area only): the new windows, the joints and cages now and as last painted."""
+        t = self.transform()
+        box = self._parts_box(t).united(self._drawn)
+        for rect in self._pending:
+            box = box.united(t.mapRect(QRectF(*rect)))
+        self._pending = []
+        self.update(box.toAlignedRect().adjusted(-2, -2, 2, 2))
+
+    def _parts_box(self, t) -> QRectF:
+        box = QRectF()
+        for part in self.posing.rig.parts:
+            pts = list(part.cage or []) + list(part.pose or part.bones or [])
+            if pts:
+                box = box.united(t.map(QPolygonF([QPointF(x, y) for x, y in pts])).boundingRect())
+        pad = JOINT_RADIUS + 4
+        return box.adjusted(-pad, -pad, pad, pad) if not box.isNull() else box
 
     def sync_input(self):
         """Take the mouse only while a part of this view's document is placed or posed."""
@@ -156,6 +192,7 @@ class CanvasOverlay(QWidget):
         for i, part in enumerate(posing.rig.parts):
             self._draw_part(painter, t, part, i == posing.rig.active)
         painter.end()
+        self._drawn = self._parts_box(t)
         self.paints += 1
         if self._painted != self._frames:
             self._painted = self._frames
@@ -169,8 +206,11 @@ class CanvasOverlay(QWidget):
         resolution, 1/k of the layer's; a fresh frame may change k."""
         pieces, fresh = self.posing.frame.take()
         if fresh:
+            if self._rect is not None:
+                self._pending.append(self._rect)
             self._image, self._rect = None, None
         for rect, pixels, k in pieces:
+            self._pending.append(rect)
             if self._image is not None and k != self._step:
                 self._image, self._rect = None, None  # (a fresh frame comes with a new k)
             self._step = k
