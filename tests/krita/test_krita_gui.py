@@ -143,6 +143,15 @@ result = True
     time.sleep(1.0)
 
 
+def _started(gui, image, shots):
+    """Krita started on ``image``, laid out, its worker ready: the session."""
+    gui.start(image)
+    s = Session(gui, shots)
+    _layout(s)
+    gui.wait_for(_panel_expr("posing.service.ready.is_set()"), 300)
+    return s
+
+
 def _panel_expr(body):
     return ("(lambda posing: " + body + ")([d for d in Krita.instance().activeWindow().qwindow().findChildren("
             "__import__('PyQt5.QtWidgets', fromlist=['QDockWidget']).QDockWidget) "
@@ -210,10 +219,7 @@ def test_pose_on_the_canvas_apply_undo_save_reopen(tmp_path):
     work, temp, image, box, mask, gui = _sample_gui(tmp_path)
     record = {}
     try:
-        gui.start(image)
-        s = Session(gui, shots)
-        _layout(s)
-        gui.wait_for(_panel_expr("posing.service.ready.is_set()"), 300)
+        s = _started(gui, image, shots)
         assert s.run(PANEL + "result = panel.service.error") == ""
         original = s.projection(work / "p0.bin")
         assert s.modules() == [], "Krita's own Python imported the engine's modules"
@@ -561,6 +567,20 @@ def _interior(alpha, r=3):
     return out
 
 
+def _view_after(s, actions, name, picture, figure, before, record):
+    """Trigger Krita's view ``actions``; the new view, and in ``record[name]`` how much of the
+    figure's screen pixels the overlay's transform predicts, and the transform ``before`` did."""
+    for action in actions:
+        s.run(f"Krita.instance().action({action!r}).trigger()\nresult = True")
+    time.sleep(1.0)
+    view = s.run(VIEW)
+    shot = s.shot(f"view-{'-'.join(record) + '-' if record else ''}{name}")
+    record[name] = {"rotation": view["rotation"], "mirror": view["mirror"],
+                    "match": _matches(shot, view, picture, figure),
+                    "match_transform_before": _matches(shot, view, picture, figure, before["m"])}
+    return view
+
+
 @pytest.mark.skipif(not (KRITA and XVFB and XDOTOOL) and not os.environ.get("CI"),
                     reason="krita, Xvfb or xdotool missing (.ci/setup-krita.sh installs them)")
 def test_rotated_and_mirrored_view_poses_where_the_user_drags(tmp_path):
@@ -575,32 +595,15 @@ def test_rotated_and_mirrored_view_poses_where_the_user_drags(tmp_path):
     figure = _interior(picture[..., 3])
     record = {}
     try:
-        gui.start(image)
-        s = Session(gui, ARTIFACTS)
-        _layout(s)
-        gui.wait_for(_panel_expr("posing.service.ready.is_set()"), 300)
+        s = _started(gui, image, ARTIFACTS)
         plain = s.run(VIEW)
-        for _ in range(2):
-            s.run("Krita.instance().action('rotate_canvas_right').trigger()\nresult = True")
-        time.sleep(1.0)
-        rotated = s.run(VIEW)
-        shot = s.shot("view-rotated")
-        record["rotated"] = {"rotation": rotated["rotation"], "mirror": rotated["mirror"],
-                             "match": _matches(shot, rotated, picture, figure),
-                             "match_unrotated_transform": _matches(shot, rotated, picture, figure, plain["m"])}
-        s.run("Krita.instance().action('mirror_canvas').trigger()\nresult = True")
-        time.sleep(1.0)
-        view = s.run(VIEW)
-        shot = s.shot("view-rotated-mirrored")
-        record["mirrored"] = {"rotation": view["rotation"], "mirror": view["mirror"],
-                              "match": _matches(shot, view, picture, figure),
-                              "match_unmirrored_transform": _matches(shot, view, picture, figure, rotated["m"])}
+        rotated = _view_after(s, ["rotate_canvas_right"] * 2, "rotated", picture, figure, plain, record)
+        view = _view_after(s, ["mirror_canvas"], "mirrored", picture, figure, rotated, record)
         assert abs(rotated["rotation"] - plain["rotation"]) > 10 and not rotated["mirror"], record
         assert view["mirror"] and abs(view["rotation"] - plain["rotation"]) > 10, record
         for key in ("rotated", "mirrored"):  # the transform is Krita's; a wrong one matches far less
             assert record[key]["match"] >= 0.9, record
-        assert record["rotated"]["match_unrotated_transform"] < 0.6, record
-        assert record["mirrored"]["match_unmirrored_transform"] < 0.6, record
+            assert record[key]["match_transform_before"] < 0.6, record
 
         # ---- the arm's joints clicked, Rig, the elbow dragged, in the rotated and mirrored view
         s.use_selection(work / "sel.bin", box)

@@ -398,3 +398,40 @@ def test_animate_refuses_bad_keys_in_one_line(client):
                                     "keys": [{"t": 0.0, "joints": part.bones[:2]}]}], read_layer=app.read)
     assert "left arm" in str(err.value) and "\n" not in str(err.value)
     client.drop(layer="badkeys")
+
+
+def test_a_draft_at_the_views_step_is_the_frame_at_1_over_k(client):
+    """``step`` k: the draft comes at 1/k over a rectangle on multiples of k, and is the full
+    frame box-filtered to 1/k (up to the warp's own resampling at the edges); a request without
+    ``step`` (a client that predates it) gets the full-resolution frame as before."""
+    from posecore.service.drafts import reduce
+    fmt = {"dtype": "uint8", "order": "BGRA"}
+    app = App(kid(), fmt)
+    items = rig_kid(client, app, key="step")
+    moved = [dict(items[0], joints=[(jx + 9, jy - 5) for jx, jy in items[0]["joints"]]), items[1]]
+    whole = client.preview("step", moved, app.read, full=True)
+    old = client.preview("step", moved, app.read, full=True, draft=True)
+    assert "step" not in old and len(old["pixels"]) == old["rect"][2] * old["rect"][3] * 4
+    for k in (2, 3):
+        draft = client.preview("step", moved, app.read, full=True, draft=True, step=k)
+        x, y, w, h = draft["rect"]
+        assert draft["step"] == k and x % k == y % k == w % k == h % k == 0
+        assert len(draft["pixels"]) == (w // k) * (h // k) * 4
+        got = app.working(draft["pixels"], (x, y, w // k, h // k))
+        wx, wy, ww, wh = whole["rect"]  # the posed box at 1/k may differ by a pixel at 1/k
+        assert max(abs(x - wx), abs(y - wy), abs(x + w - wx - ww), abs(y + h - wy - wh)) <= 2 * k
+        want, (ox, oy) = reduce(app.working(whole["pixels"], whole["rect"]), (wx, wy), k)
+        x0, y0 = max(ox, x // k) + 1, max(oy, y // k) + 1  # the overlap, less the cells cut by an edge
+        x1 = min(ox + want.shape[1], (x + w) // k) - 1
+        y1 = min(oy + want.shape[0], (y + h) // k) - 1
+        assert (x1 - x0) * (y1 - y0) > 0.8 * got.shape[0] * got.shape[1]
+        diff = np.abs(got[y0 - y // k:y1 - y // k, x0 - x // k:x1 - x // k]
+                      - want[y0 - oy:y1 - oy, x0 - ox:x1 - ox]).max(axis=2)
+        # the layer around the part is the same box filter; the part is warped from its own 1/k
+        # copy (bilinear between coarser samples), which differs from the full warp filtered
+        # down along its outlines only
+        stats = ((diff > 8 / 255).mean(), float(diff.mean()), float(diff.max()))
+        assert np.median(diff) == 0 and stats[0] < 0.06 and stats[1] < 0.01, stats
+    with pytest.raises(ServiceError, match="step"):
+        client.preview("step", moved, app.read, draft=True, step=0)
+    client.drop(layer="step")
