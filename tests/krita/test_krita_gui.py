@@ -143,6 +143,15 @@ result = True
     time.sleep(1.0)
 
 
+def _started(gui, image, shots):
+    """Krita started on ``image``, laid out, its worker ready: the session."""
+    gui.start(image)
+    s = Session(gui, shots)
+    _layout(s)
+    gui.wait_for(_panel_expr("posing.service.ready.is_set()"), 300)
+    return s
+
+
 def _panel_expr(body):
     return ("(lambda posing: " + body + ")([d for d in Krita.instance().activeWindow().qwindow().findChildren("
             "__import__('PyQt5.QtWidgets', fromlist=['QDockWidget']).QDockWidget) "
@@ -210,10 +219,7 @@ def test_pose_on_the_canvas_apply_undo_save_reopen(tmp_path):
     work, temp, image, box, mask, gui = _sample_gui(tmp_path)
     record = {}
     try:
-        gui.start(image)
-        s = Session(gui, shots)
-        _layout(s)
-        gui.wait_for(_panel_expr("posing.service.ready.is_set()"), 300)
+        s = _started(gui, image, shots)
         assert s.run(PANEL + "result = panel.service.error") == ""
         original = s.projection(work / "p0.bin")
         assert s.modules() == [], "Krita's own Python imported the engine's modules"
@@ -357,10 +363,25 @@ def test_pose_on_the_canvas_apply_undo_save_reopen(tmp_path):
         gui.close()
 
 
+def _cpu_seconds(pid) -> float:
+    """User + system CPU time of a process so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _rate(times) -> dict:
+    return {"frames": len(times), "seconds": times[-1] - times[0] if len(times) > 1 else 0.0,
+            "rate_per_s": (len(times) - 1) / (times[-1] - times[0]) if len(times) > 2 else 0.0}
+
+
 def _drag_rate(s, gui, start, end, steps=150, pause=0.02):
-    """Hold the button on ``start`` and move to ``end`` in ``steps`` (one xdotool run, ~50 Hz);
-    the preview frames that reached the docker per second while the button was held."""
-    s.run(PANEL + "posing.preview_times.clear()\nresult = True")
+    """Hold the button on ``start`` and move to ``end`` in ``steps`` (one xdotool run, ~50 Hz).
+
+    Returns the preview frames per second that reached the docker (``arrived``) and that the
+    overlay painted on the canvas (the headline ``rate_per_s``), the CPU time per painted frame
+    of Krita's process and of the worker, and the load average (the machine is shared)."""
+    worker = s.run(PANEL + "posing.preview_times.clear()\npanel.overlay.frame_paints.clear()\n"
+                   "result = panel.service.client._proc.pid")
     gui.xdo("mousemove", "--sync", round(start[0]), round(start[1]))
     gui.xdo("mousedown", 1)
     args = []
@@ -368,12 +389,17 @@ def _drag_rate(s, gui, start, end, steps=150, pause=0.02):
         t = i / steps
         args += ["mousemove", round(start[0] + t * (end[0] - start[0])),
                  round(start[1] + t * (end[1] - start[1])), "sleep", str(pause)]
+    cpu0 = (_cpu_seconds(gui.krita.pid), _cpu_seconds(worker))
     gui.xdo(*args)
-    held = s.run(PANEL + "import time\nresult = [list(posing.preview_times), time.monotonic()]")
+    cpu1 = (_cpu_seconds(gui.krita.pid), _cpu_seconds(worker))
+    held = s.run(PANEL + "result = [list(posing.preview_times), list(panel.overlay.frame_paints), "
+                 "posing._shown_step]")
     gui.xdo("mouseup", 1)
-    times = held[0]
-    return {"frames": len(times), "seconds": times[-1] - times[0] if len(times) > 1 else 0.0,
-            "rate_per_s": (len(times) - 1) / (times[-1] - times[0]) if len(times) > 2 else 0.0}
+    out = {**_rate(held[1]), "arrived": _rate(held[0]), "draft_step": held[2],
+           "load_average": list(os.getloadavg())}
+    n = max(out["frames"], 1)
+    out["cpu_ms_per_frame"] = {"krita": 1000 * (cpu1[0] - cpu0[0]) / n, "worker": 1000 * (cpu1[1] - cpu0[1]) / n}
+    return out
 
 
 @pytest.mark.skipif(not (KRITA and XVFB and XDOTOOL) and not os.environ.get("CI"),
@@ -476,4 +502,162 @@ result = {{"message": posing.message, "animated": bool(layer.animated()), "name"
         assert s.modules() == []
         s.shot("animated")
     finally:
+        gui.close()
+
+
+VIEW = PANEL + '''
+from posecore_krita.overlay import canvas_widget, view_transform
+_cw = canvas_widget(Krita.instance().activeWindow())
+_cv = Krita.instance().activeWindow().activeView().canvas()
+_t = view_transform(_cv, (doc.width(), doc.height()), _cw)
+_g = _cw.mapToGlobal(_cw.rect().topLeft())
+result = {"m": [_t.m11(), _t.m12(), _t.m21(), _t.m22(), _t.dx(), _t.dy()],
+          "widget": [_g.x(), _g.y(), _cw.width(), _cw.height()],
+          "visible": list(_cw.visibleRegion().boundingRect().getRect()),
+          "rotation": _cv.rotation(), "mirror": bool(_cv.mirror())}
+'''
+
+
+def _near(x, y, lines, pad):
+    """Screen pixels within ``pad`` of the overlay's drawing: ``lines`` [(points (n, 2), radius)]
+    (widget pixels; a closed polygon repeats its first point)."""
+    out = np.zeros(x.shape, bool)
+    for pts, radius in lines:
+        pts = np.asarray(pts, float)
+        for a, b in zip(pts[:-1], pts[1:]) if len(pts) > 1 else [(pts[0], pts[0])]:
+            d = b - a
+            t = np.clip(((x - a[0]) * d[0] + (y - a[1]) * d[1]) / max(d @ d, 1e-9), 0, 1)
+            out |= np.hypot(x - a[0] - t * d[0], y - a[1] - t * d[1]) <= radius + pad
+    return out
+
+
+def _matches(shot: Path, view, picture, mask, m=None, avoid=()) -> float:
+    """The share of the screen pixels over ``mask`` (image pixels) whose colour in the screenshot
+    is ``picture``'s there, where the view transform ``m`` (Qt's m11 m12 m21 m22 dx dy: image ->
+    canvas widget) puts them.  Krita's own drawing (or the overlay's) tells whether ``m`` is right.
+    ``avoid``: the overlay's joints, bones and cage (:func:`_near`), left out."""
+    from PIL import Image
+    m11, m12, m21, m22, dx, dy = m or view["m"]
+    gx, gy = view["widget"][:2]
+    vx, vy, w, h = view["visible"]  # the part of the canvas widget on screen
+    screen = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    w, h = min(w, screen.shape[1] - gx - vx), min(h, screen.shape[0] - gy - vy)
+    sy, sx = np.mgrid[vy:vy + h, vx:vx + w] + 0.5  # pixel centres, widget coordinates
+    det = m11 * m22 - m12 * m21
+    u = ((sx - dx) * m22 - (sy - dy) * m21) / det  # the inverse of x' = m11 x + m21 y + dx, ...
+    v = ((sy - dy) * m11 - (sx - dx) * m12) / det
+    iu, iv = np.floor(u).astype(int), np.floor(v).astype(int)
+    inside = (iu >= 0) & (iv >= 0) & (iu < mask.shape[1]) & (iv < mask.shape[0])
+    hit = np.zeros_like(inside)
+    hit[inside] = mask[iv[inside], iu[inside]]
+    if avoid:
+        hit[hit] = ~_near(sx[hit], sy[hit], avoid, 2.0)
+    got = screen[gy + vy:gy + vy + h, gx + vx:gx + vx + w][hit]
+    want = picture[..., :3].astype(int)[iv[hit], iu[hit]]
+    return float((np.abs(got - want).max(axis=1) <= 24).mean()) if len(got) else 0.0
+
+
+def _interior(alpha, r=3):
+    """Opaque pixels at least ``r`` pixels from any less opaque one (the comparison avoids edges)."""
+    inner = alpha >= 250
+    out = inner.copy()
+    for dy in range(-r, r + 1):
+        for dx in range(-r, r + 1):
+            out &= np.roll(np.roll(inner, dy, 0), dx, 1)
+    return out
+
+
+def _view_after(s, actions, name, picture, figure, before, record):
+    """Trigger Krita's view ``actions``; the new view, and in ``record[name]`` how much of the
+    figure's screen pixels the overlay's transform predicts, and the transform ``before`` did."""
+    for action in actions:
+        s.run(f"Krita.instance().action({action!r}).trigger()\nresult = True")
+    time.sleep(1.0)
+    view = s.run(VIEW)
+    shot = s.shot(f"view-{'-'.join(record) + '-' if record else ''}{name}")
+    record[name] = {"rotation": view["rotation"], "mirror": view["mirror"],
+                    "match": _matches(shot, view, picture, figure),
+                    "match_transform_before": _matches(shot, view, picture, figure, before["m"])}
+    return view
+
+
+@pytest.mark.skipif(not (KRITA and XVFB and XDOTOOL) and not os.environ.get("CI"),
+                    reason="krita, Xvfb or xdotool missing (.ci/setup-krita.sh installs them)")
+def test_rotated_and_mirrored_view_poses_where_the_user_drags(tmp_path):
+    """Krita's view rotated (its action rotate_canvas_right, twice) and then also mirrored
+    (mirror_canvas): the overlay's view transform predicts where Krita draws every pixel of the
+    figure (the screenshot says), joints clicked and dragged at the screen positions it gives
+    land on the picture's joints, and the live result shows the posed arm where Apply puts it."""
+    from PIL import Image
+    assert KRITA and XVFB and XDOTOOL
+    work, temp, image, box, mask, gui = _sample_gui(tmp_path)
+    picture = np.asarray(Image.open(SAMPLE).convert("RGBA"))
+    figure = _interior(picture[..., 3])
+    record = {}
+    try:
+        s = _started(gui, image, ARTIFACTS)
+        plain = s.run(VIEW)
+        rotated = _view_after(s, ["rotate_canvas_right"] * 2, "rotated", picture, figure, plain, record)
+        view = _view_after(s, ["mirror_canvas"], "mirrored", picture, figure, rotated, record)
+        assert abs(rotated["rotation"] - plain["rotation"]) > 10 and not rotated["mirror"], record
+        assert view["mirror"] and abs(view["rotation"] - plain["rotation"]) > 10, record
+        for key in ("rotated", "mirrored"):  # the transform is Krita's; a wrong one matches far less
+            assert record[key]["match"] >= 0.9, record
+            assert record[key]["match_transform_before"] < 0.6, record
+
+        # ---- the arm's joints clicked, Rig, the elbow dragged, in the rotated and mirrored view
+        s.use_selection(work / "sel.bin", box)
+        bones = ARM["bones"]
+        for x, y in s.to_screen(bones):
+            gui.click(x, y)
+            time.sleep(0.25)
+        placed = s.run(PANEL + "result = posing.rig.parts[0].bones")
+        record["placed_error_px"] = float(np.abs(np.array(placed) - np.array(bones)).max())
+        assert record["placed_error_px"] <= 1.5, record
+        s.button("Rig")
+        gui.wait_for(_panel_expr("posing.rig.parts[0].status != 'building' and not posing.jobs.busy()"), 300)
+        assert s.run(PANEL + "result = posing.rig.parts[0].status") == "ready"
+        target = ARM["pose"][1]
+        elbow, aim = s.to_screen([bones[1], target])
+        gui.drag(elbow, aim, steps=15)
+        gui.wait_for(_panel_expr("not posing.jobs.busy()"), 120)
+        time.sleep(1.0)
+        pose = np.array(s.run(PANEL + "result = posing.rig.parts[0].pose"))
+        want = np.arctan2(target[1] - pose[0][1], target[0] - pose[0][0])
+        got = np.arctan2(pose[1][1] - pose[0][1], pose[1][0] - pose[0][0])
+        record["fk_angle_error_deg"] = float(np.degrees(abs((got - want + np.pi) % (2 * np.pi) - np.pi)))
+        assert record["fk_angle_error_deg"] < 4.0, record  # FK: the upper arm points at the mouse
+        np.testing.assert_allclose(pose[0], placed[0], atol=1e-6)
+        live = s.shot("view-rotated-mirrored-dragged")
+
+        # ---- Apply: the posed arm's pixels; the live result showed them where Krita now draws them
+        s.button("Apply")
+        gui.wait_for(_panel_expr("posing.result is not None and not posing.jobs.busy()"), 600)
+        s.run(PANEL + f'''
+from posecore_krita import document as kdoc
+_g = kdoc.find_node(doc, posing.result.group_id)
+_p = [n for n in _g.childNodes() if n.name().endswith("part 1")][0]
+open({str(work / "part.bin")!r}, "wb").write(bytes(_p.pixelData(0, 0, doc.width(), doc.height())))
+result = True
+''')
+        part = np.frombuffer((work / "part.bin").read_bytes(), np.uint8).reshape(1123, 794, 4)[..., [2, 1, 0, 3]]
+        arm = _interior(part[..., 3], 2)
+        moved = arm & ~_interior(picture[..., 3], 0)  # where the arm is now and was not before
+        applied = s.shot("view-rotated-mirrored-applied")
+        m11, m12, m21, m22, dx, dy = view["m"]
+        cage, joints = s.run(PANEL + "result = [posing.rig.parts[0].cage, posing.rig.parts[0].pose]")
+        on = [[m11 * x + m21 * y + dx, m12 * x + m22 * y + dy] for x, y in cage + cage[:1] + joints]
+        drawn = [(on[:len(cage) + 1], 1.5), (on[len(cage) + 1:], 2.0)] + [([p], 8.5) for p in on[len(cage) + 1:]]
+        record["posed_arm"] = {"pixels": int(arm.sum()), "newly_covered": int(moved.sum()),
+                               "live_match": _matches(live, view, part, arm, avoid=drawn),
+                               "applied_match": _matches(applied, view, part, arm, avoid=drawn),
+                               "live_match_unmirrored_transform": _matches(live, view, part, moved, rotated["m"]),
+                               "live_match_newly_covered": _matches(live, view, part, moved, avoid=drawn)}
+        assert moved.sum() > 200, record  # the drag really moved the arm somewhere new
+        assert record["posed_arm"]["applied_match"] >= 0.9, record
+        assert record["posed_arm"]["live_match"] >= 0.85, record  # (the bones are drawn over it)
+        assert record["posed_arm"]["live_match_newly_covered"] >= 0.85, record
+        assert record["posed_arm"]["live_match_unmirrored_transform"] < 0.6, record
+    finally:
+        (ARTIFACTS / "gui-view-transform.json").write_text(json.dumps(record, indent=1))
         gui.close()
