@@ -192,6 +192,10 @@ def _axis(pts, entry):
     return axis, float(vals[1] / max(vals[0], 1e-3))
 
 
+#: (px back along the stroke, px farther out) probed for the class beside a line end, in order
+_SIDE_PROBES = tuple((b, e) for b in (2.0, 5.0, 8.0, REACH) for e in (0.0, 2.0, 4.0))
+
+
 def _side_classes(cls, point, direction, offset):
     """Classes found ``offset`` px to the left and right of ``point`` (nearest known)."""
     h, w = cls.shape
@@ -199,8 +203,10 @@ def _side_classes(cls, point, direction, offset):
     out = []
     for s in (1.0, -1.0):
         found = -1
-        for extra in (0.0, 2.0, 4.0):
-            q = point - direction * 2.0 + s * normal * (offset + extra)
+        # beside the entry first, then farther back along the stroke (the pixels beside the
+        # entry may be unknown when the hole's footprint runs along the line)
+        for back, extra in _SIDE_PROBES:
+            q = point - direction * back + s * normal * (offset + extra)
             y, x = int(round(q[0])), int(round(q[1]))
             if 0 <= y < h and 0 <= x < w and cls[y, x] >= 0:
                 found = int(cls[y, x])
