@@ -150,14 +150,7 @@ def fill_alpha(layer, domain, known, solve):
 def fill_colour(layer, domain, known, solve):
     """Straight RGB in the fill domain, from known pixels weighted by their opacity.
 
-    Parameters
-    ----------
-    layer : (H, W, 4) float ndarray
-        Premultiplied RGBA; only ``known`` pixels are read.
-    domain, known : (H, W) bool ndarray
-        Pixels to fill, pixels that may be read (disjoint).
-    solve : callable
-        See :func:`fill_alpha`.
+    The parameters are those of :func:`fill_alpha`.
 
     Returns
     -------

@@ -55,8 +55,11 @@ MAX_LEVELS = 3
 
 
 @njit(cache=True, nogil=True)
-def _cost(img, wt, ty, tx, sy, sx, r, best):
-    h, w = wt.shape
+def _cost(img, state, ty, tx, sy, sx, r, best):
+    """Patch distance, stopped early past ``best``: the squared RGBA difference over the
+    target's pixels of state 1 (trusted), alpha only over state 2 (pending hole pixels of
+    the onion peel), nothing over state 0 (untrusted or outside the image)."""
+    h, w = state.shape
     c = 0.0
     for dy in range(-r, r + 1):
         y = ty + dy
@@ -67,22 +70,40 @@ def _cost(img, wt, ty, tx, sy, sx, r, best):
             x = tx + dx
             if x < 0 or x >= w:
                 continue
-            wgt = wt[y, x]
-            if wgt == 0.0:
+            st = state[y, x]
+            if st == 0:
                 continue
             xx = sx + dx
-            d0 = img[y, x, 0] - img[yy, xx, 0]
-            d1 = img[y, x, 1] - img[yy, xx, 1]
-            d2 = img[y, x, 2] - img[yy, xx, 2]
             d3 = img[y, x, 3] - img[yy, xx, 3]
-            c += wgt * (d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3)
+            c += d3 * d3
+            if st == 1:
+                d0 = img[y, x, 0] - img[yy, xx, 0]
+                d1 = img[y, x, 1] - img[yy, xx, 1]
+                d2 = img[y, x, 2] - img[yy, xx, 2]
+                c += d0 * d0 + d1 * d1 + d2 * d2
         if c >= best:
             return c
     return c
 
 
 @njit(cache=True, nogil=True)
-def _init(img, wt, valid, tys, txs, srcy, srcx, nnf_y, nnf_x, cost, r, seed):
+def _search(img, state, valid, y, x, by, bx, bc, r, maxrad):
+    """Random search around the current best source ``(by, bx)`` (cost ``bc``), radius halving."""
+    h, w = valid.shape
+    rad = maxrad
+    while rad >= 1:
+        cy = min(max(by + np.random.randint(-rad, rad + 1), 0), h - 1)
+        cx = min(max(bx + np.random.randint(-rad, rad + 1), 0), w - 1)
+        if valid[cy, cx] and (cy != by or cx != bx):
+            c = _cost(img, state, y, x, cy, cx, r, bc)
+            if c < bc:
+                by, bx, bc = cy, cx, c
+        rad //= 2
+    return by, bx, bc
+
+
+@njit(cache=True, nogil=True)
+def _init(img, state, valid, tys, txs, srcy, srcx, nnf_y, nnf_x, cost, r, seed):
     """Random source for every target whose field entry is unset or invalid; costs."""
     np.random.seed(seed)
     ns = srcy.size
@@ -97,11 +118,11 @@ def _init(img, wt, valid, tys, txs, srcy, srcx, nnf_y, nnf_x, cost, r, seed):
             sx = srcx[i]
             nnf_y[y, x] = sy
             nnf_x[y, x] = sx
-        cost[y, x] = _cost(img, wt, y, x, sy, sx, r, np.inf)
+        cost[y, x] = _cost(img, state, y, x, sy, sx, r, np.inf)
 
 
 @njit(cache=True, nogil=True)
-def _patchmatch(img, wt, valid, is_target, tys, txs, nnf_y, nnf_x, cost, r, iters, seed):
+def _patchmatch(img, state, valid, is_target, tys, txs, nnf_y, nnf_x, cost, r, iters, seed):
     """PatchMatch iterations: propagation (alternating scan order) + random search."""
     np.random.seed(seed)
     h, w = valid.shape
@@ -124,7 +145,7 @@ def _patchmatch(img, wt, valid, is_target, tys, txs, nnf_y, nnf_x, cost, r, iter
                 cy = nnf_y[y, px]
                 cx = nnf_x[y, px] + d
                 if 0 <= cx < w and valid[cy, cx] and (cy != by or cx != bx):
-                    c = _cost(img, wt, y, x, cy, cx, r, bc)
+                    c = _cost(img, state, y, x, cy, cx, r, bc)
                     if c < bc:
                         by, bx, bc = cy, cx, c
             py = y - d
@@ -132,21 +153,10 @@ def _patchmatch(img, wt, valid, is_target, tys, txs, nnf_y, nnf_x, cost, r, iter
                 cy = nnf_y[py, x] + d
                 cx = nnf_x[py, x]
                 if 0 <= cy < h and valid[cy, cx] and (cy != by or cx != bx):
-                    c = _cost(img, wt, y, x, cy, cx, r, bc)
+                    c = _cost(img, state, y, x, cy, cx, r, bc)
                     if c < bc:
                         by, bx, bc = cy, cx, c
-            # random search around the current best, radius halving
-            rad = maxrad
-            while rad >= 1:
-                cy = by + np.random.randint(-rad, rad + 1)
-                cx = bx + np.random.randint(-rad, rad + 1)
-                cy = min(max(cy, 0), h - 1)
-                cx = min(max(cx, 0), w - 1)
-                if valid[cy, cx] and (cy != by or cx != bx):
-                    c = _cost(img, wt, y, x, cy, cx, r, bc)
-                    if c < bc:
-                        by, bx, bc = cy, cx, c
-                rad //= 2
+            by, bx, bc = _search(img, state, valid, y, x, by, bx, bc, r, maxrad)
             nnf_y[y, x] = by
             nnf_x[y, x] = bx
             cost[y, x] = bc
@@ -173,36 +183,6 @@ def _vote(img, hole, tys, txs, nnf_y, nnf_x, cost, r, scale, acc, wsum):
                 for ch in range(4):
                     acc[yy, xx, ch] += wgt * img[sy + dy, sx + dx, ch]
                 wsum[yy, xx] += wgt
-
-
-@njit(cache=True, nogil=True)
-def _cost_peel(img, state, ty, tx, sy, sx, r, best):
-    """Patch distance during onion peeling: RGBA on filled pixels, alpha on pending ones."""
-    h, w = state.shape
-    c = 0.0
-    for dy in range(-r, r + 1):
-        y = ty + dy
-        if y < 0 or y >= h:
-            continue
-        yy = sy + dy
-        for dx in range(-r, r + 1):
-            x = tx + dx
-            if x < 0 or x >= w:
-                continue
-            st = state[y, x]
-            if st == 0:
-                continue
-            xx = sx + dx
-            d3 = img[y, x, 3] - img[yy, xx, 3]
-            c += d3 * d3
-            if st == 1:
-                d0 = img[y, x, 0] - img[yy, xx, 0]
-                d1 = img[y, x, 1] - img[yy, xx, 1]
-                d2 = img[y, x, 2] - img[yy, xx, 2]
-                c += d0 * d0 + d1 * d1 + d2 * d2
-        if c >= best:
-            return c
-    return c
 
 
 @njit(cache=True, nogil=True)
@@ -262,23 +242,15 @@ def _onion(img, known, hole, valid, srcy, srcx, nnf_y, nnf_x, r, budget, seed):
                         cy = nnf_y[yy, xx] - dy
                         cx = nnf_x[yy, xx] - dx
                         if 0 <= cy < h and 0 <= cx < w and valid[cy, cx]:
-                            c = _cost_peel(img, state, y, x, cy, cx, r, bc)
+                            c = _cost(img, state, y, x, cy, cx, r, bc)
                             if c < bc:
                                 by, bx, bc = cy, cx, c
             for j in range(k):
                 q = np.random.randint(0, ns)
-                c = _cost_peel(img, state, y, x, srcy[q], srcx[q], r, bc)
+                c = _cost(img, state, y, x, srcy[q], srcx[q], r, bc)
                 if c < bc:
                     by, bx, bc = srcy[q], srcx[q], c
-            rad = maxrad
-            while rad >= 1:
-                cy = min(max(by + np.random.randint(-rad, rad + 1), 0), h - 1)
-                cx = min(max(bx + np.random.randint(-rad, rad + 1), 0), w - 1)
-                if valid[cy, cx]:
-                    c = _cost_peel(img, state, y, x, cy, cx, r, bc)
-                    if c < bc:
-                        by, bx, bc = cy, cx, c
-                rad //= 2
+            by, bx, bc = _search(img, state, valid, y, x, by, bx, bc, r, maxrad)
             nnf_y[y, x] = by
             nnf_x[y, x] = bx
             a = img[y, x, 3]
@@ -299,7 +271,7 @@ class _Level:
         self.known = known
         self.hole = hole
         self.alpha = alpha
-        self.wt = (known | hole).astype(np.float32)
+        self.wt = (known | hole).astype(np.int8)  # state 1 trusted, 0 not (see _cost)
         h, w = known.shape
         interior = np.zeros((h, w), dtype=bool)
         if h > 2 * r and w > 2 * r:
