@@ -51,6 +51,12 @@ MAX_MARGIN = 64
 #: a class is textured when the std of its ring's colour minus its Gaussian blur
 #: (sigma 1.5) exceeds this
 TEXTURE = 0.06
+#: a class on the ring in at least this many pieces of median size within PIECE px is a
+#: piece of a pattern (see :func:`patterned`)
+PIECES = 5
+PIECE = (50, 400)
+#: pattern sources lie farther than this from every other region, px
+INK_AWAY = 5
 #: most line ends considered (the longest-lived strokes first)
 MAX_ENDS = 48
 
@@ -116,7 +122,7 @@ def _textured(rgba, ring):
     return float((rgb - blur)[inner].std(axis=0).max()) > TEXTURE
 
 
-def _fill_regions(layer, domain, known, cls, info, label, near, seed):
+def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
     """Straight colour (H, W, 3) and alpha (H, W) on the domain, region by region."""
     from .exemplar import synthesise
     rgb = straight(layer)
@@ -160,7 +166,50 @@ def _fill_regions(layer, domain, known, cls, info, label, near, seed):
                 a = np.maximum(res[part, 3].astype(np.float64), 1e-6)
                 out_rgb[part] = np.clip(res[part, :3] / a[:, None], 0, 1)
     out_a[domain & (out_a < 1 / 255)] = 0.0
+    _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a)
     return out_rgb, out_a
+
+
+def patterned(cls, info, near):
+    """The opaque classes that are pieces of a pattern: on the ring ``near`` each falls
+    into at least :data:`PIECES` connected pieces of median size within :data:`PIECE`
+    pixels (stripes, checks, dots of a wallpaper; the specks of painted texture are
+    smaller), as a bool array per class."""
+    out = np.zeros(len(info), bool)
+    for k, c in enumerate(info):
+        if c["clear"]:
+            continue
+        lab, n = ndimage.label(near & (cls == k))
+        if n >= PIECES:
+            size = np.bincount(lab.ravel())[1:]
+            out[k] = PIECE[0] <= float(np.median(size)) < PIECE[1]
+    return out
+
+
+def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a):
+    """Re-synthesise, by patches of the pattern itself, the domain pixels whose class is a
+    piece of a pattern (:func:`patterned`): the pattern's classes are one region there."""
+    from .exemplar import synthesise
+    pat = patterned(cls, info, near)
+    if not pat.any():
+        return
+    part = domain & (label >= 0) & pat[np.maximum(label, 0)]
+    # sources: the pattern's pixels and the ink drawn in it (dark stripes), away from every
+    # other region by more than an outline's width
+    other = (cls >= 0) & ~pat[np.maximum(cls, 0)]
+    known = ~domain & ((cls >= 0) | ink)
+    src = known & ~(domain | other) & ~ndimage.binary_dilation(other, iterations=INK_AWAY)
+    src &= (cls < 0) | pat[np.maximum(cls, 0)]
+    if part.sum() < 16 or src.sum() < 64:
+        return
+    est = np.zeros(layer.shape, np.float32)
+    est[src] = layer[src]
+    est[part, :3] = out_rgb[part] * out_a[part, None]
+    est[part, 3] = out_a[part]
+    res = synthesise(est, src, part, seed=seed)
+    if res is not None:
+        a = np.maximum(res[part, 3].astype(np.float64), 1e-6)
+        out_rgb[part] = np.clip(res[part, :3] / a[:, None], 0, 1)
 
 
 def _silhouette(alpha, label, p, info, domain, cls):
@@ -237,7 +286,7 @@ def fill_crop(layer, hole, avoid, seed=0):
     wall &= domain
     label, p = _label(domain, wall, known, cls, info, ink)
     cover, ink_rgb = _outline(ends, label, cls, domain, cover, ink_rgb)
-    rgb, alpha = _fill_regions(rgba, domain, known, cls, info, label, near & known, seed)
+    rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed)
     alpha = _silhouette(alpha, label, p, info, domain, cls)
     prem = rgb * alpha[..., None]
     cover = np.where(domain, cover, 0.0)
