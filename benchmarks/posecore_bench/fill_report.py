@@ -9,7 +9,7 @@ PICTURED = ("flat/raise", "cel/shoulder+elbow", "pattern/shoulder+elbow", "textu
 SHOWN = ("auto", "diffusion", "inpaint-biharmonic", "opencv-telea", "opencv-fsr")
 #: the real pose of the thug's arm (on the committed crop): lasso, rest joints, angles
 THUG_LASSO = [[62, 58], [100, 62], [106, 95], [62, 158], [100, 215], [115, 228], [150, 245],
-              [155, 288], [118, 296], [92, 262], [48, 218], [12, 178], [10, 140], [38, 95], [48, 68]]
+              [155, 288], [122, 306], [82, 276], [36, 228], [12, 178], [10, 140], [38, 95], [48, 68]]
 THUG_BONES = [[80.0, 80.0], [25.0, 150.0], [90.0, 235.0], [140.0, 270.0]]
 THUG_ANGLES = [20.0, 50.0, 0.0]
 

@@ -43,7 +43,7 @@ from scipy import ndimage
 from .base import FillerBase
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
-from .regions import RING, classes, edge_mask, ink_mask, line_ends, region_groups
+from .regions import RING, classes, edge_mask, ink_mask, lightness, line_ends, region_groups
 from .strokes import draw, pair_ends, ray
 
 MIN_MARGIN = 24
@@ -230,6 +230,44 @@ def _silhouette(alpha, label, p, info, domain, cls):
     return out
 
 
+#: a dark class is the silhouette's outline when it holds this share of the opaque ring
+#: pixels that touch the backdrop
+BAND_SHARE = 0.6
+#: widths of an outline band measured up to this many px (a band is at most 3/4 of it)
+BAND_MAX = 12
+#: and the band's colour at most this light (over white, 0..1)
+BAND_DARK = 0.2
+
+
+def _outline_band(label, cls, info, domain, ring):
+    """Continue a thick outline drawn as a region of its own along the new silhouette.
+
+    A dark class (an outline too wide to be ink, at most :data:`BAND_DARK` light) that holds :data:`BAND_SHARE` of the
+    opaque ring pixels touching the backdrop outlines the figure: the opaque domain pixels
+    within its width of the backdrop take that class.  The width is its pixels within
+    :data:`BAND_MAX` px of the backdrop on the ring over those touching it.
+    """
+    clear = np.array([c["clear"] for c in info])
+    if clear.all() or not clear.any():
+        return label
+    full = np.where(domain, label, cls)
+    backdrop = (full >= 0) & clear[np.maximum(full, 0)]
+    d = ndimage.distance_transform_edt(~backdrop)
+    opaque = ring & (cls >= 0) & ~clear[np.maximum(cls, 0)]
+    touch = opaque & (d <= 1.5)
+    if touch.sum() < 8:
+        return label
+    share = np.bincount(cls[touch], minlength=len(info)) / touch.sum()
+    k = int(share.argmax())
+    if share[k] < BAND_SHARE or lightness(np.append(info[k]["colour"], 1.0)) > BAND_DARK:
+        return label
+    width = float((opaque & (cls == k) & (d <= BAND_MAX)).sum()) / touch.sum()
+    if width > 0.75 * BAND_MAX:  # a dark region, not a band along the edge
+        return label
+    band = domain & (label >= 0) & ~clear[np.maximum(label, 0)] & (d <= width)
+    return np.where(band, k, label)
+
+
 def _outline(ends, label, cls, domain, cover, ink_rgb):
     """Ink along the new boundaries between classes that an ink line separates on the ring."""
     seps = {}
@@ -285,6 +323,7 @@ def fill_crop(layer, hole, avoid, seed=0):
     cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
     wall &= domain
     label, p = _label(domain, wall, known, cls, info, ink)
+    label = _outline_band(label, cls, info, domain, near & known)
     cover, ink_rgb = _outline(ends, label, cls, domain, cover, ink_rgb)
     rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed)
     alpha = _silhouette(alpha, label, p, info, domain, cls)
