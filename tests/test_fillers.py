@@ -428,3 +428,29 @@ def test_illustration_continues_a_cel_shadow_edge():
     out = filler("illustration").fill(layer, hole, hole.copy())
     err = np.abs(out - truth).max(axis=-1)[hole]
     assert np.mean(err <= 24 / 255) > 0.93, np.mean(err <= 24 / 255)
+
+
+def test_illustration_resynthesises_a_patterned_backdrop():
+    """Two-colour stripes (many wallpaper-sized pieces per colour) are one patterned region:
+    the hole gets stripes by patches (as exemplar does), not the flat fill of one colour."""
+    layer = stripes(128, 128, period=16)
+    hole = disc(128, 128, 64, 64, 22)
+    junk = layer.copy()
+    junk[hole] = 0.5
+    err = {}
+    for name in ("diffusion", "illustration"):
+        out = filler(name).fill(junk, hole, hole.copy())
+        err[name] = float(np.mean((out[hole] - layer[hole]) ** 2))
+    assert err["illustration"] < 0.3 * err["diffusion"], err
+
+
+def test_illustration_fills_far_apart_holes_each_on_its_own_crop():
+    """Two holes far apart give, each, exactly what filling it alone gives."""
+    h, w = 120, 400
+    layer = outlined_box(h, w, (20, 100, 20, 380), [0.5, 0.6, 0.9])
+    a, b = disc(h, w, 60, 60, 12), disc(h, w, 60, 340, 12)
+    assert len(illustration.separate(a | b, a | b)) == 2
+    both = filler("illustration").fill(layer, a | b, a | b)
+    for hole in (a, b):
+        alone = filler("illustration").fill(layer, hole, hole.copy())
+        assert np.array_equal(both[hole].view(np.uint32), alone[hole].view(np.uint32))

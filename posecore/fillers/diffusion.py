@@ -62,7 +62,8 @@ def _coarse(domain, known, wk, values, default):
     vals_c = _blocks(np.where(src[..., None], wk[..., None] * values, 0.0), np.sum) \
         / np.maximum(wsum, 1e-12)[..., None]
     known_c = (cnt > 0) & ~dom_c
-    sol = weighted_harmonic(dom_c, known_c, wsum / np.maximum(cnt, 1.0), vals_c, default)
+    # a coarse domain still larger than COARSE_ABOVE is coarsened again (a pyramid)
+    sol = weighted_harmonic(dom_c, known_c, wsum / np.maximum(cnt, 1.0), vals_c, default, coarse=True)
     grid = vals_c.copy()
     grid[dom_c] = sol
     have = dom_c | (known_c & (wsum > 0))

@@ -355,5 +355,32 @@ class IllustrationFiller(FillerBase):
 
     def fill_hole(self, layer, hole, avoid):
         """(:class:`~posecore.fillers.base.FillerBase` normalises the inputs, crops to
-        :meth:`box` and keeps only the hole.)"""
-        return fill_crop(layer, hole, avoid, self.seed)
+        :meth:`box` and keeps only the hole.)  Parts of the hole whose crops do not overlap
+        (two arms far apart) are filled each on its own crop (:func:`separate`)."""
+        out = np.array(layer, np.float32, copy=True)
+        for part in separate(hole, avoid):
+            box = crop_box(part)
+            sub = out[box]
+            sub[part[box]] = fill_crop(layer[box], part[box], avoid[box], self.seed)[part[box]]
+        return out
+
+
+def separate(hole, avoid):
+    """The hole split into parts whose crops (:func:`crop_box`) do not overlap: the hole
+    pixels of groups of fill-domain components, as bool masks."""
+    lab, n = ndimage.label(fill_domain(hole, avoid))
+    groups = [lab == i for i in range(1, n + 1)]
+    groups = [g & hole for g in groups if (g & hole).any()]
+    merged = True
+    while merged and len(groups) > 1:
+        merged = False
+        for i in range(len(groups)):
+            for j in range(i + 1, len(groups)):
+                a, b = crop_box(groups[i]), crop_box(groups[j])
+                if all(x.start < y.stop and y.start < x.stop for x, y in zip(a, b)):
+                    groups[i] = groups[i] | groups.pop(j)
+                    merged = True
+                    break
+            if merged:
+                break
+    return groups
