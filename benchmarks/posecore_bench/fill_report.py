@@ -12,6 +12,8 @@ THUG_LASSO = [[62, 58], [100, 62], [106, 95], [62, 158], [100, 215], [115, 228],
               [155, 288], [122, 306], [82, 276], [36, 228], [12, 178], [10, 140], [38, 95], [48, 68]]
 THUG_BONES = [[80.0, 80.0], [25.0, 150.0], [90.0, 235.0], [140.0, 270.0]]
 THUG_ANGLES = [20.0, 50.0, 0.0]
+#: the main commit whose default fill made the pictures in benchmarks/fill/before/
+BEFORE_COMMIT = "51479d1"
 
 
 def over_white(img):
@@ -195,6 +197,13 @@ def write(out_dir, recs, summary, speed, shots, notes):
     thug = read_art("thug.png").astype(np.float32)
     thug_cols = real_picture(out_dir / "thug.png", thug, thug_spec(), fills,
                              crop=(slice(40, 310), slice(0, 200)))
+    # after: the default fill alone, framed as the committed before/ pictures (made by main
+    # at BEFORE_COMMIT with this same function)
+    (out_dir / "after").mkdir(exist_ok=True)
+    real_picture(out_dir / "after" / "man_01.png", man.canvas_pixels(man.top_visible_layer()),
+                 man_spec, ["auto"])
+    real_picture(out_dir / "after" / "thug.png", thug, thug_spec(), ["auto"],
+                 crop=(slice(40, 310), slice(0, 200)))
     speed_rows = ["| filler | ours | inpaint_biharmonic | ratio (biharmonic / ours) | target |",
                   "|---|---:|---:|---:|---|"]
     for r in speed:
@@ -254,6 +263,15 @@ def write(out_dir, recs, summary, speed, shots, notes):
              + " · ".join(man_cols), "", "![man_01](man_01.png)", "",
              "**Painted portrait** (Wesnoth's thug, GPL-2+, crop in `art/`, see `art/SOURCES.txt`; "
              "the arm on the hip swung out) — " + " · ".join(thug_cols), "", "![thug](thug.png)", ""]
+    if (out_dir / "before").is_dir():
+        text += ["## Before / after this round (issue 12)", "",
+                 f"Before: main at {BEFORE_COMMIT} (`before/`, committed); after: this run "
+                 "(`after/`). Each: before posing · vacated · `auto`. The thug's lasso was widened "
+                 "in between to take in the whole hand (before, a finger and the bracer's edge lay "
+                 "outside it and were read as body).", ""]
+        for name, what in (("man_01", "man_01"), ("thug", "painted portrait")):
+            text += [f"**{what}** — before:", "", f"![{name} before](before/{name}.png)", "",
+                     "after:", "", f"![{name} after](after/{name}.png)", ""]
     if notes:
         text += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
     (out_dir / "README.md").write_text("\n".join(text))

@@ -171,14 +171,15 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
 
 
 def patterned(cls, info, near):
-    """The opaque classes that are pieces of a pattern: on the ring ``near`` each falls
+    """The classes that are pieces of a patterned backdrop (an opaque layer: no class is
+    clear; on a figure over a clear backdrop none is): on the ring ``near`` each falls
     into at least :data:`PIECES` connected pieces of median size within :data:`PIECE`
     pixels (stripes, checks, dots of a wallpaper; the specks of painted texture are
     smaller), as a bool array per class."""
     out = np.zeros(len(info), bool)
+    if any(c["clear"] for c in info):  # a backdrop the figure stands on, not a painted body
+        return out
     for k, c in enumerate(info):
-        if c["clear"]:
-            continue
         lab, n = ndimage.label(near & (cls == k))
         if n >= PIECES:
             size = np.bincount(lab.ravel())[1:]
