@@ -58,7 +58,10 @@ QUALITY = ("restored", "body", "ssim", "psnr", "lines")
 # --------------------------------------------------------------------------- engine
 
 def engine_hole(case):
-    """Pose the case's arm with the engine: (remaining layer, hole, avoid, posed arm RGBA)."""
+    """Pose the case's arm with the engine: (remaining layer, hole, avoid, posed arm RGBA).
+
+    ``avoid`` is what the pipeline gives the filler: the arm's rest footprint and its root seam
+    (:func:`posecore.compose.unread_seams`)."""
     import posecore
     from posecore.document import place
     from posecore.pipeline import compose
@@ -71,6 +74,8 @@ def engine_hole(case):
     remaining = (case.image * (1.0 - rig.selection.coverage[..., None])).astype(np.float32)
     _, _, hole = compose(case.image, remaining, [posed], "none")
     avoid = (case.image[..., 3] - remaining[..., 3]) > 0
+    if rig.seam is not None:  # the root seam is not context either, as in the pipeline
+        avoid |= rig.seam
     arm = place(posed.patch.pixels, posed.patch.x, posed.patch.y, w, h)
     return remaining, hole, avoid, arm
 
