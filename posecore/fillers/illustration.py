@@ -12,7 +12,9 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    paired across it and joined by curves, corners or U turns (:mod:`.strokes`; ink
    lines by region group, :func:`.regions.region_groups`, so a cel-shaded region's
    outline is one line whatever tone lies beside it); ink curves are drawn with the
-   stroke's own colour and width; every curve is a wall.
+   stroke's own colour and width; every curve is a wall.  A line left unpaired runs on
+   straight across the domain when it lies inside a body (shadow edges, folds) or is the
+   figure's edge without ink (backdrop on one side, body on the other).
 3. **Label** the domain: first the silhouette, a harmonic fill of "opaque" (known
    ink and opaque classes 1, clear classes 0; the drawn curves reflecting) cut at
    0.5; then each class's indicator is diffused harmonically from its known pixels
@@ -28,7 +30,11 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    that class.  A class that is clear on the ring (alpha < 0.5, the backdrop) fills
    with its own alpha, so a transparent backdrop stays transparent.  Where an opaque
    class meets a clear one without ink the silhouette gets a 1 px antialiased edge
-   (the coverage rule of :mod:`.coverage` on the summed indicators).
+   (the coverage rule of :mod:`.coverage` on the summed indicators).  A thick outline
+   drawn as a dark region of its own is continued along the new silhouette
+   (:func:`_outline_band`), and a patterned opaque backdrop (wallpaper) is one region
+   re-synthesised by patches of itself (:func:`patterned`).  Parts of the hole far apart
+   are filled each on its own crop (:func:`separate`).
 5. **Ink over**: the drawn curves are composited over the filled regions.
 
 Only hole pixels change; nothing in ``avoid`` is read.
@@ -317,7 +323,9 @@ def fill_crop(layer, hole, avoid, seed=0):
     paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
     for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight
         inner = e.left >= 0 and e.right >= 0 and e.left not in clear and e.right not in clear
-        if i not in paired and inner and (e.width == 0 or e.left == e.right):
+        # and lone silhouette boundaries without ink (backdrop on one side, body on the other)
+        edge = e.width == 0 and e.left >= 0 and e.right >= 0 and (e.left in clear) != (e.right in clear)
+        if i not in paired and ((inner and (e.width == 0 or e.left == e.right)) or edge):
             pts = ray(e, domain)
             if pts is not None:
                 pairs.append((i, None, pts))
