@@ -227,16 +227,23 @@ def test_footprint_enclosing_the_image_leaves_it_clear(name):
     np.testing.assert_array_equal(out[~hole], layer[~hole])
 
 
+def stripe_errors(names, period):
+    """Mean squared error per filler on a disc hole in ``stripes`` (hole pixels junk)."""
+    layer = stripes(128, 128, period=period)
+    hole = disc(128, 128, 64, 64, 22)
+    junk = layer.copy()
+    junk[hole] = 0.5
+    return {name: float(np.mean((filler(name).fill(junk, hole, hole.copy())[hole] - layer[hole]) ** 2))
+            for name in names}
+
+
 def test_exemplar_reproduces_stripes_better_than_diffusion():
+    err = stripe_errors(("diffusion", "exemplar"), 8)
+    assert err["exemplar"] < 0.3 * err["diffusion"], err
     layer = stripes(128, 128, period=8)
     hole = disc(128, 128, 64, 64, 22)
     junk = layer.copy()
     junk[hole] = 0.5
-    err = {}
-    for name in ("diffusion", "exemplar"):
-        out = filler(name).fill(junk, hole, hole.copy())
-        err[name] = float(np.mean((out[hole] - layer[hole]) ** 2))
-    assert err["exemplar"] < 0.3 * err["diffusion"], err
     # the synthesised hole keeps the texture's contrast (diffusion flattens it)
     out = filler("exemplar").fill(junk, hole, hole.copy())
     assert out[hole, 0].std() > 0.8 * layer[hole, 0].std()
@@ -433,14 +440,7 @@ def test_illustration_continues_a_cel_shadow_edge():
 def test_illustration_resynthesises_a_patterned_backdrop():
     """Two-colour stripes (many wallpaper-sized pieces per colour) are one patterned region:
     the hole gets stripes by patches (as exemplar does), not the flat fill of one colour."""
-    layer = stripes(128, 128, period=16)
-    hole = disc(128, 128, 64, 64, 22)
-    junk = layer.copy()
-    junk[hole] = 0.5
-    err = {}
-    for name in ("diffusion", "illustration"):
-        out = filler(name).fill(junk, hole, hole.copy())
-        err[name] = float(np.mean((out[hole] - layer[hole]) ** 2))
+    err = stripe_errors(("diffusion", "illustration"), 16)
     assert err["illustration"] < 0.3 * err["diffusion"], err
 
 

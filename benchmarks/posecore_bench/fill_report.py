@@ -234,7 +234,7 @@ def write(out_dir, recs, summary, speed, shots, notes):
         "",
         summary_table(summary),
         "",
-        "`auto` is the default (the `illustration` filler). `inpaint-biharmonic` is scikit-image's, "
+        "`auto` is the default (exactly the `illustration` filler). `inpaint-biharmonic` is scikit-image's, "
         "`opencv-*` come from the plugin in `plugins/opencv` (Telea, Navier–Stokes, xphoto FSR fast, "
         "ShiftMap), all given the hole's bounding box plus a context margin.",
         "",
@@ -249,6 +249,10 @@ def write(out_dir, recs, summary, speed, shots, notes):
         "## Median body share per style",
         "",
         style_table(recs, "body"),
+        "",
+        "## Median line recall per style",
+        "",
+        style_table(recs, "lines"),
         "",
         "## Speed: 20k-pixel hole in a 512² layer (interleaved medians, same run)",
         "",

@@ -130,7 +130,6 @@ def _textured(rgba, ring):
 
 def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
     """Straight colour (H, W, 3) and alpha (H, W) on the domain, region by region."""
-    from .exemplar import synthesise
     rgb = straight(layer)
     alpha = layer[..., 3].astype(np.float64)
     out_rgb = np.zeros(rgb.shape)
@@ -163,14 +162,7 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
         a_part = out_a[part]
         out_a[part] = np.where(a_part > 1 - 1 / 255, 1.0, a_part)
         if _textured(layer, src & near):
-            est = np.zeros(layer.shape, np.float32)
-            est[src] = layer[src]
-            est[part, :3] = out_rgb[part] * out_a[part, None]
-            est[part, 3] = out_a[part]
-            res = synthesise(est, src, part, seed=seed)
-            if res is not None:
-                a = np.maximum(res[part, 3].astype(np.float64), 1e-6)
-                out_rgb[part] = np.clip(res[part, :3] / a[:, None], 0, 1)
+            _resynthesise(layer, src, part, out_rgb, out_a, seed)
     out_a[domain & (out_a < 1 / 255)] = 0.0
     _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a)
     return out_rgb, out_a
@@ -196,7 +188,6 @@ def patterned(cls, info, near):
 def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a):
     """Re-synthesise, by patches of the pattern itself, the domain pixels whose class is a
     piece of a pattern (:func:`patterned`): the pattern's classes are one region there."""
-    from .exemplar import synthesise
     pat = patterned(cls, info, near)
     if not pat.any():
         return
@@ -209,6 +200,14 @@ def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out
     src &= (cls < 0) | pat[np.maximum(cls, 0)]
     if part.sum() < 16 or src.sum() < 64:
         return
+    _resynthesise(layer, src, part, out_rgb, out_a, seed)
+
+
+def _resynthesise(layer, src, part, out_rgb, out_a, seed):
+    """Straight colour ``out_rgb`` on ``part`` re-synthesised by patches lying wholly in
+    ``src`` (:func:`posecore.fillers.exemplar.synthesise`), the harmonic fill as its start
+    and the alpha ``out_a`` kept; in place."""
+    from .exemplar import synthesise
     est = np.zeros(layer.shape, np.float32)
     est[src] = layer[src]
     est[part, :3] = out_rgb[part] * out_a[part, None]
