@@ -12,9 +12,11 @@ PICTURED = ("flat/raise", "cel/shoulder+elbow", "pattern/shoulder+elbow", "textu
 SHOWN = ("auto", "diffusion", "inpaint-biharmonic", "opencv-telea", "opencv-fsr")
 #: the real pose of the thug's arm (on the committed crop): lasso, rest joints, angles
 THUG_LASSO = [[62, 58], [100, 62], [106, 95], [62, 158], [100, 215], [115, 228], [150, 245],
-              [155, 288], [118, 296], [92, 262], [48, 218], [12, 178], [10, 140], [38, 95], [48, 68]]
+              [155, 288], [122, 306], [82, 276], [36, 228], [12, 178], [10, 140], [38, 95], [48, 68]]
 THUG_BONES = [[80.0, 80.0], [25.0, 150.0], [90.0, 235.0], [140.0, 270.0]]
 THUG_ANGLES = [20.0, 50.0, 0.0]
+#: the main commit whose default fill made the pictures in benchmarks/fill/before/
+BEFORE_COMMIT = "51479d1"
 
 
 def over_white(img):
@@ -205,6 +207,13 @@ def write_pictures(out_dir, shots) -> list[dict]:
                                          crop=(slice(40, 310), slice(0, 200))),
         "**Painted portrait** (Wesnoth's thug, GPL-2+, crop in `art/`, see `art/SOURCES.txt`; "
         "the arm on the hip swung out)")
+    # after: the default fill alone, framed as the committed before/ pictures (made by main
+    # at BEFORE_COMMIT with this same function)
+    (out_dir / "after").mkdir(exist_ok=True)
+    real_picture(out_dir / "after" / "man_01.png", man.canvas_pixels(man.top_visible_layer()),
+                 man_spec, ["auto"])
+    real_picture(out_dir / "after" / "thug.png", thug, thug_spec(), ["auto"],
+                 crop=(slice(40, 310), slice(0, 200)))
     return out
 
 
@@ -259,7 +268,8 @@ def readme(records: list[dict], source: str) -> str:
         "ShiftMap), all given the hole's bounding box plus a context margin.",
         "",
     ]
-    for metric, label in (("ssim", "SSIM"), ("restored", "restored share"), ("body", "body share")):
+    for metric, label in (("ssim", "SSIM"), ("restored", "restored share"), ("body", "body share"),
+                          ("lines", "line recall")):
         text += [f"## Median {label} per style", "", style_table(recs, metric), ""]
     text += [f"## Speed: {holes}-pixel hole in a {layer} layer (interleaved medians, same run)", "",
              "\n".join(speed_rows), "", "## Pictures", ""]
@@ -267,6 +277,15 @@ def readme(records: list[dict], source: str) -> str:
         text += [f"{p['caption']} — " + " · ".join(p["columns"]), "", f"![{p['name']}]({p['file']})", ""]
     if not pics:
         text += ["None in this run (a quick run draws no pictures).", ""]
+    if pics:
+        text += ["## Before / after this round (issue 12)", "",
+                 f"Before: main at {BEFORE_COMMIT} (`before/`, committed); after: this run "
+                 "(`after/`). Each: before posing · vacated · `auto`. The thug's lasso was widened "
+                 "in between to take in the whole hand (before, a finger and the bracer's edge lay "
+                 "outside it and were read as body).", ""]
+        for name, what in (("man_01", "man_01"), ("thug", "painted portrait")):
+            text += [f"**{what}** — before:", "", f"![{name} before](before/{name}.png)", "",
+                     "after:", "", f"![{name} after](after/{name}.png)", ""]
     if about.get("notes"):
         text += ["## Notes", ""] + [f"- {n}" for n in about["notes"]] + [""]
     return "\n".join(text)

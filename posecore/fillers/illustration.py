@@ -12,7 +12,9 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    paired across it and joined by curves, corners or U turns (:mod:`.strokes`; ink
    lines by region group, :func:`.regions.region_groups`, so a cel-shaded region's
    outline is one line whatever tone lies beside it); ink curves are drawn with the
-   stroke's own colour and width; every curve is a wall.
+   stroke's own colour and width; every curve is a wall.  A line left unpaired runs on
+   straight across the domain when it lies inside a body (shadow edges, folds) or is the
+   figure's edge without ink (backdrop on one side, body on the other).
 3. **Label** the domain: first the silhouette, a harmonic fill of "opaque" (known
    ink and opaque classes 1, clear classes 0; the drawn curves reflecting) cut at
    0.5; then each class's indicator is diffused harmonically from its known pixels
@@ -28,7 +30,11 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    that class.  A class that is clear on the ring (alpha < 0.5, the backdrop) fills
    with its own alpha, so a transparent backdrop stays transparent.  Where an opaque
    class meets a clear one without ink the silhouette gets a 1 px antialiased edge
-   (the coverage rule of :mod:`.coverage` on the summed indicators).
+   (the coverage rule of :mod:`.coverage` on the summed indicators).  A thick outline
+   drawn as a dark region of its own is continued along the new silhouette
+   (:func:`_outline_band`), and a patterned opaque backdrop (wallpaper) is one region
+   re-synthesised by patches of itself (:func:`patterned`).  Parts of the hole far apart
+   are filled each on its own crop (:func:`separate`).
 5. **Ink over**: the drawn curves are composited over the filled regions.
 
 Only hole pixels change; nothing in ``avoid`` is read.
@@ -43,7 +49,7 @@ from scipy import ndimage
 from .base import FillerBase
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
-from .regions import RING, classes, edge_mask, ink_mask, line_ends, region_groups
+from .regions import RING, classes, edge_mask, ink_mask, lightness, line_ends, region_groups
 from .strokes import draw, pair_ends, ray
 
 MIN_MARGIN = 24
@@ -51,6 +57,12 @@ MAX_MARGIN = 64
 #: a class is textured when the std of its ring's colour minus its Gaussian blur
 #: (sigma 1.5) exceeds this
 TEXTURE = 0.06
+#: a class on the ring in at least this many pieces of median size within PIECE px is a
+#: piece of a pattern (see :func:`patterned`)
+PIECES = 5
+PIECE = (50, 400)
+#: pattern sources lie farther than this from every other region, px
+INK_AWAY = 5
 #: most line ends considered (the longest-lived strokes first)
 MAX_ENDS = 48
 
@@ -116,9 +128,8 @@ def _textured(rgba, ring):
     return float((rgb - blur)[inner].std(axis=0).max()) > TEXTURE
 
 
-def _fill_regions(layer, domain, known, cls, info, label, near, seed):
+def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
     """Straight colour (H, W, 3) and alpha (H, W) on the domain, region by region."""
-    from .exemplar import synthesise
     rgb = straight(layer)
     alpha = layer[..., 3].astype(np.float64)
     out_rgb = np.zeros(rgb.shape)
@@ -151,16 +162,60 @@ def _fill_regions(layer, domain, known, cls, info, label, near, seed):
         a_part = out_a[part]
         out_a[part] = np.where(a_part > 1 - 1 / 255, 1.0, a_part)
         if _textured(layer, src & near):
-            est = np.zeros(layer.shape, np.float32)
-            est[src] = layer[src]
-            est[part, :3] = out_rgb[part] * out_a[part, None]
-            est[part, 3] = out_a[part]
-            res = synthesise(est, src, part, seed=seed)
-            if res is not None:
-                a = np.maximum(res[part, 3].astype(np.float64), 1e-6)
-                out_rgb[part] = np.clip(res[part, :3] / a[:, None], 0, 1)
+            _resynthesise(layer, src, part, out_rgb, out_a, seed)
     out_a[domain & (out_a < 1 / 255)] = 0.0
+    _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a)
     return out_rgb, out_a
+
+
+def patterned(cls, info, near):
+    """The classes that are pieces of a patterned backdrop (an opaque layer: no class is
+    clear; on a figure over a clear backdrop none is): on the ring ``near`` each falls
+    into at least :data:`PIECES` connected pieces of median size within :data:`PIECE`
+    pixels (stripes, checks, dots of a wallpaper; the specks of painted texture are
+    smaller), as a bool array per class."""
+    out = np.zeros(len(info), bool)
+    if any(c["clear"] for c in info):  # a backdrop the figure stands on, not a painted body
+        return out
+    for k, c in enumerate(info):
+        lab, n = ndimage.label(near & (cls == k))
+        if n >= PIECES:
+            size = np.bincount(lab.ravel())[1:]
+            out[k] = PIECE[0] <= float(np.median(size)) < PIECE[1]
+    return out
+
+
+def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a):
+    """Re-synthesise, by patches of the pattern itself, the domain pixels whose class is a
+    piece of a pattern (:func:`patterned`): the pattern's classes are one region there."""
+    pat = patterned(cls, info, near)
+    if not pat.any():
+        return
+    part = domain & (label >= 0) & pat[np.maximum(label, 0)]
+    # sources: the pattern's pixels and the ink drawn in it (dark stripes), away from every
+    # other region by more than an outline's width
+    other = (cls >= 0) & ~pat[np.maximum(cls, 0)]
+    known = ~domain & ((cls >= 0) | ink)
+    src = known & ~(domain | other) & ~ndimage.binary_dilation(other, iterations=INK_AWAY)
+    src &= (cls < 0) | pat[np.maximum(cls, 0)]
+    if part.sum() < 16 or src.sum() < 64:
+        return
+    _resynthesise(layer, src, part, out_rgb, out_a, seed)
+
+
+def _resynthesise(layer, src, part, out_rgb, out_a, seed):
+    """Straight colour ``out_rgb`` on ``part`` re-synthesised by patches lying wholly in
+    ``src`` (:func:`posecore.fillers.exemplar.synthesise`), the harmonic fill as its start
+    and the alpha ``out_a`` kept; in place."""
+    from .exemplar import synthesise
+    est = np.zeros(layer.shape, np.float32)
+    est[src] = layer[src]
+    est[part, :3] = out_rgb[part] * out_a[part, None]
+    est[part, 3] = out_a[part]
+    res = synthesise(est, src, part, seed=seed)
+    if res is not None:
+        a = np.maximum(res[part, 3].astype(np.float64), 1e-6)
+        out_rgb[part] = np.clip(res[part, :3] / a[:, None], 0, 1)
 
 
 def _silhouette(alpha, label, p, info, domain, cls):
@@ -179,6 +234,44 @@ def _silhouette(alpha, label, p, info, domain, cls):
     out = alpha.copy()
     out[edge] = alpha[edge] * c[edge]
     return out
+
+
+#: a dark class is the silhouette's outline when it holds this share of the opaque ring
+#: pixels that touch the backdrop
+BAND_SHARE = 0.6
+#: widths of an outline band measured up to this many px (a band is at most 3/4 of it)
+BAND_MAX = 12
+#: and the band's colour at most this light (over white, 0..1)
+BAND_DARK = 0.2
+
+
+def _outline_band(label, cls, info, domain, ring):
+    """Continue a thick outline drawn as a region of its own along the new silhouette.
+
+    A dark class (an outline too wide to be ink, at most :data:`BAND_DARK` light) that holds :data:`BAND_SHARE` of the
+    opaque ring pixels touching the backdrop outlines the figure: the opaque domain pixels
+    within its width of the backdrop take that class.  The width is its pixels within
+    :data:`BAND_MAX` px of the backdrop on the ring over those touching it.
+    """
+    clear = np.array([c["clear"] for c in info])
+    if clear.all() or not clear.any():
+        return label
+    full = np.where(domain, label, cls)
+    backdrop = (full >= 0) & clear[np.maximum(full, 0)]
+    d = ndimage.distance_transform_edt(~backdrop)
+    opaque = ring & (cls >= 0) & ~clear[np.maximum(cls, 0)]
+    touch = opaque & (d <= 1.5)
+    if touch.sum() < 8:
+        return label
+    share = np.bincount(cls[touch], minlength=len(info)) / touch.sum()
+    k = int(share.argmax())
+    if share[k] < BAND_SHARE or lightness(np.append(info[k]["colour"], 1.0)) > BAND_DARK:
+        return label
+    width = float((opaque & (cls == k) & (d <= BAND_MAX)).sum()) / touch.sum()
+    if width > 0.75 * BAND_MAX:  # a dark region, not a band along the edge
+        return label
+    band = domain & (label >= 0) & ~clear[np.maximum(label, 0)] & (d <= width)
+    return np.where(band, k, label)
 
 
 def _outline(ends, label, cls, domain, cover, ink_rgb):
@@ -229,15 +322,18 @@ def fill_crop(layer, hole, avoid, seed=0):
     paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
     for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight
         inner = e.left >= 0 and e.right >= 0 and e.left not in clear and e.right not in clear
-        if i not in paired and inner and (e.width == 0 or e.left == e.right):
+        # and lone silhouette boundaries without ink (backdrop on one side, body on the other)
+        edge = e.width == 0 and e.left >= 0 and e.right >= 0 and (e.left in clear) != (e.right in clear)
+        if i not in paired and ((inner and (e.width == 0 or e.left == e.right)) or edge):
             pts = ray(e, domain)
             if pts is not None:
                 pairs.append((i, None, pts))
     cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
     wall &= domain
     label, p = _label(domain, wall, known, cls, info, ink)
+    label = _outline_band(label, cls, info, domain, near & known)
     cover, ink_rgb = _outline(ends, label, cls, domain, cover, ink_rgb)
-    rgb, alpha = _fill_regions(rgba, domain, known, cls, info, label, near & known, seed)
+    rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed)
     alpha = _silhouette(alpha, label, p, info, domain, cls)
     prem = rgb * alpha[..., None]
     cover = np.where(domain, cover, 0.0)
@@ -267,5 +363,32 @@ class IllustrationFiller(FillerBase):
 
     def fill_hole(self, layer, hole, avoid):
         """(:class:`~posecore.fillers.base.FillerBase` normalises the inputs, crops to
-        :meth:`box` and keeps only the hole.)"""
-        return fill_crop(layer, hole, avoid, self.seed)
+        :meth:`box` and keeps only the hole.)  Parts of the hole whose crops do not overlap
+        (two arms far apart) are filled each on its own crop (:func:`separate`)."""
+        out = np.array(layer, np.float32, copy=True)
+        for part in separate(hole, avoid):
+            box = crop_box(part)
+            sub = out[box]
+            sub[part[box]] = fill_crop(layer[box], part[box], avoid[box], self.seed)[part[box]]
+        return out
+
+
+def separate(hole, avoid):
+    """The hole split into parts whose crops (:func:`crop_box`) do not overlap: the hole
+    pixels of groups of fill-domain components, as bool masks."""
+    lab, n = ndimage.label(fill_domain(hole, avoid))
+    groups = [lab == i for i in range(1, n + 1)]
+    groups = [g & hole for g in groups if (g & hole).any()]
+    merged = True
+    while merged and len(groups) > 1:
+        merged = False
+        for i in range(len(groups)):
+            for j in range(i + 1, len(groups)):
+                a, b = crop_box(groups[i]), crop_box(groups[j])
+                if all(x.start < y.stop and y.start < x.stop for x, y in zip(a, b)):
+                    groups[i] = groups[i] | groups.pop(j)
+                    merged = True
+                    break
+            if merged:
+                break
+    return groups
