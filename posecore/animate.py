@@ -141,6 +141,13 @@ def frame_times(duration: float, fps: float, loop: bool = True) -> tuple[float, 
     return tuple(min(i / fps, duration) for i in range(n))
 
 
+def _seams(rigs, shape):
+    """The rigs' root seams (:func:`~posecore.compose.unread_seams`) when they were cut on a
+    canvas of ``shape``; None otherwise (rigs an application built on another window)."""
+    seams = unread_seams(rigs)
+    return seams if seams is not None and seams.shape == tuple(shape) else None
+
+
 def frame_durations(count: int, fps: float, unit: int = 1000) -> list[int]:
     """Per-frame durations in ``1/unit`` s (1000: ms, 100: GIF's centiseconds) that add up
     to ``count / fps`` as closely as whole units can (e.g. 42, 41, 42 ms at 24 fps)."""
@@ -226,7 +233,7 @@ class Animation:
             mine = [posed[j] for j in src.parts]
             if self.fill == "frame":
                 pixels, _, _ = compose(src.canvas, src.remaining, mine, self.spec.fill,
-                                       unread_seams([self.rigs[j] for j in src.parts]))
+                                       _seams([self.rigs[j] for j in src.parts], src.canvas.shape[:2]))
             else:
                 pixels = put_back(src.background, [p.patch for p in mine])
             layers.append((self._layer(src).name, pixels))
@@ -303,7 +310,7 @@ def prepare(document: Document, spec: Spec, fps: float = 24.0, *, loop: bool = T
         hole = np.zeros((H, W), bool)
         rest_alpha = canvas[..., 3] - remaining[..., 3]
         footprint = rest_alpha > 0
-        seams = unread_seams([built[i] for i in parts])
+        seams = _seams([built[i] for i in parts], footprint.shape)
         avoid = footprint if seams is None else footprint | seams
         for f, t in enumerate(times):
             report(0.2 + 0.3 * f / len(times), "vacated area of every frame")

@@ -18,7 +18,8 @@ from ..data import Selection
 from ..document import Document
 from ..errors import PosecoreError, PosecoreWarning
 from .specs import ready_spec
-from .windows import DTYPES, clip, contains, crop, encode, grow, pixel_format, place, points_box, shifted, union
+from .windows import (DTYPES, clip, contains, crop, encode, grow, pixel_format, place, placed_seam, points_box,
+                      shifted, union)
 
 #: the most bytes of frames one reply may carry
 MAX_REPLY_BYTES = 2 << 30
@@ -83,7 +84,8 @@ def op_animate(session, request, progress) -> dict:
                              keys=[dict(k, pose=np.asarray(k["pose"], np.float64) - origin) for k in r["keys"]])
                         for r in raw], fill=request.get("fill") or None, options=parts[0].options)
     selections = [Selection(place(r.selection.coverage, box[:2], window)) for r, box in rigs]
-    moved = [shifted(r, -window[0], -window[1], sel) for (r, _), sel in zip(rigs, selections)]
+    moved = [shifted(r, -window[0], -window[1], sel, placed_seam(r, box, window))
+             for (r, box), sel in zip(rigs, selections)]
     document = Document.single(np.ascontiguousarray(crop(lay.pixels, lay.rect, window)),
                                pixel_format(lay.fmt), name=str(request.get("name") or "layer"))
     report = progress or (lambda f, m: None)

@@ -29,7 +29,7 @@ from .drafts import Reductions, align, reduce
 from .frames import compose
 from .specs import choices, ready_spec
 from .windows import (DTYPES, check_format, clip, contains, coverage_box, crop, decode, encode, grow,
-                      pixel_format, place, points_box, shifted, union)
+                      pixel_format, place, placed_seam, points_box, shifted, union)
 
 #: fill context around the vacated area, at least (the exemplar filler's own margin)
 FILL_MARGIN = 64
@@ -245,8 +245,11 @@ class Session:
         ready = Selection(place(part.ready[1], part.ready[0][:2], win))
         rig = build_rig(pixels, spec.parts[0], spec, selection=ready, where=part.name)
         own = coverage_box(rig.selection.coverage)
+        if rig.seam is not None:  # the box holds the root seam too (the cut art the filler must not read)
+            own = union(own, coverage_box(rig.seam.astype(np.float32)))
         covered = np.ascontiguousarray(rig.selection.coverage[own[1]:own[1] + own[3], own[0]:own[0] + own[2]])
-        return shifted(rig, win[0], win[1], Selection(covered)), (own[0] + win[0], own[1] + win[1], own[2], own[3])
+        seam = None if rig.seam is None else np.ascontiguousarray(rig.seam[own[1]:own[1] + own[3], own[0]:own[0] + own[2]])
+        return shifted(rig, win[0], win[1], Selection(covered), seam), (own[0] + win[0], own[1] + win[1], own[2], own[3])
 
     def _resolve(self, lay: LayerWindow, parts) -> tuple:
         """The rigs as Apply uses them and the window with the parts taken off.
@@ -409,7 +412,8 @@ class Session:
              for n, p, (j, m) in zip(names, parts, posed)],
             fill=request.get("fill") or None, options=parts[0].options), names)
         selections = [Selection(place(r.selection.coverage, box[:2], window)) for r, box in rigs]
-        moved = [shifted(r, -window[0], -window[1], sel) for (r, _), sel in zip(rigs, selections)]
+        moved = [shifted(r, -window[0], -window[1], sel, placed_seam(r, box, window))
+                 for (r, box), sel in zip(rigs, selections)]
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PosecoreWarning)
             result = _named(lambda: apply_spec(document, spec, rigs=moved, progress=progress,

@@ -126,13 +126,20 @@ def encode(pixels: np.ndarray, fmt) -> np.ndarray:
 
 # ------------------------------------------------------------------ rigs
 
-def shifted(rig: Rig, dx: int, dy: int, selection: Selection) -> Rig:
-    """``rig`` moved by (dx, dy), with ``selection`` (already placed for the new frame)."""
+def shifted(rig: Rig, dx: int, dy: int, selection: Selection, seam: np.ndarray | None = None) -> Rig:
+    """``rig`` moved by (dx, dy), with ``selection`` and its root ``seam`` (already placed for the
+    new frame)."""
     d = np.array([dx, dy], np.float64)
-    return replace(rig, bones=rig.bones + d, selection=selection,
+    return replace(rig, bones=rig.bones + d, selection=selection, seam=seam,
                    part=Patch(rig.part.pixels, rig.part.x + dx, rig.part.y + dy),
                    cage=replace(rig.cage, vertices=rig.cage.vertices + d),
                    weights=replace(rig.weights, points=rig.weights.points + d))
+
+
+def placed_seam(rig: Rig, box, window) -> np.ndarray | None:
+    """The root seam of a rig kept in its own ``box`` (:attr:`~posecore.data.Rig.seam`), placed
+    on ``window``; None when it has none."""
+    return None if rig.seam is None else place(rig.seam, box[:2], window)
 
 
 def coverage_box(coverage: np.ndarray):
