@@ -92,8 +92,6 @@ STRIP_LENGTH = 10
 COLOUR_REACH = 2.0
 #: ink: straight colour whose lightest channel is at most this (an outline, a line)
 INK = 0.45
-#: ... and the seam's rim: its pixels this close (px, chessboard) to clear background
-EDGE_ROWS = 1
 
 
 def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: int) -> np.ndarray:
@@ -196,11 +194,11 @@ def cut_art(layer: np.ndarray, kept: np.ndarray, drawn: np.ndarray) -> np.ndarra
     """Of the root seam ``kept`` (:func:`leave_root_seam`), what a hole-filler must not read as
     drawn: the pixels outside the selection as drawn (a sliver of the body's edge along the
     lasso, captured and given back), the ink (lightest straight channel at most :data:`INK`:
-    the end of the limb's outline where it joins the body's) and the seam's rim against clear
-    background (within :data:`EDGE_ROWS` px: the body's silhouette cut off square at the far
-    side of the seam).  Their shape is the cut's, not the drawing's; a filler continues them as
-    lines (the body's outline bent into a stub, a bar's edges run on over its vacated end).
-    The body's fill colour continuing across the cut is good context and stays readable.
+    the end of the limb's outline where it joins the body's).  Their shape is the cut's, not the
+    drawing's; a filler continues them as lines (the body's outline bent into a stub).  The
+    body's fill colour continuing across the cut is good context and stays readable, and so is
+    the seam's rim against clear background: hidden, it lets the backdrop's transparency into
+    a vacated hole inside the body (``tests/test_clean_edges.py``, kid_01's right shoulder).
 
     Parameters
     ----------
@@ -213,5 +211,4 @@ def cut_art(layer: np.ndarray, kept: np.ndarray, drawn: np.ndarray) -> np.ndarra
     """
     a = layer[..., 3:4]
     ink = (layer[..., :3] / np.maximum(a, 1e-6)).max(axis=-1) <= INK
-    edge = ndimage.binary_dilation(layer[..., 3] < 0.5, structure=np.ones((3, 3), bool), iterations=EDGE_ROWS)
-    return kept & ((np.asarray(drawn) <= 0) | ink | edge)
+    return kept & ((np.asarray(drawn) <= 0) | ink)
