@@ -80,7 +80,13 @@ def inpaint_rgba(rgba, missing, method):
             dst = np.zeros_like(src)
             cv2.xphoto.inpaint(src, valid, dst, cv2.xphoto.INPAINT_SHIFTMAP)
             bgr = cv2.cvtColor(np.ascontiguousarray(dst[..., :3]), cv2.COLOR_Lab2BGR)
-            alpha = dst[..., 3]
+            alpha = np.ascontiguousarray(dst[..., 3])
+            # ShiftMap can shift a missing (zeroed) pixel into the hole: those it left clear are
+            # filled from their neighbours (a clear backdrop around them stays clear)
+            left = (missing & (alpha == 0)).astype(np.uint8) * 255
+            if left.any():
+                bgr = cv2.inpaint(np.ascontiguousarray(bgr), left, RADIUS, cv2.INPAINT_TELEA)
+                alpha = cv2.inpaint(alpha, left, RADIUS, cv2.INPAINT_TELEA)
         else:
             algo = cv2.xphoto.INPAINT_FSR_FAST if method == "fsr" else cv2.xphoto.INPAINT_FSR_BEST
             # FSR leaves missing pixels within a block of the crop's edge unfilled (black, clear):
