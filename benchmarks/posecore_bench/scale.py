@@ -55,12 +55,23 @@ w, part, posed, order, canvas, bx, coords, hit = render_setup(box)
 del coords, hit
 out = MeshWarper().warp(part, w.points, posed, w.triangles, order, canvas)
 t = time.perf_counter() - t
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, len(w.points), w.values.shape[1],
+try:  # this process's own high-water mark (kB)
+    peak_kb = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(peak_kb, len(w.points), w.values.shape[1],
       w.values.nbytes, part.pixels.nbytes, out.pixels.nbytes, t)
 """
 
 
 def bench_memory(quick: bool) -> list[dict]:
+    """Peak resident memory of one big part's rig and warp, in a fresh process.
+
+    The peak is the child's ``VmHWM`` (the high-water mark of its own address space): Linux
+    carries a parent's resident size into ``ru_maxrss`` across the ``exec`` of a child spawned
+    from it, so under ``posecore bench`` (a process of a few GB by then) ``ru_maxrss`` reported
+    the bench's own size, not the warp's.
+    """
     box = 2048 if quick else 4096
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     proc = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(box)], capture_output=True, text=True, env=env)
@@ -72,7 +83,7 @@ def bench_memory(quick: bool) -> list[dict]:
     return [record(f"memory-{box}", "limit-2GB", float(t), None, "peak < 2048 MB", bool(peak_mb < 2048),
                    peak_mb=peak_mb, mesh_vertices=int(m), cage_vertices=int(k),
                    weights_mb=int(wbytes) / 2**20, part_mb=int(inbytes) / 2**20, output_mb=int(outbytes) / 2**20,
-                   note="subprocess ru_maxrss: rest pixels + rig (mesh, weights) + one mesh warp; "
+                   note="subprocess VmHWM: rest pixels + rig (mesh, weights) + one mesh warp; "
                         "ours_s is that whole run")]
 
 
