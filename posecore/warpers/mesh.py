@@ -23,14 +23,21 @@ import numpy as np
 
 from ..data import Patch
 from .maps import fill_source_map, sample_map, scratch_map
-from .raster import rasterize, sample_bilinear
+from .raster import extent, rasterize, sample_bilinear
 
 
 def posed_box(points: np.ndarray, width: int, height: int) -> tuple[int, int, int, int]:
-    x0 = max(int(math.floor(points[:, 0].min())) - 1, 0)
-    y0 = max(int(math.floor(points[:, 1].min())) - 1, 0)
-    x1 = min(int(math.ceil(points[:, 0].max())) + 1, width)
-    y1 = min(int(math.ceil(points[:, 1].max())) + 1, height)
+    """The canvas pixels ``(x0, y0, x1, y1)`` (end exclusive) the posed ``points`` can reach."""
+    points = np.asarray(points)
+    fast = points.dtype == np.float64 and points.ndim == 2 and points.shape[1:] == (2,)
+    lo_x, lo_y, hi_x, hi_y = extent(points) if fast else (math.nan,) * 4  # one compiled pass
+    if not math.isfinite(lo_x + lo_y + hi_x + hi_y):  # empty, not finite or not float64
+        lo_x, lo_y = points[:, 0].min(), points[:, 1].min()
+        hi_x, hi_y = points[:, 0].max(), points[:, 1].max()
+    x0 = max(int(math.floor(lo_x)) - 1, 0)
+    y0 = max(int(math.floor(lo_y)) - 1, 0)
+    x1 = min(int(math.ceil(hi_x)) + 1, width)
+    y1 = min(int(math.ceil(hi_y)) + 1, height)
     return x0, y0, max(x1, x0), max(y1, y0)
 
 

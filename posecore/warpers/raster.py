@@ -21,6 +21,18 @@ def triangle_at(screen, tris, t):
     return a, b, c, screen[a, 0], screen[a, 1], screen[b, 0], screen[b, 1], screen[c, 0], screen[c, 1]
 
 
+@njit(cache=True, nogil=True, boundscheck=False)
+def extent(points):
+    """``(xmin, ymin, xmax, ymax)`` of (N, 2) ``points`` in one pass (inf, -inf when empty)."""
+    x0 = y0 = math.inf
+    x1 = y1 = -math.inf
+    for i in range(points.shape[0]):
+        x, y = points[i, 0], points[i, 1]
+        x0 = min(x0, x); x1 = max(x1, x)
+        y0 = min(y0, y); y1 = max(y1, y)
+    return x0, y0, x1, y1
+
+
 @njit(cache=True, nogil=True)
 def _rasterize(screen, tris, order, attr, x0, y0, h, w, out, hit):
     na = attr.shape[1]
