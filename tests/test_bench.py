@@ -62,6 +62,18 @@ def test_quick_bench_has_exponents_and_peak_memory(quick):
     assert mem and mem[0]["peak_mb"] > 0
 
 
+def test_the_memory_row_reports_the_childs_own_peak():
+    """A child spawned from a large process inherits its ``ru_maxrss``: the row must not."""
+    import numpy as np
+
+    from posecore_bench.scale import bench_memory
+    held = np.ones(800 * 2**20 // 8)  # 800 MB resident in this (parent) process
+    rec = bench_memory(quick=True)[0]
+    assert held[-1] == 1.0
+    # the 2048 px part's rig and warp: the part (64 MB) and its output are live at the peak
+    assert rec["part_mb"] + rec["output_mb"] < rec["peak_mb"] < 700, rec
+
+
 def test_compiled_cholesky_matches_a_direct_solve():
     import numpy as np
 
