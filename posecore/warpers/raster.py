@@ -23,13 +23,18 @@ def triangle_at(screen, tris, t):
 
 @njit(cache=True, nogil=True, boundscheck=False)
 def extent(points):
-    """``(xmin, ymin, xmax, ymax)`` of (N, 2) ``points`` in one pass (inf, -inf when empty)."""
+    """``(xmin, ymin, xmax, ymax)`` of (N, 2) ``points`` in one pass (inf, -inf when empty; nan
+    when a coordinate is nan)."""
     x0 = y0 = math.inf
     x1 = y1 = -math.inf
+    total = 0.0
     for i in range(points.shape[0]):
         x, y = points[i, 0], points[i, 1]
         x0 = min(x0, x); x1 = max(x1, x)
         y0 = min(y0, y); y1 = max(y1, y)
+        total += x + y
+    if total != total:
+        return math.nan, math.nan, math.nan, math.nan
     return x0, y0, x1, y1
 
 
