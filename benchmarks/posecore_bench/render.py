@@ -70,17 +70,21 @@ def one_thread() -> None:
     numba.set_num_threads(1)
 
 
-def paired(ours, baseline, runs: int) -> tuple[np.ndarray, np.ndarray]:
-    """Seconds of ``runs`` pairs (ours, then the baseline), after one warm-up of each."""
+def paired(ours, baseline, runs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Wall seconds of ``runs`` pairs (ours, then the baseline), after one warm-up of each, and
+    the CPU seconds of this thread in each run (what preemption by other processes leaves out)."""
     import time
     ours(), baseline()
     t = np.empty((runs, 2))
+    c = np.empty((runs, 2))
     for i in range(runs):
         for j, fn in enumerate((ours, baseline)):
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             fn()
             t[i, j] = time.perf_counter() - t0
-    return t[:, 0], t[:, 1]
+            c[i, j] = time.thread_time() - c0
+    return t[:, 0], t[:, 1], c[:, 0], c[:, 1]
 
 
 def limit_records(case: str, ours, img, coords, hit, target: float, runs: int = 15, **common) -> list[dict]:
@@ -89,18 +93,21 @@ def limit_records(case: str, ours, img, coords, hit, target: float, runs: int = 
     The times are the fastest of ``runs`` interleaved pairs: on a shared 2-core machine a run
     of a few milliseconds is often preempted for tens of milliseconds, more often the longer
     it runs, which skews medians against the slower side.  min / p10 / median of both sides
-    are in the note.
+    are in the note; ``cpu_ratio`` is the same comparison in this thread's CPU time (both
+    sides run on this one thread), which preemption does not inflate.
     """
     out = []
     remap, copy = limit_fns(img, coords, hit)
     for name, fn, note in (("cv2.remap", remap, "the limit: cv2.remap bilinear, same output pixels, 4 ch float32, 1 thread"),
                            ("copyto", copy, "memory-bandwidth floor: one np.copyto of the output")):
-        t_o, t_b = paired(ours, fn, runs)
+        t_o, t_b, c_o, c_b = paired(ours, fn, runs)
         spread = "; ".join(f"{side} min / p10 / median {t.min() * 1e3:.3g} / {np.percentile(t, 10) * 1e3:.3g} / "
                            f"{np.median(t) * 1e3:.3g} ms" for side, t in (("ours", t_o), (name, t_b)))
         met = bool(t_b.min() / t_o.min() >= 1 / target) if name == "cv2.remap" else None
         out.append(record(case, name, float(t_o.min()), float(t_b.min()),
                           f"ratio >= 1/{target:g}" if met is not None else "", met,
+                          ours_cpu_s=float(c_o.min()), baseline_cpu_s=float(c_b.min()),
+                          cpu_ratio=float(c_b.min() / c_o.min()),
                           note=f"{note}; fastest of {runs} pairs; {spread}", **common))
     return out
 
