@@ -102,3 +102,84 @@ def test_pieces_the_lasso_cut_off_travel_with_the_part_but_the_body_does_not():
     assert out[50, 175] == 1.0                       # the fingertip joins the part
     assert out[30, 20] == 0.0 and out[50, 40] == 0.0  # the body stays
     assert np.array_equal(out[cov > 0], cov[cov > 0])  # the selection itself is unchanged
+
+
+def _continues_body_reference(px, body, where, reach):
+    """The definition of ``continues_body`` as a loop over every shift on the whole box."""
+    from posecore.selection.art import SAME_ART
+    straight = px[..., :3] / np.maximum(px[..., 3:4], 1e-6)
+    h, w = body.shape
+    out = np.zeros((h, w), bool)
+    for dy in range(-reach, reach + 1):
+        for dx in range(-reach, reach + 1):
+            if dy * dy + dx * dx > reach * reach:
+                continue
+            ys, xs = slice(max(dy, 0), h + min(dy, 0)), slice(max(dx, 0), w + min(dx, 0))
+            yd, xd = slice(max(-dy, 0), h + min(-dy, 0)), slice(max(-dx, 0), w + min(-dx, 0))
+            close = np.abs(straight[yd, xd] - straight[ys, xs]).max(axis=-1) <= SAME_ART
+            out[yd, xd] |= body[ys, xs] & close
+    return out & where
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_continues_body_looks_only_at_the_band_and_gives_the_reference_answer(seed):
+    from posecore.selection.art import continues_body
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(11, 60, 2)   # the loop needs the box wider than the reach
+    a = rng.choice([0.0, 0.3, 1.0], (h, w, 1)).astype(np.float32)
+    # few colours, so that "the same colour" happens often, some just beyond SAME_ART
+    px = (rng.choice([0.1, 0.2, 0.21, 0.33, 0.8], (h, w, 3)) * a).astype(np.float32)
+    px = np.concatenate([px, a], axis=-1)
+    body = rng.random((h, w)) < 0.4
+    where = rng.random((h, w)) < 0.3
+    for reach in (0, 1, 3, 10):
+        got = continues_body(px, body, where, reach)
+        assert got.dtype == bool and np.array_equal(got, _continues_body_reference(px, body, where, reach))
+
+
+def test_continues_body_on_a_drawn_arm_at_the_root():
+    from posecore.selection.art import continues_body
+    from posecore_bench import pose_family as pf
+    fig, lassos, _ = pf.family(pf.TUNE_SEED, quick=True)[0]
+    image = pf.draw(fig, fig.joints)[0].astype(np.float32)
+    cov = rasterize_polygon(lassos[2][1], *image.shape[:2])       # a lasso that cuts into the torso
+    body = (image[..., 3] >= 0.5) & (cov <= 0)
+    from scipy import ndimage
+    where = (cov > 0) & (image[..., 3] >= 0.5) & (ndimage.distance_transform_edt(~body) <= 5)
+    assert where.sum() > 20
+    got = continues_body(image, body, where, 10)
+    assert got.any() and np.array_equal(got, _continues_body_reference(image, body, where, 10))
+
+
+def test_dilate8_is_a_3x3_binary_dilation():
+    from scipy import ndimage
+    from posecore.selection.art import dilate8
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        m = rng.random(tuple(rng.integers(1, 25, 2))) < rng.random() * 0.3
+        assert np.array_equal(dilate8(m), ndimage.binary_dilation(m, structure=np.ones((3, 3), bool)))
+
+
+def test_lasso_coverage_is_exact_sixteenths_and_the_same_in_a_window():
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        poly = rng.uniform(-10, 90, (int(rng.integers(3, 30)), 2))
+        whole = rasterize_polygon(poly, 70, 80)
+        assert np.array_equal(whole * 16, np.round(whole * 16))    # k / 16 of 16 samples
+        x0, y0, x1, y1 = (int(v) for v in rng.integers(0, 35, 4) * [1, 1, 2, 2])
+        assert np.array_equal(rasterize_polygon(poly, 70, 80, (x0, y0, x1, y1)), whole[y0:y1, x0:x1])
+    # even-odd by brute force at the 16 rook samples of each pixel
+    from posecore.selection.lasso import ROOKS
+    poly = rng.uniform(0, 30, (12, 2))
+    cov = rasterize_polygon(poly, 30, 30)
+    yy, xx = np.mgrid[0:30, 0:30]
+    inside = np.zeros((30, 30))
+    for sx, sy in ROOKS:
+        pts = np.column_stack([(xx + sx).ravel(), (yy + sy).ravel()])
+        # even-odd: count crossings of a ray to the right
+        a, b = poly, np.roll(poly, -1, axis=0)
+        py = pts[:, 1:2]
+        crosses = ((a[:, 1] <= py) != (b[:, 1] <= py))
+        xc = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / np.where(b[:, 1] == a[:, 1], 1, b[:, 1] - a[:, 1])
+        inside += ((crosses & (xc > pts[:, 0:1])).sum(axis=1) % 2).reshape(30, 30)
+    assert np.abs(cov - inside / 16).max() <= 1 / 16 + 1e-6

@@ -13,7 +13,7 @@ from scipy import ndimage
 from .. import plugins
 from ..data import Selection
 from ..errors import PosecoreError
-from .art import art_within, cut_art, leave_root_seam, severed_pieces  # noqa: F401 - public here
+from .art import art_within, cut_art, dilate8, leave_root_seam, severed_pieces  # noqa: F401 - public here
 
 
 def select(layer: np.ndarray, steps, where: str = "selection") -> Selection:
@@ -132,7 +132,7 @@ def capture_severed(layer: np.ndarray, coverage: np.ndarray, fraction: float = 0
     labels, n = ndimage.label(art, structure=np.ones((3, 3), bool))
     if n == 0:
         return coverage
-    touching = np.unique(labels[ndimage.binary_dilation(box_core, structure=np.ones((3, 3), bool))])
+    touching = np.unique(labels[dilate8(box_core)])
     sizes = np.bincount(labels.ravel(), minlength=n + 1)
     # a piece that reaches the edge of the search box may continue beyond it: not severed
     edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))

@@ -41,6 +41,19 @@ def art_within(layer: np.ndarray, selection: Selection) -> Selection:
     return Selection(art) if art.any() else selection
 
 
+def dilate8(mask: np.ndarray) -> np.ndarray:
+    """``mask`` grown by one pixel to its 8 neighbours (as ``ndimage.binary_dilation`` with a
+    3 x 3 structure and a clear border), by shifted ORs."""
+    m = np.asarray(mask, bool)
+    rows = m.copy()
+    rows[1:] |= m[:-1]
+    rows[:-1] |= m[1:]
+    out = rows.copy()
+    out[:, 1:] |= rows[:, :-1]
+    out[:, :-1] |= rows[:, 1:]
+    return out
+
+
 def severed_pieces(labels: np.ndarray, candidates: np.ndarray, core: np.ndarray) -> np.ndarray:
     """Which labelled pieces outside ``core`` stick out of it like a cut-off tip.
 
@@ -68,7 +81,7 @@ def severed_pieces(labels: np.ndarray, candidates: np.ndarray, core: np.ndarray)
         return keep
     depth_map = ndimage.distance_transform_edt(~core)
     depth = ndimage.maximum(depth_map, labels, index=np.arange(n + 1))
-    ring = ndimage.binary_dilation(core, structure=np.ones((3, 3), bool)) & ~core
+    ring = dilate8(core) & ~core
     contact = np.bincount(labels[ring], minlength=n + 1)
     depth = np.asarray(depth, np.float64)
     keep &= depth >= MIN_DEPTH
@@ -94,21 +107,47 @@ COLOUR_REACH = 2.0
 INK = 0.45
 
 
+def disk_offsets(reach: int) -> np.ndarray:
+    """``(k, 2)`` int ``(dy, dx)`` within ``reach`` px of the origin (inclusive), nearest first."""
+    r = np.arange(-reach, reach + 1)
+    dy, dx = np.meshgrid(r, r, indexing="ij")
+    d2 = (dy * dy + dx * dx).ravel()
+    inside = np.flatnonzero(d2 <= reach * reach)
+    order = inside[np.argsort(d2[inside], kind="stable")]
+    return np.column_stack([dy.ravel()[order], dx.ravel()[order]])
+
+
 def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: int) -> np.ndarray:
     """Per pixel of ``where``: is some ``body`` pixel within ``reach`` px of the same straight colour
-    (within :data:`SAME_ART`)?  (``reach``: :data:`COLOUR_REACH` times the band.)"""
-    straight = px[..., :3] / np.maximum(px[..., 3:4], 1e-6)
+    (within :data:`SAME_ART`)?  (``reach``: :data:`COLOUR_REACH` times the band.)
+
+    Only the pixels of ``where`` are looked at (a thin band along the cut): each shift of the
+    disk gathers the body pixels it reaches from the ``where`` pixels not yet decided, so the
+    cost grows with the band, not with the part's box.
+    """
     h, w = body.shape
     out = np.zeros((h, w), bool)
-    for dy in range(-reach, reach + 1):
-        for dx in range(-reach, reach + 1):
-            if dy * dy + dx * dx > reach * reach:
-                continue
-            ys, xs = slice(max(dy, 0), h + min(dy, 0)), slice(max(dx, 0), w + min(dx, 0))   # shifted source
-            yd, xd = slice(max(-dy, 0), h + min(-dy, 0)), slice(max(-dx, 0), w + min(-dx, 0))  # destination
-            close = np.abs(straight[yd, xd] - straight[ys, xs]).max(axis=-1) <= SAME_ART
-            out[yd, xd] |= body[ys, xs] & close
-    return out & where
+    ys, xs = np.nonzero(where)
+    if ys.size == 0:
+        return out
+    def straight(y, x):
+        p = px[y, x]
+        return p[:, :3] / np.maximum(p[:, 3:4], 1e-6)
+    own = straight(ys, xs)
+    hit = np.zeros(ys.size, bool)
+    for dy, dx in disk_offsets(reach):
+        todo = np.flatnonzero(~hit)
+        if todo.size == 0:
+            break
+        yy, xx = ys[todo] + dy, xs[todo] + dx
+        ok = (yy >= 0) & (yy < h) & (xx >= 0) & (xx < w)
+        todo, yy, xx = todo[ok], yy[ok], xx[ok]
+        on = body[yy, xx]
+        todo, yy, xx = todo[on], yy[on], xx[on]
+        close = np.abs(own[todo] - straight(yy, xx)).max(axis=-1) <= SAME_ART
+        hit[todo[close]] = True
+    out[ys, xs] = hit
+    return out
 
 
 def edge_strip(px: np.ndarray, body: np.ndarray, coverage: np.ndarray) -> np.ndarray:
@@ -209,6 +248,11 @@ def cut_art(layer: np.ndarray, kept: np.ndarray, drawn: np.ndarray) -> np.ndarra
     -------
     (H, W) bool.
     """
-    a = layer[..., 3:4]
-    ink = (layer[..., :3] / np.maximum(a, 1e-6)).max(axis=-1) <= INK
-    return kept & ((np.asarray(drawn) <= 0) | ink)
+    out = np.zeros(kept.shape, bool)
+    ys, xs = np.nonzero(kept)
+    if ys.size == 0:
+        return out
+    p = layer[ys, xs]  # only the seam's pixels are looked at
+    ink = (p[:, :3] / np.maximum(p[:, 3:4], 1e-6)).max(axis=-1) <= INK
+    out[ys, xs] = (np.asarray(drawn)[ys, xs] <= 0) | ink
+    return out

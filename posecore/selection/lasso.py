@@ -56,7 +56,7 @@ def rasterize_polygon(poly: np.ndarray, height: int, width: int,
         r1 = min(height, r0 + rows)
         j0, j1 = r0 * SAMPLES, r1 * SAMPLES
         hit = np.nonzero((first < j1) & (last > j0))[0]
-        toggles = np.zeros((j1 - j0) * (width + 1), np.int64)
+        toggles = np.zeros((j1 - j0) * (width + 1), np.uint8)  # parity only: wraps harmlessly
         for chunk in np.array_split(hit, max(1, int(np.sum(np.minimum(last[hit], j1)
                                                            - np.maximum(first[hit], j0))) // (1 << 20) + 1)):
             lo, hi = np.maximum(first[chunk], j0), np.minimum(last[chunk], j1)
@@ -67,9 +67,11 @@ def rasterize_polygon(poly: np.ndarray, height: int, width: int,
             ax, ay, bx, by = a[edge, 0], a[edge, 1], b[edge, 0], b[edge, 1]
             x = ax + (y - ay) * (bx - ax) / (by - ay)
             col = np.clip(np.ceil(x - x_offset[j % SAMPLES]), 0, width).astype(np.int64)
-            toggles += np.bincount((j - j0) * (width + 1) + col, minlength=toggles.size)
-        inside = (np.cumsum(toggles.reshape(j1 - j0, width + 1) & 1, axis=1) & 1)[:, :width]
-        cov[r0:r1] = inside.reshape(r1 - r0, SAMPLES, width).mean(axis=1)
+            np.bitwise_xor.at(toggles, (j - j0) * (width + 1) + col, 1) if counts.sum() < 4096 else \
+                np.bitwise_xor(toggles, (np.bincount((j - j0) * (width + 1) + col,
+                                                     minlength=toggles.size) & 1).astype(np.uint8), out=toggles)
+        inside = np.bitwise_xor.accumulate(toggles.reshape(j1 - j0, width + 1), axis=1)[:, :width]
+        cov[r0:r1] = inside.reshape(r1 - r0, SAMPLES, width).sum(axis=1, dtype=np.uint8) * np.float32(1 / SAMPLES)
     return cov
 
 
