@@ -106,3 +106,41 @@ def test_identity_pose_is_exact_with_a_lasso_cutting_into_the_torso():
     doc = Document.single(image, "float32")
     out = posecore.apply_spec(doc, spec).composite
     assert np.abs(out - np.clip(image, 0, 1)).max() <= 1e-6   # float rounding of the blend only
+
+
+def test_the_antialiased_blend_of_the_bodys_outline_and_fill_stays_with_the_body_at_the_root():
+    # a body with a 3 px dark outline whose inner edge is a 1 px blend of outline and fill; where
+    # the lasso's side crosses the outline the blend turns (as round a corner): below the cut no
+    # pixel the lasso left has its colour
+    layer = np.zeros((100, 240, 4), np.float32)
+    fill, ink = np.array([0.72, 0.70, 0.60]), np.array([0.12, 0.10, 0.10])
+    layer[10:90, 0:60, :3], layer[10:90, 0:60, 3] = fill, 1.0
+    layer[10:90, 57:60, :3] = ink
+    layer[10:30, 56, :3] = 0.8 * fill + 0.2 * ink
+    layer[30:90, 56, :3] = 0.5 * fill + 0.5 * ink
+    layer[50:70, 60:230, :3], layer[50:70, 60:230, 3] = [0.2, 0.4, 0.8], 1.0
+    bones = np.array([[62.0, 60.0], [120.0, 60.0], [190.0, 60.0], [225.0, 60.0]])
+    cov = rasterize_polygon(np.array([[40.0, 30.0], [232.0, 30.0], [232.0, 85.0], [40.0, 85.0]]), 100, 240)
+    out = leave_root_seam(layer, cov, bones)
+    assert (out[30:35, 52:60] == 0).all()        # fill, blend and outline by the cut: the body's
+    assert (out[50:70, 61:80] == 1).all()        # the arm travels
+
+
+def test_the_lasso_lines_own_pixels_are_the_bodys_where_it_leaves_the_body_at_a_corner():
+    """Seed 2's ``arm6`` (a report-seed case): the wide lasso leaves the torso through its rounded
+    top corner; the outline pixels there lay more than the band from any pixel the lasso missed
+    wholly, but within 3 px of its line."""
+    from scipy import ndimage
+    from posecore.spec import DEFAULTS
+    fig, lassos, cases = pf.family(pf.REPORT_SEED)[6]
+    assert fig.name == "arm6"
+    image, limb, torso = pf.draw(fig, fig.joints)
+    polygon = dict(lassos)["wide"]
+    inside = rasterize_polygon(polygon, *pf.CANVAS) >= 0.5
+    line = ~inside & (ndimage.distance_transform_edt(~inside) <= 1.0) & (torso[..., 3] >= 0.5)
+    near = ndimage.distance_transform_edt(~line) <= pf.SEAM_REACH
+    body = (torso[..., 3] >= 0.5) & (limb[..., 3] < 0.5)
+    run, cov = pf.posecore_method(image, limb, fig, polygon, DEFAULTS["cage_generator"], DEFAULTS["joint_rule"])
+    for case in cases:
+        _, part_a = run(case)
+        assert pf.seam_pixels(body, near, part_a, image[..., 3] * (1 - cov)) == 0, case.name

@@ -107,6 +107,12 @@ COLOUR_REACH = 2.0
 INK = 0.45
 
 
+def straight_at(px: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> np.ndarray:
+    """``(k, 3)`` straight colour of the premultiplied pixels ``px[ys, xs]``."""
+    p = px[ys, xs]
+    return p[:, :3] / np.maximum(p[:, 3:4], 1e-6)
+
+
 def disk_offsets(reach: int) -> np.ndarray:
     """``(k, 2)`` int ``(dy, dx)`` within ``reach`` px of the origin (inclusive), nearest first."""
     r = np.arange(-reach, reach + 1)
@@ -130,10 +136,7 @@ def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: i
     ys, xs = np.nonzero(where)
     if ys.size == 0:
         return out
-    def straight(y, x):
-        p = px[y, x]
-        return p[:, :3] / np.maximum(p[:, 3:4], 1e-6)
-    own = straight(ys, xs)
+    own = straight_at(px, ys, xs)
     hit = np.zeros(ys.size, bool)
     for dy, dx in disk_offsets(reach):
         todo = np.flatnonzero(~hit)
@@ -144,7 +147,7 @@ def continues_body(px: np.ndarray, body: np.ndarray, where: np.ndarray, reach: i
         todo, yy, xx = todo[ok], yy[ok], xx[ok]
         on = body[yy, xx]
         todo, yy, xx = todo[on], yy[on], xx[on]
-        close = np.abs(own[todo] - straight(yy, xx)).max(axis=-1) <= SAME_ART
+        close = np.abs(own[todo] - straight_at(px, yy, xx)).max(axis=-1) <= SAME_ART
         hit[todo[close]] = True
     out[ys, xs] = hit
     return out
@@ -170,9 +173,12 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
 
     Where a lasso crosses opaque art at a limb's root (the torso at the
     shoulder), the selected pixels within ``band`` px of the opaque art the
-    selection leaves behind (alpha >= 0.5, not selected at all) stay with the
-    body when they continue it -- some such pixel within ``band`` px has their
-    straight colour (within :data:`SAME_ART`): the cut ran through one piece of art.  When the
+    selection leaves behind (alpha >= 0.5, selected less than half: the lasso
+    line's own pixels are the body's) stay with the body when they continue it
+    -- some such pixel within ``reach`` px has their straight colour (within
+    :data:`SAME_ART`), or they blend two kept pixels across them
+    (:func:`between_kept`: the antialiased inner edge of an outline, round a
+    corner): the cut ran through one piece of art.  When the
     limb turns, the body keeps its own pixels along the cut instead of a notch
     that only a filler could hide.  A selection that follows the limb's own
     outline over the body (a mask) ends at a change of colour and keeps its
@@ -209,23 +215,66 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
     c = cov[y0:y1, x0:x1]
     first = c if drawn is None else np.asarray(drawn, np.float32)[y0:y1, x0:x1]
     px = layer[y0:y1, x0:x1]
-    body = (px[..., 3] >= 0.5) & (first <= 0)
-    if not body.any():
+    opaque = px[..., 3] >= 0.5
+    body = opaque & (first <= 0)
+    left = opaque & (first < 0.5)   # what the cut leaves to the body: the lasso line's own pixels too
+    if not left.any():
         return cov
-    near = (c > 0) & (px[..., 3] >= 0.5) & (ndimage.distance_transform_edt(~body) <= band)
-    reach = int(np.ceil(COLOUR_REACH * band))
-    strips = edge_strip(px, body, first)
-    seam = near & (continues_body(px, body, near, reach) | (ndimage.distance_transform_edt(~strips) <= band))
-    ys, xs = np.nonzero(seam)
+    near = (c > 0) & opaque & (ndimage.distance_transform_edt(~left) <= band)
+    ys, xs = np.nonzero(near)
     if ys.size == 0:
         return cov
     b = np.asarray(bones, np.float64)
     _, seg, t = distance_to_segments(np.column_stack([xs + x0 + 0.5, ys + y0 + 0.5]), b[:-1], b[1:])
     root = (seg == 0) & (t < 0.5)
-    if not root.any():
+    near[ys[~root], xs[~root]] = False
+    if not near.any():
+        return cov
+    reach = int(np.ceil(COLOUR_REACH * band))
+    seam = continues_body(px, left, near, reach)
+    seam |= near & (ndimage.distance_transform_edt(~edge_strip(px, body, first)) <= band)
+    seam = between_kept(px, left | seam, near & ~seam) | seam
+    if not seam.any():
         return cov
     out = cov.copy()
-    out[ys[root] + y0, xs[root] + x0] = 0.0
+    out[y0:y1, x0:x1][seam] = 0.0
+    return out
+
+
+def between_kept(px: np.ndarray, kept: np.ndarray, where: np.ndarray, rounds: int = 3) -> np.ndarray:
+    """Pixels of ``where`` that blend two ``kept`` pixels across them: an antialiased boundary.
+
+    A pixel continues the body also when two opposite 8-neighbours (left and right, up and
+    down, or the two diagonals) are kept and its straight colour lies within :data:`SAME_ART`
+    of the segment between theirs: the 1 px blend between the body's outline and its fill,
+    whose colour no single body pixel need have.  Repeated ``rounds`` times (a kept blend
+    can hold up its neighbour).
+    """
+    h, w = kept.shape
+    kept = kept.copy()
+    out = np.zeros((h, w), bool)
+    ys, xs = np.nonzero(where)
+    if ys.size == 0:
+        return out
+    for _ in range(rounds):
+        own = straight_at(px, ys, xs)
+        hit = np.zeros(ys.size, bool)
+        for dy, dx in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            ya, xa, yb, xb = ys + dy, xs + dx, ys - dy, xs - dx
+            ok = (ya >= 0) & (ya < h) & (yb >= 0) & (yb < h) & (xa >= 0) & (xa < w) & (xb >= 0) & (xb < w) & ~hit
+            i = np.flatnonzero(ok)
+            i = i[kept[ya[i], xa[i]] & kept[yb[i], xb[i]]]
+            if i.size == 0:
+                continue
+            a, bb = straight_at(px, ya[i], xa[i]), straight_at(px, yb[i], xb[i])
+            d = bb - a
+            f = np.clip(((own[i] - a) * d).sum(axis=-1) / np.maximum((d * d).sum(axis=-1), 1e-12), 0.0, 1.0)
+            hit[i[np.abs(own[i] - (a + f[:, None] * d)).max(axis=-1) <= SAME_ART]] = True
+        if not hit.any():
+            break
+        out[ys[hit], xs[hit]] = True
+        kept[ys[hit], xs[hit]] = True
+        ys, xs = ys[~hit], xs[~hit]
     return out
 
 
