@@ -119,7 +119,12 @@ def build_rig(layer: np.ndarray, part: PartSpec, spec: Spec, *, selection: Selec
     y0 = max(int(np.floor(cage.vertices[:, 1].min())), 0)
     x1 = min(int(np.ceil(cage.vertices[:, 0].max())) + 1, w)
     y1 = min(int(np.ceil(cage.vertices[:, 1].max())) + 1, h)
-    pixels = window_of(layer, y0, max(y1, y0), x0, max(x1, x0)) * selection.coverage[y0:y1, x0:x1, None]
+    y1, x1 = max(y1, y0), max(x1, x0)
+    if bx0 <= x0 and by0 <= y0 and x1 <= bx1 and y1 <= by1:  # inside the window already converted
+        pixels = near[y0 - by0:y1 - by0, x0 - bx0:x1 - bx0]
+    else:
+        pixels = window_of(layer, y0, y1, x0, x1)
+    pixels = pixels * selection.coverage[y0:y1, x0:x1, None]
     return Rig(name=part.name, bones=bones, selection=selection,
                part=Patch(pixels.astype(np.float32), x0, y0), cage=cage, weights=weights,
                generator=generator, joint_rule=spec.joint_rule,
