@@ -173,9 +173,11 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
 
     Where a lasso crosses opaque art at a limb's root (the torso at the
     shoulder), the selected pixels within ``band`` px of the opaque art the
-    selection leaves behind (alpha >= 0.5, selected less than half: the lasso
-    line's own pixels are the body's) stay with the body when they continue it
-    -- some such pixel within ``reach`` px has their straight colour (within
+    selection leaves behind (alpha >= 0.5, not selected at all; or ``band - 1``
+    px of the lasso line's own pixels, selected less than half: where the line
+    leaves the body through a rounded corner no unselected pixel may lie
+    within the band) stay with the body when they continue it -- some unselected
+    pixel within :data:`COLOUR_REACH` bands has their straight colour (within
     :data:`SAME_ART`), or they blend two kept pixels across them
     (:func:`between_kept`: the antialiased inner edge of an outline, round a
     corner): the cut ran through one piece of art.  When the
@@ -218,9 +220,11 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
     opaque = px[..., 3] >= 0.5
     body = opaque & (first <= 0)
     left = opaque & (first < 0.5)   # what the cut leaves to the body: the lasso line's own pixels too
-    if not left.any():
+    if not body.any():
         return cov
-    near = (c > 0) & opaque & (ndimage.distance_transform_edt(~left) <= band)
+    # the line's own pixels lie a pixel nearer the cut than the first the lasso missed wholly
+    near = (c > 0) & opaque & ((ndimage.distance_transform_edt(~body) <= band)
+                               | (ndimage.distance_transform_edt(~left) <= band - 1))
     ys, xs = np.nonzero(near)
     if ys.size == 0:
         return cov
@@ -231,9 +235,9 @@ def leave_root_seam(layer: np.ndarray, coverage: np.ndarray, bones: np.ndarray,
     if not near.any():
         return cov
     reach = int(np.ceil(COLOUR_REACH * band))
-    seam = continues_body(px, left, near, reach)
+    seam = continues_body(px, body, near, reach)
     seam |= near & (ndimage.distance_transform_edt(~edge_strip(px, body, first)) <= band)
-    seam = between_kept(px, left | seam, near & ~seam) | seam
+    seam = between_kept(px, body | seam, near & ~seam) | seam
     if not seam.any():
         return cov
     out = cov.copy()
