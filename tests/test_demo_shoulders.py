@@ -46,7 +46,8 @@ def test_no_light_spike_at_the_right_shoulder(demo):
     assert lost_at_root(*demo, part=1) == 0
 
 
-@pytest.mark.xfail(strict=True, reason="open (issue 11): the vacated wedge above the turned left arm's "
-                                       "root is filled clear (12 px in a notch at the shoulder's top)")
+@pytest.mark.xfail(strict=True, reason="open (issue 11): the turned left arm's root stub opens a wedge "
+                                       "between it and the body's kept rim (37 px with fill none); the "
+                                       "default fill leaves 16 of them clear, 6-12 px from the cut")
 def test_no_light_spike_at_the_left_shoulder(demo):
     assert lost_at_root(*demo, part=0) == 0
