@@ -12,9 +12,9 @@ from typing import Sequence
 import numpy as np
 
 from . import plugins
-from .data import Patch, Rig
+from .data import Patch, Rig, nonzero_box
 from .document import place
-from .pixels import PastedCanvas, disjoint_over, over, window_of
+from .pixels import PastedCanvas, disjoint_over, exceeds_alpha, over, window_of
 
 #: a pixel is vacated when the part's alpha there dropped by more than this
 VACATED = 1.0 / 512
@@ -46,57 +46,81 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart
         gives ``composite`` exactly.
     hole : the vacated area that was filled.
     """
+    composite, under, hole = _compose(layer, remaining, posed, fill, unread)
+    return composite, under(), hole
+
+
+def _compose(layer, remaining, posed, fill, unread, own_remaining: bool = False):
+    """:func:`compose`, its ``under`` a function that computes it (only layered outputs need it).
+
+    ``own_remaining``: ``remaining`` is the caller's scratch, filled and composed in place.
+    Every step touches only what it can change (the parts' boxes, the hole's box); the float32
+    operations are those of the whole-layer formulas, so the pixels are the same."""
     h, w = layer.shape[:2]
     boxes = [_patch_box(p.patch, w, h) for p in posed]
     x0, y0 = min([b[0] for b in boxes], default=0), min([b[1] for b in boxes], default=0)
     x1, y1 = max([b[2] for b in boxes], default=0), max([b[3] for b in boxes], default=0)
     x1, y1 = max(x1, x0), max(y1, y0)
-    # the parts over each other, on the box they cover (outside it ``over`` keeps the bottom)
+    # the parts over each other, on the box they cover, each on its own box (outside it
+    # ``over`` keeps the bottom)
     parts_all = np.zeros((y1 - y0, x1 - x0, 4), np.float32)
-    for p in posed:
-        parts_all = over(place(p.patch.pixels, p.patch.x - x0, p.patch.y - y0, x1 - x0, y1 - y0), parts_all)
+    for p, (bx0, by0, bx1, by1) in zip(posed, boxes):
+        sub = parts_all[by0 - y0:by1 - y0, bx0 - x0:bx1 - x0]
+        sub[...] = over(p.patch.pixels[by0 - p.patch.y:by1 - p.patch.y, bx0 - p.patch.x:bx1 - p.patch.x], sub)
     rest_parts_alpha = layer[..., 3] - remaining[..., 3]
     footprint = rest_parts_alpha > 0
     rest_parts_alpha[y0:y1, x0:x1] -= parts_all[..., 3]
     hole = footprint & (rest_parts_alpha > VACATED)
     del rest_parts_alpha
-    if hole.any():
+    filled = remaining if own_remaining else np.array(remaining, np.float32, copy=True)
+    hole_box = nonzero_box(hole)
+    if hole_box is not None:
         given = remaining.view()
         given.flags.writeable = False  # the filler reads it (and must return a new array)
         avoid = footprint if unread is None else footprint | unread
-        filled = np.array(plugins.get("hole_fillers", fill).fill(given, hole.copy(), avoid.copy()),
-                          np.float32, copy=True)
-        keep = ~hole
-        filled[keep] = remaining[keep]
-        del keep
-    else:
-        filled = remaining
-    composite = np.array(filled, np.float32, copy=True)
+        result = plugins.get("hole_fillers", fill).fill(given, hole.copy(), avoid.copy())
+        hx0, hy0, hx1, hy1 = hole_box  # the filler's pixels in the hole, the layer's elsewhere
+        np.copyto(filled[hy0:hy1, hx0:hx1], np.asarray(result[hy0:hy1, hx0:hx1], np.float32),
+                  where=hole[hy0:hy1, hx0:hx1, None])
+        del result, given
+    del footprint
+    filled_box = filled[y0:y1, x0:x1].copy()  # what ``under`` keeps under opaque parts
+    composite = filled  # (composed in place: the filled layer is no longer needed outside the box)
     for p, (bx0, by0, bx1, by1) in zip(posed, boxes):  # disjoint-over on each part's own box
         top = p.patch.pixels[by0 - p.patch.y:by1 - p.patch.y, bx0 - p.patch.x:bx1 - p.patch.x]
         composite[by0:by1, bx0:bx1] = disjoint_over(top, composite[by0:by1, bx0:bx1])
-    hdr = bool((layer[..., :3] > layer[..., 3:4] + 1e-4).any())  # float colour above 1: kept
+    hdr = bool(exceeds_alpha(layer, 1e-4))  # float colour above 1: kept
     if hdr:
         np.maximum(composite, 0.0, out=composite)
         np.clip(composite[..., 3], 0.0, 1.0, out=composite[..., 3])
     else:
         np.clip(composite, 0.0, 1.0, out=composite)
-    # the layer under the parts, so that src-over of the part layers reproduces the composite;
-    # outside the parts' box (no part there) that is the composite itself
-    under = composite.copy()
-    if not hdr:
-        np.minimum(under[..., :3], under[..., 3:4], out=under[..., :3])
-    a = parts_all[..., 3:4]
-    open_ = a[..., 0] < 1.0 - 1e-4
-    with np.errstate(divide="ignore", invalid="ignore"):
-        solved = (composite[y0:y1, x0:x1] - parts_all) / (1.0 - a)
-    if hdr:
-        solved = np.maximum(solved, 0.0)
-        solved[..., 3] = np.clip(solved[..., 3], 0.0, 1.0)
-    else:
-        solved = np.clip(solved, 0.0, 1.0)
-        solved[..., :3] = np.minimum(solved[..., :3], solved[..., 3:4])
-    under[y0:y1, x0:x1] = np.where(open_[..., None], solved, filled[y0:y1, x0:x1])
+
+    def under() -> np.ndarray:
+        """The layer under the parts, so that src-over of the part layers reproduces the
+        composite; outside the parts' box (no part there) that is the composite itself."""
+        out = composite.copy()
+        if not hdr:
+            np.minimum(out[..., :3], out[..., 3:4], out=out[..., :3])
+        a = parts_all[..., 3]
+        open_ = a < 1.0 - 1e-4
+        box = out[y0:y1, x0:x1]
+        np.copyto(box, filled_box, where=~open_[..., None])  # under an opaque part: the filled layer
+        # where a part shows but does not cover: solved for; where no part paints, the solution
+        # is the composite itself (as outside the box)
+        ys, xs = np.nonzero(open_ & parts_all.any(axis=-1))
+        top = parts_all[ys, xs]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            solved = (composite[y0:y1, x0:x1][ys, xs] - top) / (1.0 - top[:, 3:4])
+        if hdr:
+            solved = np.maximum(solved, 0.0)
+            solved[:, 3] = np.clip(solved[:, 3], 0.0, 1.0)
+        else:
+            solved = np.clip(solved, 0.0, 1.0)
+            solved[:, :3] = np.minimum(solved[:, :3], solved[:, 3:4])
+        box[ys, xs] = solved
+        return out
+
     return composite, under, hole
 
 
@@ -157,9 +181,17 @@ def compose_window(layer, rigs: Sequence[Rig], posed: Sequence["PosedPart"], fil
     h, w = layer.shape[:2]
     x0, y0, x1, y1 = box = work_window(rigs, posed, w, h)
     canvas = window_of(layer, y0, y1, x0, x1)
-    remaining = canvas
+    remaining = np.array(canvas, np.float32, copy=True)
     for rig in rigs:  # the parts taken off one after another, as apply_spec takes them
-        remaining = (remaining * (1.0 - rig.selection.coverage[y0:y1, x0:x1, None])).astype(np.float32)
+        taken = rig.selection.bbox()  # (the coverage is zero outside it: ``* 1`` keeps the pixel)
+        if taken is None:
+            continue
+        sx0, sy0 = max(taken[0], x0), max(taken[1], y0)
+        sx1, sy1 = max(min(taken[2], x1), sx0), max(min(taken[3], y1), sy0)
+        sub = remaining[sy0 - y0:sy1 - y0, sx0 - x0:sx1 - x0]
+        sub *= (1.0 - rig.selection.coverage[sy0:sy1, sx0:sx1])[..., None]
     moved = [replace(p, patch=Patch(p.patch.pixels, p.patch.x - x0, p.patch.y - y0)) for p in posed]
-    composite, under, hole = compose(canvas, remaining, moved, fill, unread_seams(rigs, box))
+    composite, under, hole = _compose(canvas, remaining, moved, fill, unread_seams(rigs, box),
+                                      own_remaining=True)
+    composite.flags.writeable = False  # ``under`` is computed from it when first read
     return PastedCanvas(layer, composite, x0, y0), PastedCanvas(layer, under, x0, y0), hole, box

@@ -37,6 +37,12 @@ def to_straight_float(values: np.ndarray, fmt: PixelFormat) -> np.ndarray:
 
 def to_working(values: np.ndarray, fmt: PixelFormat) -> np.ndarray:
     """Stored (straight) pixels -> working premultiplied float32 RGBA."""
+    if values.ndim == 3 and values.dtype in (np.uint8, np.uint16) and values.shape[2] in (3, 4) \
+            and fmt.channels == values.shape[2] and fmt.alpha == (values.shape[2] == 4):
+        # the common case, compiled: one pass, the same float32 operations as below
+        out = np.empty(values.shape[:2] + (4,), np.float32)
+        _integers_to_working(values, _fractions(values.dtype), fmt.alpha, out)
+        return out
     v = to_straight_float(values, fmt)
     c = v.shape[2]
     h, w = v.shape[:2]
@@ -118,6 +124,15 @@ def disjoint_over(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
     return (top + bottom * np.clip(k, 0.0, 1.0)).astype(np.float32)
 
 
+def exceeds_alpha(pixels: np.ndarray, tolerance: float) -> bool:
+    """Whether some colour channel of premultiplied RGBA ``pixels`` exceeds its pixel's alpha by
+    more than ``tolerance`` (float colour above 1: high dynamic range)."""
+    pixels = np.asarray(pixels)
+    if pixels.dtype != np.float32 or pixels.ndim != 3 or pixels.shape[2] != 4:
+        return bool((pixels[..., :3] > pixels[..., 3:4] + tolerance).any())
+    return bool(_exceeds_alpha(pixels, np.float32(tolerance)))
+
+
 def _compiled(fn):
     from numba import njit
     return njit(cache=True, nogil=True)(fn)
@@ -142,6 +157,43 @@ def _to_stored_integers(pixels, scale, alpha, out):  # pragma: no cover - compil
                     out[y, x, 0] = 0
                     out[y, x, 1] = 0
                     out[y, x, 2] = 0
+
+
+@_compiled
+def _exceeds_alpha(pixels, tolerance):  # pragma: no cover - compiled
+    """:func:`exceeds_alpha` in float32 as numpy does it, stopping at the first such pixel."""
+    h, w = pixels.shape[0], pixels.shape[1]
+    for y in range(h):
+        for x in range(w):
+            limit = pixels[y, x, 3] + tolerance
+            if pixels[y, x, 0] > limit or pixels[y, x, 1] > limit or pixels[y, x, 2] > limit:
+                return True
+    return False
+
+
+_FRACTIONS: dict = {}
+
+
+def _fractions(dtype) -> np.ndarray:
+    """float32 ``i / scale`` for every value ``i`` of an integer type (what numpy's division gives)."""
+    key = np.dtype(dtype)
+    if key not in _FRACTIONS:
+        _FRACTIONS[key] = np.arange(np.iinfo(key).max + 1).astype(np.float32) / np.float32(np.iinfo(key).max)
+    return _FRACTIONS[key]
+
+
+@_compiled
+def _integers_to_working(values, fractions, alpha, out):  # pragma: no cover - compiled
+    """:func:`to_working` for 3-4 integer channels, pixel by pixel in float32 as numpy does it
+    (``fractions[i]`` is ``i / scale``; those lie in [0, 1]: the alpha needs no clipping)."""
+    one = np.float32(1.0)
+    h, w = values.shape[0], values.shape[1]
+    for y in range(h):
+        for x in range(w):
+            a = fractions[values[y, x, 3]] if alpha else one
+            for c in range(3):
+                out[y, x, c] = fractions[values[y, x, c]] * a
+            out[y, x, 3] = a
 
 
 # --------------------------------------------------------------------------- canvases read by windows
@@ -258,15 +310,23 @@ class TakenCanvas(CanvasView):
 
     def window(self, y0, y1, x0, x1):
         cov = self.coverage[y0:y1, x0:x1, None]
-        return (window_of(self.base, y0, y1, x0, x1) * (1.0 - cov)).astype(np.float32)
+        return (window_of(self.base, y0, y1, x0, x1) * (1.0 - cov)).astype(np.float32, copy=False)
 
 
 class PastedCanvas(CanvasView):
-    """``base`` with working ``pixels`` pasted at ``(x, y)`` (the posed window)."""
+    """``base`` with working ``pixels`` pasted at ``(x, y)`` (the posed window).
 
-    def __init__(self, base, pixels: np.ndarray, x: int, y: int):
+    ``pixels`` may be a function that computes them: it is called when they are first read."""
+
+    def __init__(self, base, pixels, x: int, y: int):
         super().__init__(*base.shape[:2])
-        self.base, self.pixels, self.x, self.y = base, pixels, int(x), int(y)
+        self.base, self._pixels, self.x, self.y = base, pixels, int(x), int(y)
+
+    @property
+    def pixels(self) -> np.ndarray:
+        if callable(self._pixels):
+            self._pixels = self._pixels()
+        return self._pixels
 
     def window(self, y0, y1, x0, x1):
         out = np.array(window_of(self.base, y0, y1, x0, x1), np.float32, copy=True)

@@ -52,6 +52,10 @@ _WRITE_TYPES = {
     "jp2": ("uint8", "uint16"),
 }
 _NO_ALPHA = {"jpg", "jpeg", "hdr", "ppm", "pgm"}
+#: PNG's zlib level and row filter (libpng's ``PNG_FILTER_UP``).  libpng's defaults (level 6,
+#: every filter tried on every row) spend 2-4x the time for files 6-10% smaller on drawings and
+#: photographs alike (a 2896x4096 drawing: 0.59 s -> 0.29 s, 477 -> 516 KB)
+PNG_LEVEL, PNG_FILTER = 4, 32
 _ASSOCIATED = {"exr"}  # formats whose colour is stored premultiplied by definition
 
 
@@ -250,6 +254,9 @@ def write_flat(path: Path, pixels: np.ndarray, fmt: PixelFormat) -> None:
             spec.attribute("oiio:UnassociatedAlpha", 1)
     if ext in ("jpg", "jpeg"):
         spec.attribute("Compression", "jpeg:95")
+    if ext == "png":  # lossless either way; see PNG_LEVEL
+        spec.attribute("png:compressionLevel", PNG_LEVEL)
+        spec.attribute("png:filter", PNG_FILTER)
     if ext in _NO_MEMORY_FILE:
         _encode(path, ext, spec, values, path)
         return
