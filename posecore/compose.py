@@ -14,7 +14,7 @@ import numpy as np
 from . import plugins
 from .data import Patch, Rig, nonzero_box
 from .document import place
-from .pixels import PastedCanvas, disjoint_over, exceeds_alpha, over, window_of
+from .pixels import CanvasView, PastedCanvas, disjoint_over_into, exceeds_alpha, over_into, window_of
 
 #: a pixel is vacated when the part's alpha there dropped by more than this
 VACATED = 1.0 / 512
@@ -46,17 +46,19 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart
         gives ``composite`` exactly.
     hole : the vacated area that was filled.
     """
-    composite, under, hole = _compose(layer, remaining, posed, fill, unread)
+    composite, under, hole = _compose(layer[..., 3], exceeds_alpha(layer, 1e-4), remaining, posed,
+                                      fill, unread)
     return composite, under(), hole
 
 
-def _compose(layer, remaining, posed, fill, unread, own_remaining: bool = False):
-    """:func:`compose`, its ``under`` a function that computes it (only layered outputs need it).
+def _compose(layer_alpha, hdr: bool, remaining, posed, fill, unread, own_remaining: bool = False):
+    """:func:`compose` given the layer's alpha and whether its colour exceeds its alpha (float
+    colour above 1: kept), its ``under`` a function that computes it (only layered outputs need it).
 
     ``own_remaining``: ``remaining`` is the caller's scratch, filled and composed in place.
     Every step touches only what it can change (the parts' boxes, the hole's box); the float32
     operations are those of the whole-layer formulas, so the pixels are the same."""
-    h, w = layer.shape[:2]
+    h, w = layer_alpha.shape[:2]
     boxes = [_patch_box(p.patch, w, h) for p in posed]
     x0, y0 = min([b[0] for b in boxes], default=0), min([b[1] for b in boxes], default=0)
     x1, y1 = max([b[2] for b in boxes], default=0), max([b[3] for b in boxes], default=0)
@@ -65,9 +67,9 @@ def _compose(layer, remaining, posed, fill, unread, own_remaining: bool = False)
     # ``over`` keeps the bottom)
     parts_all = np.zeros((y1 - y0, x1 - x0, 4), np.float32)
     for p, (bx0, by0, bx1, by1) in zip(posed, boxes):
-        sub = parts_all[by0 - y0:by1 - y0, bx0 - x0:bx1 - x0]
-        sub[...] = over(p.patch.pixels[by0 - p.patch.y:by1 - p.patch.y, bx0 - p.patch.x:bx1 - p.patch.x], sub)
-    rest_parts_alpha = layer[..., 3] - remaining[..., 3]
+        over_into(p.patch.pixels[by0 - p.patch.y:by1 - p.patch.y, bx0 - p.patch.x:bx1 - p.patch.x],
+                  parts_all[by0 - y0:by1 - y0, bx0 - x0:bx1 - x0])
+    rest_parts_alpha = layer_alpha - remaining[..., 3]
     footprint = rest_parts_alpha > 0
     rest_parts_alpha[y0:y1, x0:x1] -= parts_all[..., 3]
     hole = footprint & (rest_parts_alpha > VACATED)
@@ -88,8 +90,7 @@ def _compose(layer, remaining, posed, fill, unread, own_remaining: bool = False)
     composite = filled  # (composed in place: the filled layer is no longer needed outside the box)
     for p, (bx0, by0, bx1, by1) in zip(posed, boxes):  # disjoint-over on each part's own box
         top = p.patch.pixels[by0 - p.patch.y:by1 - p.patch.y, bx0 - p.patch.x:bx1 - p.patch.x]
-        composite[by0:by1, bx0:bx1] = disjoint_over(top, composite[by0:by1, bx0:bx1])
-    hdr = bool(exceeds_alpha(layer, 1e-4))  # float colour above 1: kept
+        disjoint_over_into(top, composite[by0:by1, bx0:bx1])
     if hdr:
         np.maximum(composite, 0.0, out=composite)
         np.clip(composite[..., 3], 0.0, 1.0, out=composite[..., 3])
@@ -180,8 +181,10 @@ def compose_window(layer, rigs: Sequence[Rig], posed: Sequence["PosedPart"], fil
     """
     h, w = layer.shape[:2]
     x0, y0, x1, y1 = box = work_window(rigs, posed, w, h)
-    canvas = window_of(layer, y0, y1, x0, x1)
-    remaining = np.array(canvas, np.float32, copy=True)
+    remaining = window_of(layer, y0, y1, x0, x1)
+    if not isinstance(layer, CanvasView):  # a view of the caller's array (a view's windows are new)
+        remaining = remaining.copy()
+    layer_alpha, hdr = remaining[..., 3].copy(), exceeds_alpha(remaining, 1e-4)
     for rig in rigs:  # the parts taken off one after another, as apply_spec takes them
         taken = rig.selection.bbox()  # (the coverage is zero outside it: ``* 1`` keeps the pixel)
         if taken is None:
@@ -191,7 +194,7 @@ def compose_window(layer, rigs: Sequence[Rig], posed: Sequence["PosedPart"], fil
         sub = remaining[sy0 - y0:sy1 - y0, sx0 - x0:sx1 - x0]
         sub *= (1.0 - rig.selection.coverage[sy0:sy1, sx0:sx1])[..., None]
     moved = [replace(p, patch=Patch(p.patch.pixels, p.patch.x - x0, p.patch.y - y0)) for p in posed]
-    composite, under, hole = _compose(canvas, remaining, moved, fill, unread_seams(rigs, box),
-                                      own_remaining=True)
+    composite, under, hole = _compose(layer_alpha, hdr, remaining, moved, fill,
+                                      unread_seams(rigs, box), own_remaining=True)
     composite.flags.writeable = False  # ``under`` is computed from it when first read
     return PastedCanvas(layer, composite, x0, y0), PastedCanvas(layer, under, x0, y0), hole, box

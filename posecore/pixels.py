@@ -124,6 +124,27 @@ def disjoint_over(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
     return (top + bottom * np.clip(k, 0.0, 1.0)).astype(np.float32)
 
 
+def over_into(top: np.ndarray, bottom: np.ndarray) -> None:
+    """``bottom[...] = over(top, bottom)``, in place (the same float32 values)."""
+    if _compilable(top, bottom):
+        _over_into(top, bottom)
+    else:
+        bottom[...] = over(top, bottom)
+
+
+def disjoint_over_into(top: np.ndarray, bottom: np.ndarray) -> None:
+    """``bottom[...] = disjoint_over(top, bottom)``, in place (the same float32 values)."""
+    if _compilable(top, bottom):
+        _disjoint_over_into(top, bottom)
+    else:
+        bottom[...] = disjoint_over(top, bottom)
+
+
+def _compilable(top, bottom) -> bool:
+    return all(isinstance(a, np.ndarray) and a.dtype == np.float32 and a.ndim == 3 and a.shape[2] == 4
+               for a in (top, bottom)) and top.shape == bottom.shape
+
+
 def exceeds_alpha(pixels: np.ndarray, tolerance: float) -> bool:
     """Whether some colour channel of premultiplied RGBA ``pixels`` exceeds its pixel's alpha by
     more than ``tolerance`` (float colour above 1: high dynamic range)."""
@@ -157,6 +178,32 @@ def _to_stored_integers(pixels, scale, alpha, out):  # pragma: no cover - compil
                     out[y, x, 0] = 0
                     out[y, x, 1] = 0
                     out[y, x, 2] = 0
+
+
+@_compiled
+def _over_into(top, bottom):  # pragma: no cover - compiled
+    """:func:`over_into`, pixel by pixel in float32 as numpy does it."""
+    one = np.float32(1.0)
+    for y in range(top.shape[0]):
+        for x in range(top.shape[1]):
+            k = one - top[y, x, 3]
+            for c in range(4):
+                bottom[y, x, c] = top[y, x, c] + bottom[y, x, c] * k
+
+
+@_compiled
+def _disjoint_over_into(top, bottom):  # pragma: no cover - compiled
+    """:func:`disjoint_over_into`, pixel by pixel in float32 as numpy does it."""
+    zero, one = np.float32(0.0), np.float32(1.0)
+    for y in range(top.shape[0]):
+        for x in range(top.shape[1]):
+            a, b = top[y, x, 3], bottom[y, x, 3]
+            k = one
+            if a + b > one:
+                k = (one - a) / (b if b > zero else one)
+            k = min(max(k, zero), one)
+            for c in range(4):
+                bottom[y, x, c] = top[y, x, c] + bottom[y, x, c] * k
 
 
 @_compiled
@@ -217,7 +264,8 @@ class CanvasView:
         self.shape = (int(height), int(width), 4)
 
     def window(self, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
-        """Working pixels (premultiplied float32 RGBA) of rows ``y0:y1``, columns ``x0:x1``."""
+        """Working pixels (premultiplied float32 RGBA) of rows ``y0:y1``, columns ``x0:x1``: a new
+        array, the caller's to change."""
         raise NotImplementedError
 
     def stored(self, fmt: PixelFormat) -> np.ndarray | None:
