@@ -269,8 +269,13 @@ class CanvasView:
         raise NotImplementedError
 
     def stored(self, fmt: PixelFormat) -> np.ndarray | None:
-        """The stored pixels in ``fmt`` without converting untouched pixels, or None when this
-        view cannot give them (then convert :func:`numpy.asarray` of it)."""
+        """The stored pixels in ``fmt`` without converting untouched pixels (a new array), or None
+        when this view cannot give them (then convert :func:`numpy.asarray` of it)."""
+        return self.stored_rows(fmt, 0, self.shape[0], fresh=True)
+
+    def stored_rows(self, fmt: PixelFormat, y0: int, y1: int, fresh: bool = False) -> np.ndarray | None:
+        """:meth:`stored` of rows ``y0:y1``; unless ``fresh``, possibly a view of what this view
+        holds (read it, do not change it)."""
         return None
 
     def __len__(self):
@@ -340,13 +345,17 @@ class StoredCanvas(CanvasView):
     def window(self, y0, y1, x0, x1):
         return to_working(self.values[y0:y1, x0:x1], self.fmt)
 
-    def stored(self, fmt):
+    def stored_rows(self, fmt, y0, y1, fresh=False):
         if fmt != self.fmt:
             return None
-        out = self.values.copy()
-        if fmt.alpha and fmt.channels > 1:
-            out[..., :-1][out[..., -1] == 0] = 0  # no colour under a stored alpha of 0 (as from_working)
-        return out
+        rows = self.values[y0:y1]
+        clear = rows[..., -1] == 0 if fmt.alpha and fmt.channels > 1 else None
+        if clear is not None and clear.any():
+            rows = rows.copy()
+            rows[..., :-1][clear] = 0  # no colour under a stored alpha of 0 (as from_working)
+        elif fresh:
+            rows = rows.copy()
+        return rows
 
 
 class TakenCanvas(CanvasView):
@@ -385,12 +394,26 @@ class PastedCanvas(CanvasView):
             out[a0 - y0:a1 - y0, b0 - x0:b1 - x0] = self.pixels[a0 - self.y:a1 - self.y, b0 - self.x:b1 - self.x]
         return out
 
-    def stored(self, fmt):
-        base = self.base.stored(fmt) if isinstance(self.base, CanvasView) else None
-        if base is None:
+    def stored_rows(self, fmt, y0, y1, fresh=False):
+        if not isinstance(self.base, CanvasView):
             return None
         ph, pw = self.pixels.shape[:2]
-        target = base[self.y:self.y + ph, self.x:self.x + pw]
-        target[...] = from_working(self.pixels, fmt).reshape(target.shape)
-        return base
+        a0, a1 = max(y0, self.y), min(y1, self.y + ph)
+        rows = self.base.stored_rows(fmt, y0, y1, fresh=fresh or a1 > a0)
+        if rows is not None and a1 > a0:
+            target = rows[a0 - y0:a1 - y0, self.x:self.x + pw]
+            target[...] = from_working(self.pixels[a0 - self.y:a1 - self.y], fmt).reshape(target.shape)
+        return rows
+
+
+def stored_strips(pixels, fmt: PixelFormat, strip: int = STRIP):
+    """``(y0, y1, values)``: the stored pixels in ``fmt`` of working ``pixels`` (an array or a
+    :class:`CanvasView`), ``strip`` rows at a time, top to bottom (:func:`from_working` of each:
+    the same values); a view's untouched rows are its stored ones, possibly not copied (read them,
+    do not change them)."""
+    h, w = pixels.shape[:2]
+    for y0 in range(0, h, strip):
+        y1 = min(y0 + strip, h)
+        rows = pixels.stored_rows(fmt, y0, y1) if isinstance(pixels, CanvasView) else None
+        yield y0, y1, from_working(window_of(pixels, y0, y1, 0, w), fmt) if rows is None else rows
 

@@ -20,6 +20,7 @@ writes its layers with their blending.
 """
 from __future__ import annotations
 
+import itertools
 import os
 import warnings
 from pathlib import Path
@@ -30,7 +31,7 @@ import OpenImageIO as oiio
 from ..data import PixelFormat
 from ..document import Document, Group, Layer
 from ..errors import PosecoreError, PosecoreWarning
-from ..pixels import DTYPES, SCALE, StoredCanvas, from_working, to_working, unpremultiply
+from ..pixels import DTYPES, SCALE, StoredCanvas, stored_strips, to_working, unpremultiply
 
 #: what each writable extension can store; the first entry is the fallback
 _WRITE_TYPES = {
@@ -240,16 +241,18 @@ def write_flat(path: Path, pixels: np.ndarray, fmt: PixelFormat) -> None:
     path = Path(path)
     ext = path.suffix.lower().lstrip(".")
     fmt = output_format(ext, fmt)
+    h, w = pixels.shape[:2]
     if ext in _ASSOCIATED and fmt.alpha:
-        values = _associated(pixels, fmt)
-    else:
-        values = from_working(pixels, fmt)
-    values = np.ascontiguousarray(values)
-    h, w = values.shape[:2]
-    spec = oiio.ImageSpec(w, h, values.shape[2], fmt.dtype)
+        strips = iter([(0, h, _associated(pixels, fmt))])
+    else:  # strip by strip: a canvas read by windows is never copied whole
+        strips = stored_strips(pixels, fmt)
+    first = next(strips)
+    strips = itertools.chain([first], strips)
+    channels = first[2].shape[2]
+    spec = oiio.ImageSpec(w, h, channels, fmt.dtype)
     spec.attribute("DateTime", "")  # no clock in the file: same input, same bytes
     if fmt.alpha:
-        spec.alpha_channel = values.shape[2] - 1
+        spec.alpha_channel = channels - 1
         if ext not in _ASSOCIATED:
             spec.attribute("oiio:UnassociatedAlpha", 1)
     if ext in ("jpg", "jpeg"):
@@ -258,9 +261,9 @@ def write_flat(path: Path, pixels: np.ndarray, fmt: PixelFormat) -> None:
         spec.attribute("png:compressionLevel", PNG_LEVEL)
         spec.attribute("png:filter", PNG_FILTER)
     if ext in _NO_MEMORY_FILE:
-        _encode(path, ext, spec, values, path)
+        _encode(path, ext, spec, strips, path)
         return
-    data = encode(ext, spec, values, path)
+    data = encode(ext, spec, strips, path)
     with open(path, "wb") as f:  # a full disk is an OSError here, not an encoder's silent failure
         f.write(data)
 
@@ -271,8 +274,9 @@ _NO_MEMORY_FILE = {"jp2"}
 _HARMLESS = ("TIFFWriteCustomDirectory() of the Exif data",)
 
 
-def encode(ext: str, spec, values: np.ndarray, what) -> bytes:
-    """The bytes of ``values`` encoded as ``ext``, encoded in memory (a memfd).
+def encode(ext: str, spec, strips, what) -> bytes:
+    """The bytes of stored values (an array, or its ``(y0, y1, rows)`` strips top to bottom)
+    encoded as ``ext``, encoded in memory (a memfd).
 
     A full disk therefore never reaches the encoder (libjpeg ends the process on a
     failed write, libwebp spins); the caller writes the bytes with Python, which
@@ -280,7 +284,7 @@ def encode(ext: str, spec, values: np.ndarray, what) -> bytes:
     """
     fd = os.memfd_create("posecore-encode", os.MFD_CLOEXEC)
     try:
-        _encode(f"/proc/self/fd/{fd}", ext, spec, values, what)
+        _encode(f"/proc/self/fd/{fd}", ext, spec, strips, what)
         size = os.fstat(fd).st_size
         chunks, pos = [], 0
         while pos < size:
@@ -294,14 +298,22 @@ def encode(ext: str, spec, values: np.ndarray, what) -> bytes:
         os.close(fd)
 
 
-def _encode(target, ext: str, spec, values: np.ndarray, what) -> None:
+def _encode(target, ext: str, spec, strips, what) -> None:
     out = oiio.ImageOutput.create(ext)
     if out is None:
         raise PosecoreError(f"cannot write {what}: {_first_line(oiio.geterror(), 'unknown format')}")
     if not out.open(str(target), spec):
         raise PosecoreError(f"cannot write {what}: {_first_line(out.geterror(), 'cannot open for writing')}")
+    if isinstance(strips, np.ndarray):
+        strips = [(0, spec.height, strips)]
     try:
-        ok = out.write_image(values)
+        ok = True
+        for y0, y1, rows in strips:
+            rows = np.ascontiguousarray(rows)
+            whole = (y0, y1) == (0, spec.height)
+            ok = out.write_image(rows) if whole else out.write_scanlines(y0, y1, 0, rows)
+            if not ok:
+                break
     finally:
         closed = out.close()
     err = "\n".join(line for line in out.geterror().splitlines()
