@@ -225,3 +225,35 @@ def test_native_library_chatter_is_silenced_and_stderr_restored(capfd):
         os.write(2, b"libpng error: IDAT: CRC error\n")
     os.write(2, b"after\n")
     assert capfd.readouterr().err == "after\n"
+
+
+def test_a_signal_while_the_temp_file_is_made_removes_it(tmp_path, monkeypatch):
+    """SIGTERM right after the temp file exists and before its name is returned (the CLI's
+    handler raises): the handler runs once the name is known, so the file is removed."""
+    import signal
+    import tempfile
+
+    from posecore.cli import Terminated, _terminate
+    made = []
+    real = tempfile.mkstemp
+
+    def mkstemp(*args, **kwargs):
+        fd, name = real(*args, **kwargs)
+        made.append(name)
+        os.kill(os.getpid(), signal.SIGTERM)  # handled at the next bytecode: still in here
+        for _ in range(1000):
+            pass
+        return fd, name
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    saved = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        out = tmp_path / "out.png"
+        out.write_bytes(PREVIOUS)
+        with pytest.raises(Terminated):
+            write_document(out, document())
+    finally:
+        signal.signal(signal.SIGTERM, saved)
+    assert made and not Path(made[0]).exists()
+    assert out.read_bytes() == PREVIOUS
+    assert listing(tmp_path) == ["out.png"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -74,12 +75,15 @@ def write_document(path: str | Path, document: Document) -> None:
         raise PosecoreError(f"output folder does not exist: {folder}")
     if path.is_dir():
         raise PosecoreError(f"output {path} is a folder, not a file")
+    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name, path.suffix), suffix=path.suffix, dir=folder)
-    except OSError as exc:  # a read-only folder, no space for even an empty file, ...
-        raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
-    os.close(fd)
-    try:
+        with signals_deferred():  # a signal while the temp file is made comes once its name is known
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name, path.suffix), suffix=path.suffix,
+                                           dir=folder)
+            except OSError as exc:  # a read-only folder, no space for even an empty file, ...
+                raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
+            os.close(fd)
         try:
             with quiet_native_stderr():
                 fmt.write(Path(tmp), document)
@@ -92,11 +96,32 @@ def write_document(path: str | Path, document: Document) -> None:
         except OSError as exc:  # disk full, permissions, ...: bad luck, not a bug
             raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
         raise
+
+
+@contextlib.contextmanager
+def signals_deferred():
+    """SIGINT, SIGTERM and SIGHUP that arrive inside the block reach their handlers at its end
+    (in the main thread; elsewhere the handlers stay as they are)."""
+    caught: list[int] = []
+    saved = {}
+    try:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            saved[sig] = signal.signal(sig, lambda signum, frame: caught.append(signum))
+    except ValueError:  # not the main thread: signals go to the main thread's handlers anyway
+        pass
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+        for signum in caught:
+            signal.raise_signal(signum)
 
 
 def temp_prefix(name: str, suffix: str) -> str:

@@ -31,7 +31,7 @@ import OpenImageIO as oiio
 from ..data import PixelFormat
 from ..document import Document, Group, Layer
 from ..errors import PosecoreError, PosecoreWarning
-from ..pixels import DTYPES, SCALE, StoredCanvas, stored_strips, to_working, unpremultiply
+from ..pixels import DTYPES, SCALE, StoredCanvas, from_working, stored_strips, to_working, unpremultiply
 
 #: what each writable extension can store; the first entry is the fallback
 _WRITE_TYPES = {
@@ -246,7 +246,9 @@ def write_flat(path: Path, pixels: np.ndarray, fmt: PixelFormat) -> None:
         strips = iter([(0, h, _associated(pixels, fmt))])
     else:  # strip by strip: a canvas read by windows is never copied whole
         strips = stored_strips(pixels, fmt)
-    first = next(strips)
+    first = next(strips, None)
+    if first is None:  # no rows: the encoder says what it thinks of that
+        first = (0, 0, from_working(np.zeros((0, w, 4), np.float32), fmt))
     strips = itertools.chain([first], strips)
     channels = first[2].shape[2]
     spec = oiio.ImageSpec(w, h, channels, fmt.dtype)
