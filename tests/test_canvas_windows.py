@@ -213,3 +213,60 @@ def test_selection_sources_in_their_window_equal_the_whole_canvas(tmp_path, monk
         assert np.array_equal(sel.coverage, expect), combo
         assert sel.bbox() == posecore.Selection(expect).bbox(), combo  # its box is the selection's
     assert select(layer, [SelectionStep("add", "wand", sources["wand"][1])]).coverage[278, 200] == 1
+
+
+def _reference_working(values, fmt):
+    """to_working as numpy formulas (the compiled path must give these float32 bits)."""
+    v = values.astype(np.float32) / np.float32(255.0 if fmt.dtype == "uint8" else 65535.0)
+    out = np.empty(values.shape[:2] + (4,), np.float32)
+    out[..., :3] = v[..., :3]
+    out[..., 3] = v[..., 3] if fmt.alpha else 1.0
+    out[..., :3] *= out[..., 3:4]
+    return out
+
+
+@pytest.mark.parametrize("dtype,channels", [("uint8", 4), ("uint8", 3), ("uint16", 4), ("uint16", 3)])
+def test_compiled_to_working_gives_the_numpy_bits(dtype, channels):
+    rng = np.random.default_rng(5)
+    top = np.iinfo(dtype).max
+    values = rng.integers(0, top + 1, (300, 270, channels)).astype(dtype)
+    if channels == 4:  # every colour against every alpha for 8 bits, the extremes for 16
+        c, a = np.meshgrid(np.arange(256), np.arange(256), indexing="ij")
+        values[:256, :256, 3] = a if dtype == "uint8" else a * 257
+        values[:256, :256, :3] = (c if dtype == "uint8" else c * 257)[..., None]
+    fmt = PixelFormat(dtype, channels, channels == 4)
+    for window in (values, values[7:250, 13:200]):  # a strided window too
+        got, want = to_working(window, fmt), _reference_working(window, fmt)
+        assert got.dtype == np.float32 and np.array_equal(got.view(np.uint32), want.view(np.uint32))
+
+
+def test_in_place_over_gives_the_bits_of_over():
+    from posecore.pixels import disjoint_over_into, over_into
+    rng = np.random.default_rng(8)
+    top, bottom = (rng.random((120, 90, 4), dtype=np.float32) for _ in range(2))
+    for px in (top, bottom):  # clear, opaque and soft pixels, premultiplied
+        px[..., 3] = rng.choice(np.array([0.0, 1.0, 0.5], np.float32), (120, 90))
+        px[..., 3] = np.where(px[..., 3] == 0.5, rng.random((120, 90), dtype=np.float32), px[..., 3])
+        px[..., :3] *= px[..., 3:4]
+    for into, formula in ((over_into, over), (disjoint_over_into, disjoint_over)):
+        canvas = np.zeros((140, 100, 4), np.float32)
+        canvas[10:130, 5:95] = bottom
+        into(top, canvas[10:130, 5:95])
+        assert np.array_equal(canvas[10:130, 5:95].view(np.uint32), formula(top, bottom).view(np.uint32))
+        assert not canvas[:10].any() and not canvas[:, :5].any()  # nothing outside the box
+
+
+def test_stored_strips_are_the_stored_pixels_and_leave_the_file_as_read():
+    from posecore.pixels import PastedCanvas, stored_strips
+    rng = np.random.default_rng(4)
+    values = rng.integers(0, 256, (600, 70, 4), dtype=np.uint8)
+    values[::7, ::3, 3] = 0  # colour under a clear pixel: stored as 0
+    kept = values.copy()
+    base = StoredCanvas(values, U8)
+    pasted = PastedCanvas(base, rng.random((300, 40, 4), dtype=np.float32) * 0.5, 20, 250)
+    for view in (base, pasted):
+        strips = list(stored_strips(view, U8, strip=64))
+        assert [(a, b) for a, b, _ in strips] == [(y, min(y + 64, 600)) for y in range(0, 600, 64)]
+        assert np.array_equal(np.concatenate([s for *_, s in strips]), from_working(np.asarray(view), U8))
+    assert np.array_equal(values, kept)
+    assert not np.array_equal(from_working(pasted, U8), from_working(base, U8))  # it pasted
