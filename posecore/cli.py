@@ -12,9 +12,11 @@ Bad input exits with status 2 and one line ``posecore: error: ...`` on stderr.
 from __future__ import annotations
 
 import argparse
+import atexit
 import os
 import signal
 import sys
+import threading
 import warnings
 from pathlib import Path
 
@@ -222,5 +224,24 @@ def cmd_plugins() -> int:
     return 0
 
 
+def entry() -> None:
+    """The ``posecore`` command: :func:`main`, then out of the process without tearing down the
+    interpreter (freeing numba's and scipy's modules one by one costs ~0.3 s of CPU after a pose).
+
+    The exit functions still run (temporary folders, plugins' handlers) and the streams are
+    flushed; with other threads still running, or anything refusing, it exits the usual way."""
+    code = main()
+    run_exit_functions = getattr(atexit, "_run_exitfuncs", None)
+    if run_exit_functions is None or threading.active_count() > 1:
+        sys.exit(code)
+    try:
+        run_exit_functions()
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except Exception:  # a closed pipe, ...: the usual way says so
+        sys.exit(code)
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
