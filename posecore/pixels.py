@@ -37,6 +37,12 @@ def to_straight_float(values: np.ndarray, fmt: PixelFormat) -> np.ndarray:
 
 def to_working(values: np.ndarray, fmt: PixelFormat) -> np.ndarray:
     """Stored (straight) pixels -> working premultiplied float32 RGBA."""
+    if values.ndim == 3 and values.dtype in (np.uint8, np.uint16) and values.shape[2] in (3, 4) \
+            and fmt.channels == values.shape[2] and fmt.alpha == (values.shape[2] == 4):
+        # the common case, compiled: one pass, the same float32 operations as below
+        out = np.empty(values.shape[:2] + (4,), np.float32)
+        _integers_to_working(values, _fractions(values.dtype), fmt.alpha, out)
+        return out
     v = to_straight_float(values, fmt)
     c = v.shape[2]
     h, w = v.shape[:2]
@@ -118,6 +124,36 @@ def disjoint_over(top: np.ndarray, bottom: np.ndarray) -> np.ndarray:
     return (top + bottom * np.clip(k, 0.0, 1.0)).astype(np.float32)
 
 
+def over_into(top: np.ndarray, bottom: np.ndarray) -> None:
+    """``bottom[...] = over(top, bottom)``, in place (the same float32 values)."""
+    if _compilable(top, bottom):
+        _over_into(top, bottom)
+    else:
+        bottom[...] = over(top, bottom)
+
+
+def disjoint_over_into(top: np.ndarray, bottom: np.ndarray) -> None:
+    """``bottom[...] = disjoint_over(top, bottom)``, in place (the same float32 values)."""
+    if _compilable(top, bottom):
+        _disjoint_over_into(top, bottom)
+    else:
+        bottom[...] = disjoint_over(top, bottom)
+
+
+def _compilable(top, bottom) -> bool:
+    return all(isinstance(a, np.ndarray) and a.dtype == np.float32 and a.ndim == 3 and a.shape[2] == 4
+               for a in (top, bottom)) and top.shape == bottom.shape
+
+
+def exceeds_alpha(pixels: np.ndarray, tolerance: float) -> bool:
+    """Whether some colour channel of premultiplied RGBA ``pixels`` exceeds its pixel's alpha by
+    more than ``tolerance`` (float colour above 1: high dynamic range)."""
+    pixels = np.asarray(pixels)
+    if pixels.dtype != np.float32 or pixels.ndim != 3 or pixels.shape[2] != 4:
+        return bool((pixels[..., :3] > pixels[..., 3:4] + tolerance).any())
+    return bool(_exceeds_alpha(pixels, np.float32(tolerance)))
+
+
 def _compiled(fn):
     from numba import njit
     return njit(cache=True, nogil=True)(fn)
@@ -144,6 +180,69 @@ def _to_stored_integers(pixels, scale, alpha, out):  # pragma: no cover - compil
                     out[y, x, 2] = 0
 
 
+@_compiled
+def _over_into(top, bottom):  # pragma: no cover - compiled
+    """:func:`over_into`, pixel by pixel in float32 as numpy does it."""
+    one = np.float32(1.0)
+    for y in range(top.shape[0]):
+        for x in range(top.shape[1]):
+            k = one - top[y, x, 3]
+            for c in range(4):
+                bottom[y, x, c] = top[y, x, c] + bottom[y, x, c] * k
+
+
+@_compiled
+def _disjoint_over_into(top, bottom):  # pragma: no cover - compiled
+    """:func:`disjoint_over_into`, pixel by pixel in float32 as numpy does it."""
+    zero, one = np.float32(0.0), np.float32(1.0)
+    for y in range(top.shape[0]):
+        for x in range(top.shape[1]):
+            a, b = top[y, x, 3], bottom[y, x, 3]
+            k = one
+            if a + b > one:
+                k = (one - a) / (b if b > zero else one)
+            k = min(max(k, zero), one)
+            for c in range(4):
+                bottom[y, x, c] = top[y, x, c] + bottom[y, x, c] * k
+
+
+@_compiled
+def _exceeds_alpha(pixels, tolerance):  # pragma: no cover - compiled
+    """:func:`exceeds_alpha` in float32 as numpy does it, stopping at the first such pixel."""
+    h, w = pixels.shape[0], pixels.shape[1]
+    for y in range(h):
+        for x in range(w):
+            limit = pixels[y, x, 3] + tolerance
+            if pixels[y, x, 0] > limit or pixels[y, x, 1] > limit or pixels[y, x, 2] > limit:
+                return True
+    return False
+
+
+_FRACTIONS: dict = {}
+
+
+def _fractions(dtype) -> np.ndarray:
+    """float32 ``i / scale`` for every value ``i`` of an integer type (what numpy's division gives)."""
+    key = np.dtype(dtype)
+    if key not in _FRACTIONS:
+        _FRACTIONS[key] = np.arange(np.iinfo(key).max + 1).astype(np.float32) / np.float32(np.iinfo(key).max)
+    return _FRACTIONS[key]
+
+
+@_compiled
+def _integers_to_working(values, fractions, alpha, out):  # pragma: no cover - compiled
+    """:func:`to_working` for 3-4 integer channels, pixel by pixel in float32 as numpy does it
+    (``fractions[i]`` is ``i / scale``; those lie in [0, 1]: the alpha needs no clipping)."""
+    one = np.float32(1.0)
+    h, w = values.shape[0], values.shape[1]
+    for y in range(h):
+        for x in range(w):
+            a = fractions[values[y, x, 3]] if alpha else one
+            for c in range(3):
+                out[y, x, c] = fractions[values[y, x, c]] * a
+            out[y, x, 3] = a
+
+
 # --------------------------------------------------------------------------- canvases read by windows
 
 #: rows converted at a time when a whole canvas view must become an array
@@ -165,12 +264,18 @@ class CanvasView:
         self.shape = (int(height), int(width), 4)
 
     def window(self, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
-        """Working pixels (premultiplied float32 RGBA) of rows ``y0:y1``, columns ``x0:x1``."""
+        """Working pixels (premultiplied float32 RGBA) of rows ``y0:y1``, columns ``x0:x1``: a new
+        array, the caller's to change."""
         raise NotImplementedError
 
     def stored(self, fmt: PixelFormat) -> np.ndarray | None:
-        """The stored pixels in ``fmt`` without converting untouched pixels, or None when this
-        view cannot give them (then convert :func:`numpy.asarray` of it)."""
+        """The stored pixels in ``fmt`` without converting untouched pixels (a new array), or None
+        when this view cannot give them (then convert :func:`numpy.asarray` of it)."""
+        return self.stored_rows(fmt, 0, self.shape[0], fresh=True)
+
+    def stored_rows(self, fmt: PixelFormat, y0: int, y1: int, fresh: bool = False) -> np.ndarray | None:
+        """:meth:`stored` of rows ``y0:y1``; unless ``fresh``, possibly a view of what this view
+        holds (read it, do not change it)."""
         return None
 
     def __len__(self):
@@ -240,13 +345,17 @@ class StoredCanvas(CanvasView):
     def window(self, y0, y1, x0, x1):
         return to_working(self.values[y0:y1, x0:x1], self.fmt)
 
-    def stored(self, fmt):
+    def stored_rows(self, fmt, y0, y1, fresh=False):
         if fmt != self.fmt:
             return None
-        out = self.values.copy()
-        if fmt.alpha and fmt.channels > 1:
-            out[..., :-1][out[..., -1] == 0] = 0  # no colour under a stored alpha of 0 (as from_working)
-        return out
+        rows = self.values[y0:y1]
+        clear = rows[..., -1] == 0 if fmt.alpha and fmt.channels > 1 else None
+        if clear is not None and clear.any():
+            rows = rows.copy()
+            rows[..., :-1][clear] = 0  # no colour under a stored alpha of 0 (as from_working)
+        elif fresh:
+            rows = rows.copy()
+        return rows
 
 
 class TakenCanvas(CanvasView):
@@ -258,15 +367,23 @@ class TakenCanvas(CanvasView):
 
     def window(self, y0, y1, x0, x1):
         cov = self.coverage[y0:y1, x0:x1, None]
-        return (window_of(self.base, y0, y1, x0, x1) * (1.0 - cov)).astype(np.float32)
+        return (window_of(self.base, y0, y1, x0, x1) * (1.0 - cov)).astype(np.float32, copy=False)
 
 
 class PastedCanvas(CanvasView):
-    """``base`` with working ``pixels`` pasted at ``(x, y)`` (the posed window)."""
+    """``base`` with working ``pixels`` pasted at ``(x, y)`` (the posed window).
 
-    def __init__(self, base, pixels: np.ndarray, x: int, y: int):
+    ``pixels`` may be a function that computes them: it is called when they are first read."""
+
+    def __init__(self, base, pixels, x: int, y: int):
         super().__init__(*base.shape[:2])
-        self.base, self.pixels, self.x, self.y = base, pixels, int(x), int(y)
+        self.base, self._pixels, self.x, self.y = base, pixels, int(x), int(y)
+
+    @property
+    def pixels(self) -> np.ndarray:
+        if callable(self._pixels):
+            self._pixels = self._pixels()
+        return self._pixels
 
     def window(self, y0, y1, x0, x1):
         out = np.array(window_of(self.base, y0, y1, x0, x1), np.float32, copy=True)
@@ -277,12 +394,26 @@ class PastedCanvas(CanvasView):
             out[a0 - y0:a1 - y0, b0 - x0:b1 - x0] = self.pixels[a0 - self.y:a1 - self.y, b0 - self.x:b1 - self.x]
         return out
 
-    def stored(self, fmt):
-        base = self.base.stored(fmt) if isinstance(self.base, CanvasView) else None
-        if base is None:
+    def stored_rows(self, fmt, y0, y1, fresh=False):
+        if not isinstance(self.base, CanvasView):
             return None
         ph, pw = self.pixels.shape[:2]
-        target = base[self.y:self.y + ph, self.x:self.x + pw]
-        target[...] = from_working(self.pixels, fmt).reshape(target.shape)
-        return base
+        a0, a1 = max(y0, self.y), min(y1, self.y + ph)
+        rows = self.base.stored_rows(fmt, y0, y1, fresh=fresh or a1 > a0)
+        if rows is not None and a1 > a0:
+            target = rows[a0 - y0:a1 - y0, self.x:self.x + pw]
+            target[...] = from_working(self.pixels[a0 - self.y:a1 - self.y], fmt).reshape(target.shape)
+        return rows
+
+
+def stored_strips(pixels, fmt: PixelFormat, strip: int = STRIP):
+    """``(y0, y1, values)``: the stored pixels in ``fmt`` of working ``pixels`` (an array or a
+    :class:`CanvasView`), ``strip`` rows at a time, top to bottom (:func:`from_working` of each:
+    the same values); a view's untouched rows are its stored ones, possibly not copied (read them,
+    do not change them)."""
+    h, w = pixels.shape[:2]
+    for y0 in range(0, h, strip):
+        y1 = min(y0 + strip, h)
+        rows = pixels.stored_rows(fmt, y0, y1) if isinstance(pixels, CanvasView) else None
+        yield y0, y1, from_working(window_of(pixels, y0, y1, 0, w), fmt) if rows is None else rows
 
