@@ -105,3 +105,37 @@ def pixel_centres(x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
     """Centres of the pixels in the box, row-major, as (N, 2) (x, y)."""
     ys, xs = np.mgrid[y0:y1, x0:x1]
     return np.column_stack([xs.ravel() + 0.5, ys.ravel() + 0.5])
+
+
+def turns_over(rest: np.ndarray, posed: np.ndarray, triangles: np.ndarray) -> bool:
+    """True when some triangle of ``triangles`` has opposite orientation in ``posed`` and ``rest``
+    (signed area in ``posed`` below -1e-9 times the sign of the rest one): a fold."""
+    rest = np.ascontiguousarray(rest, np.float64)
+    posed = np.ascontiguousarray(posed, np.float64)
+    triangles = np.ascontiguousarray(triangles, np.int64)
+    if triangles.size == 0:
+        return False
+    return bool(_turns_over(rest, posed, triangles))
+
+
+def _signed_area2(p, i, j, k):  # pragma: no cover - compiled
+    return (p[j, 0] - p[i, 0]) * (p[k, 1] - p[i, 1]) - (p[j, 1] - p[i, 1]) * (p[k, 0] - p[i, 0])
+
+
+def _compile():
+    from numba import njit
+    area = njit(cache=True, nogil=True, inline="always")(_signed_area2)
+
+    @njit(cache=True, nogil=True)
+    def kernel(rest, posed, triangles):  # pragma: no cover - compiled
+        for t in range(triangles.shape[0]):
+            i, j, k = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+            r = area(rest, i, j, k)
+            s = 1.0 if r > 0 else (-1.0 if r < 0 else 0.0)
+            if s * area(posed, i, j, k) < -1e-9:
+                return True
+        return False
+    return kernel
+
+
+_turns_over = _compile()

@@ -182,11 +182,8 @@ def pose_part(rig: Rig, joints, mode: str = "natural", cage=None, warper: str = 
 
 def is_folded(rest: np.ndarray, posed: np.ndarray, triangles: np.ndarray) -> bool:
     """True when some triangle flips orientation (the posed cage folds over itself)."""
-    def signed(p):
-        a, b, c = p[triangles[:, 0]], p[triangles[:, 1]], p[triangles[:, 2]]
-        return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-    r, q = signed(rest), signed(posed)
-    return bool(np.any(np.sign(r) * q < -1e-9))
+    from .geometry import turns_over
+    return turns_over(rest, posed, triangles)
 
 
 # --------------------------------------------------------------------------- whole spec
