@@ -454,3 +454,22 @@ def test_illustration_fills_far_apart_holes_each_on_its_own_crop():
     for hole in (a, b):
         alone = filler("illustration").fill(layer, hole, hole.copy())
         assert np.array_equal(both[hole].view(np.uint32), alone[hole].view(np.uint32))
+
+
+def test_illustration_fills_a_poster_sized_hole_on_a_coarser_grid():
+    """A crop above SCALE_ABOVE pixels is filled on a coarser grid: the two flat regions and
+    the ink line between them still come back, opaque, in their own colours."""
+    h, w = 640, 640
+    truth = outlined_box(h, w, (-10, h + 10, 320, w + 10), [0.9, 0.5, 0.2], width=8,
+                         backdrop=[0.2, 0.4, 0.8])
+    yy, xx = np.mgrid[:h, :w]
+    hole = (yy - 320) ** 2 + (xx - 320) ** 2 < 200 ** 2
+    assert illustration.crop_box(hole)[0].stop ** 2 > illustration.SCALE_ABOVE
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)  # junk: never read
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    assert np.all(out[hole, 3] > 1 - 1 / 255)
+    err = np.abs(out - truth).max(axis=-1)[hole]
+    assert np.mean(err <= 24 / 255) > 0.95, np.mean(err <= 24 / 255)
+    dark = out[..., :3].sum(-1) < 0.6
+    assert all(dark[y, 316:332].sum() >= 4 for y in range(130, 510))

@@ -369,8 +369,47 @@ class IllustrationFiller(FillerBase):
         for part in separate(hole, avoid):
             box = crop_box(part)
             sub = out[box]
-            sub[part[box]] = fill_crop(layer[box], part[box], avoid[box], self.seed)[part[box]]
+            sub[part[box]] = fill_scaled(layer[box], part[box], avoid[box], self.seed)[part[box]]
         return out
+
+
+#: crops larger than this many pixels are filled on a grid coarser by an integer factor
+#: (:func:`fill_scaled`)
+SCALE_ABOVE = 200_000
+
+
+def fill_scaled(layer, hole, avoid, seed=0):
+    """:func:`fill_crop` on a crop of at most about :data:`SCALE_ABOVE` pixels.
+
+    A larger crop (a limb of a poster-sized picture) is filled on a grid ``f`` times
+    coarser (``f`` the smallest integer that brings it under the limit): the known pixels
+    averaged per ``f x f`` block (a block with any unknown pixel is unknown, a block with
+    any hole pixel is hole), filled by :func:`fill_crop`, and the result interpolated
+    bilinearly back onto the hole's pixels.  Art that large is drawn with lines and
+    regions many pixels wide, which the coarser grid keeps.
+    """
+    f = int(np.ceil(np.sqrt(hole.size / SCALE_ABOVE)))
+    if f < 2:
+        return fill_crop(layer, hole, avoid, seed)
+    h, w = hole.shape
+    hh, ww = -(-h // f), -(-w // f)
+    pad = ((0, hh * f - h), (0, ww * f - w))
+    known = np.pad(~avoid, pad)
+    lay = np.pad(np.where(known[:h, :w, None], layer, 0.0), pad + ((0, 0),))
+
+    def blocks(a):
+        return a.reshape(hh, f, ww, f, *a.shape[2:]).sum(axis=(1, 3))
+    count = blocks(known.astype(np.float64))
+    small_known = count == f * f
+    small = blocks(lay.astype(np.float64)) / np.maximum(count, 1)[..., None]
+    small_hole = blocks(np.pad(hole, pad).astype(np.int32)) > 0
+    res = fill_crop(small.astype(np.float32), small_hole, ~small_known | small_hole, seed)
+    ys, xs = np.nonzero(hole)
+    cy, cx = (ys + 0.5) / f - 0.5, (xs + 0.5) / f - 0.5
+    out = np.array(layer, np.float32, copy=True)
+    for c in range(4):
+        out[ys, xs, c] = ndimage.map_coordinates(res[..., c], [cy, cx], order=1, mode="nearest")
+    return out
 
 
 def separate(hole, avoid):
