@@ -473,3 +473,20 @@ def test_illustration_fills_a_poster_sized_hole_on_a_coarser_grid():
     assert np.mean(err <= 24 / 255) > 0.95, np.mean(err <= 24 / 255)
     dark = out[..., :3].sum(-1) < 0.6
     assert all(dark[y, 316:332].sum() >= 4 for y in range(130, 510))
+
+
+def test_default_fill_does_not_draw_a_cut_bars_end_back():
+    """A bar on a clear layer, its end cut off and bent down (the Krita ORA interop case): the
+    end's vacated place turns clear; the bar's two edges are not joined around it again."""
+    import posecore
+    from posecore.document import Document
+    img = np.zeros((80, 120, 4), np.float32)
+    img[30:50, 20:100] = (0.8, 0.3, 0.1, 1.0)
+    spec = posecore.load_spec({"version": 1, "parts": [{"name": "bar end",
+        "selection": [{"op": "add", "polygon": [[58, 25], [110, 25], [110, 55], [58, 55]]}],
+        "bones": [[60, 40], [80, 40], [98, 40]], "pose": [[60, 40], [74, 52], [82, 70]]}]})
+    res = posecore.apply_spec(Document.single(img), spec)
+    filled = res.filled[0].pixels
+    assert np.all(filled[30:50, 85:100, 3] == 0.0)
+    np.testing.assert_array_equal(filled[30:50, 20:50], img[30:50, 20:50])  # the rest stays
+    assert res.composite[40, 96, 3] == 0.0

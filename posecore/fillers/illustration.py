@@ -296,6 +296,34 @@ def _outline(ends, label, cls, domain, cover, ink_rgb):
     return cover, ink_rgb
 
 
+#: a boundary continued within this many px of the clear known pixels around the domain ...
+RIM = 1.5
+#: ... for at least this share of its samples in the domain only repeats the domain's outline
+RIM_SHARE = 0.6
+
+
+def _along_rim(pts, end, rim, domain):
+    """Whether a pair's curve joining boundaries without ink runs along the clear rim of the domain.
+
+    A part cut from its body (a bar's end) leaves a footprint whose outline over the
+    backdrop is the part's own: the body's two edges that reach the cut run on along it,
+    and joining them (a U turn pushed to the footprint's far end) draws the cut part back.
+    Such a curve lies within :data:`RIM` px of clear known pixels (``rim``) for
+    :data:`RIM_SHARE` of its samples in the domain; the caller drops it, and the
+    silhouette there is the harmonic one.  (A lone edge's straight run, :func:`ray`, is
+    kept: a torso's side under a hanging arm may run along the footprint's edge too.)
+    """
+    if end.width > 0:
+        return False
+    h, w = domain.shape
+    y = np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1)
+    x = np.clip(np.round(pts[:, 1]).astype(int), 0, w - 1)
+    inside = domain[y, x]
+    if inside.sum() < 4:
+        return False
+    return float(rim[y, x][inside].mean()) >= RIM_SHARE
+
+
 def fill_crop(layer, hole, avoid, seed=0):
     """Fill ``hole`` of a crop; returns premultiplied RGBA (values only matter on ``hole``)."""
     known = ~avoid
@@ -328,6 +356,10 @@ def fill_crop(layer, hole, avoid, seed=0):
             pts = ray(e, domain)
             if pts is not None:
                 pairs.append((i, None, pts))
+    clear_px = known & (rgba[..., 3] < 0.5)
+    if clear_px.any():
+        rim = ndimage.distance_transform_edt(~clear_px) <= RIM
+        pairs = [pr for pr in pairs if pr[1] is None or not _along_rim(pr[2], ends[pr[0]], rim, domain)]
     cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
     wall &= domain
     label, p = _label(domain, wall, known, cls, info, ink)
