@@ -62,3 +62,25 @@ def test_flat_torso_comes_back_up_to_its_covered_side(pose):
     area = hole & (arm[..., 3] <= 1.0 / 255)
     auto = fill.quality(composition.composite, case.truth, area)
     assert auto["body"] >= 0.8 and auto["lines"] >= 0.8, auto
+
+
+@pytest.mark.parametrize("style", ["textured", "pattern", "cel", "painted"])
+def test_drawn_line_recall_counts_only_the_lines_the_generator_drew(style):
+    """The truth scores 1 against itself on both line metrics; the drawn-line one counts a
+    subset of the Canny edges (none of the textured grain's), and painted truth has none."""
+    import numpy as np
+    from scipy import ndimage
+    case = fill_art.family(fill.TUNE_SEED, styles=(style,), poses=("lower",))[0]
+    _, hole, _, arm = fill.engine_hole(case)
+    area = hole & (arm[..., 3] <= 1.0 / 255)
+    q = fill.quality(case.truth, case.truth, area, case.lines)
+    assert q["lines"] == 1.0
+    if style == "painted":
+        assert case.lines is None and np.isnan(q["lines_drawn"])
+        return
+    assert q["lines_drawn"] == 1.0
+    edges = fill.edges(case.truth) & area
+    drawn = edges & (ndimage.distance_transform_edt(~case.lines) <= 2.0)
+    assert 10 <= drawn.sum() <= edges.sum()
+    if style == "textured":  # most of the grain's edges are not lines
+        assert drawn.sum() < 0.7 * edges.sum()

@@ -24,6 +24,12 @@ lines
     Ink-line continuity: the share of the truth's edge pixels in ``E``
     (``skimage.feature.canny``, sigma 1.5, on the picture over white) that have an
     edge pixel of the filled picture within 2 px.
+lines_drawn
+    The same recall counted only on the truth's edge pixels within 2 px of a line or region
+    boundary the generator drew (:attr:`.fill_art.Case.lines`: outlines, silhouettes, cel
+    shadow edges, the wallpaper's pattern edges), leaving out the edges Canny finds in
+    texture grain and brush streaks, which no filler can restore.  NaN on the painted
+    cases (the generator did not draw their truth), so they are not in its median.
 
 Methods: every registered hole-filler (``opencv-*`` come from ``plugins/opencv``) and
 scikit-image's ``inpaint_biharmonic`` (given the hole's bounding box plus the same
@@ -51,7 +57,7 @@ OUT_DIR = Path(__file__).resolve().parent.parent / "fill"
 #: methods left out of the quality runs: too slow on the family (minutes per case)
 SLOW = ("opencv-fsr-best",)
 TOL = 24.0 / 255.0
-QUALITY = ("restored", "body", "ssim", "psnr", "lines")
+QUALITY = ("restored", "body", "ssim", "psnr", "lines", "lines_drawn")
 
 
 # --------------------------------------------------------------------------- engine
@@ -139,7 +145,7 @@ def bbox(mask, pad):
             slice(max(cols[0] - pad, 0), min(cols[-1] + pad + 1, w)))
 
 
-def quality(filled, truth, area):
+def quality(filled, truth, area, drawn=None):
     """The metrics (see the module docstring) of ``filled`` against ``truth`` on ``area``."""
     from scipy import ndimage
     from skimage.metrics import peak_signal_noise_ratio, structural_similarity
@@ -157,9 +163,15 @@ def quality(filled, truth, area):
     truth_lines = te & e
     near = ndimage.distance_transform_edt(~fe) <= 2.0
     lines = float(near[truth_lines].mean()) if truth_lines.sum() >= 10 else float("nan")
+    lines_drawn = float("nan")
+    if drawn is not None:
+        drawn_lines = truth_lines & (ndimage.distance_transform_edt(~drawn[box]) <= 2.0)
+        if drawn_lines.sum() >= 10:
+            lines_drawn = float(near[drawn_lines].mean())
     return {"restored": float((err <= TOL).mean()),
             "body": float((err[body] <= TOL).mean()) if body.any() else float("nan"),
-            "ssim": float(smap.mean(axis=-1)[e].mean()), "psnr": psnr, "lines": lines}
+            "ssim": float(smap.mean(axis=-1)[e].mean()), "psnr": psnr, "lines": lines,
+            "lines_drawn": lines_drawn}
 
 
 # --------------------------------------------------------------------------- runs
@@ -191,7 +203,7 @@ def run_family(seed, quick=False, keep=()):
                 continue
             dt = time.perf_counter() - t
             base_t = dt if name == "inpaint-biharmonic" else base_t
-            q = quality(out, case.truth, area)
+            q = quality(out, case.truth, area, case.lines)
             recs.append(record(case_id, "inpaint-biharmonic", dt, base_t, kind="fill", method=name,
                                seed=seed, style=case.style, pose=case.pose,
                                vacated_px=int(area.sum()), **q, time_s=dt))
@@ -288,7 +300,8 @@ if __name__ == "__main__":  # the tuning loop: python -m posecore_bench.fill [se
             continue
         if "restored" in r:
             print(f"{r['case']:28s} {r['method']:18s} rest {r['restored']:.3f} body {r['body']:.3f} "
-                  f"ssim {r['ssim']:.3f} psnr {r['psnr']:5.1f} lines {r['lines']:.3f} {r['time_s']:.2f}s")
+                  f"ssim {r['ssim']:.3f} psnr {r['psnr']:5.1f} lines {r['lines']:.3f} "
+                  f"drawn {r['lines_drawn']:.3f} {r['time_s']:.2f}s")
     for s in summarise(recs):
         print(s["method"], {k: round(v, 3) for k, v in s.items() if k.endswith("median") or k.endswith("_p10")})
     print("\n".join(notes))

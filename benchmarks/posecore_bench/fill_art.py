@@ -46,6 +46,10 @@ class Case:
     lasso: np.ndarray        # (K, 2) the selection polygon around the arm
     bones: np.ndarray        # (n, 2) rest joints
     target: np.ndarray       # (n, 2) posed joints
+    #: (H, W) bool, the lines and region boundaries the generator drew in ``truth`` (outlines,
+    #: silhouettes, cel shadow edges, the wallpaper's pattern edges; not texture grain), None
+    #: where it did not draw the truth (the painted backdrops)
+    lines: np.ndarray | None = None
 
 
 def _grid(shape):
@@ -112,6 +116,8 @@ class Painter:
         self.light /= np.linalg.norm(self.light)
         self.grain = smooth_noise(rng, shape, 2.0)
         self.streak = smooth_noise(rng, shape, 1.5, (0.6, 4.0))
+        #: the drawn lines and boundaries still visible (see :attr:`Case.lines`)
+        self.lines = np.zeros(shape, bool)
 
     def shape_colour(self, sd, base):
         """Straight colour of a shape's interior in this style."""
@@ -126,6 +132,7 @@ class Painter:
         u = ((x - cx) * self.light[0] + (y - cy) * self.light[1]) / span
         if self.style == "cel":
             lit = u < 0.12
+            self._shadow_edge = np.abs(u - 0.12) * span <= LINE_PX
             f = np.where(lit, 1.0, 0.68)[..., None]
             return base * f
         if self.style == "soft":
@@ -138,16 +145,30 @@ class Painter:
         return np.broadcast_to(base, self.shape + (3,)).copy()
 
     def paint(self, img, sd, base, outline=True):
+        self._shadow_edge = None
         img = over(self.shape_colour(sd, base), cover(sd), img)
+        self.lines &= sd > LINE_PX  # what the shape covers is hidden, its own edge drawn
+        self.lines |= np.abs(sd) <= LINE_PX
         if outline and self.style != "soft":
             w = self.width
             band = np.abs(sd + w / 2) - w / 2  # inner outline of width w
             img = over(np.broadcast_to(self.ink, self.shape + (3,)), cover(band), img)
+            self.lines |= np.abs(sd + w) <= LINE_PX
+            inner = sd < -w
+        else:
+            inner = sd < 0
+        if self._shadow_edge is not None:
+            self.lines |= self._shadow_edge & inner
         return img
 
 
+#: a drawn line or boundary (:attr:`Case.lines`) is the pixels within this many px of it
+LINE_PX = 1.0
+
+
 def wallpaper(rng, shape):
-    """An opaque patterned backdrop: stripes, checks or dots in two colours."""
+    """An opaque patterned backdrop: stripes, checks or dots in two colours; and its pattern's
+    edges (where the two colours meet, as :attr:`Case.lines`)."""
     x, y = _grid(shape)
     c0, c1 = rng.uniform(0.45, 0.95, 3), rng.uniform(0.2, 0.7, 3)
     kind = rng.integers(3)
@@ -163,7 +184,8 @@ def wallpaper(rng, shape):
         dy = (y % period) - period / 2
         m = cover(np.hypot(dx, dy) - period * 0.3)
     rgb = c0 * (1 - m[..., None]) + c1 * m[..., None]
-    return np.concatenate([rgb, np.ones(shape + (1,))], -1)
+    edge = ndimage.binary_dilation(m >= 0.5) & ~ndimage.binary_erosion(m >= 0.5)
+    return np.concatenate([rgb, np.ones(shape + (1,))], -1), edge
 
 
 def read_art(name):
@@ -225,9 +247,12 @@ def figure(rng, style, pose, shape=(360, 360)):
         length = 0.55 * min(h, ah)
         painter = Painter("flat", rng, shape)
     else:
+        edges = None
         if style == "pattern":
-            img = wallpaper(rng, shape)
+            img, edges = wallpaper(rng, shape)
         painter = Painter(style, rng, shape)
+        if edges is not None:
+            painter.lines = edges
         cx, cy = w * rng.uniform(0.40, 0.48), h * rng.uniform(0.44, 0.50)
         hw, hh = w * rng.uniform(0.17, 0.22), h * rng.uniform(0.18, 0.23)
         body, legs, skin = rng.uniform(0.25, 0.95, 3), rng.uniform(0.15, 0.8, 3), \
@@ -241,6 +266,7 @@ def figure(rng, style, pose, shape=(360, 360)):
         r = max(10.0, 0.1 * length)  # the shoulder sits on the torso's upper-right corner
         sx, sy = cx + hw - r * rng.uniform(0.2, 1.0), cy - hh + r * rng.uniform(0.6, 1.6)
     truth = img.copy()
+    lines = None if style == "painted" else painter.lines.copy()
     a0 = math.radians(rng.uniform(82, 100))  # hanging down along the torso's side
     u = np.array([math.cos(a0), math.sin(a0)])
     bones = np.array([[sx, sy], [sx, sy] + u * 0.48 * length, [sx, sy] + u * 0.9 * length,
@@ -253,7 +279,7 @@ def figure(rng, style, pose, shape=(360, 360)):
     target = fk(bones, pose_angles(rng, pose))
     lasso = lasso_of(sd_arm, float(rng.uniform(2.0, 5.0)))
     return Case(f"{style}/{pose}", style, pose, image.astype(np.float32), truth.astype(np.float32),
-                lasso, bones, target)
+                lasso, bones, target, lines)
 
 
 def family(seed, styles=STYLES, poses=POSES, shape=(360, 360)):

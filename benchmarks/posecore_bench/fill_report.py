@@ -107,15 +107,15 @@ def fmt(v, digits=3):
 
 def summary_table(summary):
     lines = ["| method | cases | restored min / p10 / median | body median | SSIM min / p10 / median "
-             "| PSNR median (dB) | lines min / p10 / median | time median |",
-             "|---|---:|---|---:|---|---:|---|---:|"]
+             "| PSNR median (dB) | lines min / p10 / median | drawn lines min / p10 / median | time median |",
+             "|---|---:|---|---:|---|---:|---|---|---:|"]
     for s in summary:
         def three(m):
             return " / ".join(fmt(s.get(f"{m}_{k}")) for k in ("min", "p10", "median"))
         name = f"**{s['method']}**" if s["method"] == "auto" else s["method"]
         lines.append(f"| {name} | {s['cases']} | {three('restored')} | {fmt(s.get('body_median'))} "
                      f"| {three('ssim')} | {fmt(s.get('psnr_median'), 1)} | {three('lines')} "
-                     f"| {s['time_median_s'] * 1e3:.0f} ms |")
+                     f"| {three('lines_drawn')} | {s['time_median_s'] * 1e3:.0f} ms |")
     return "\n".join(lines)
 
 
@@ -133,7 +133,7 @@ def style_table(recs, metric):
         row = []
         vals = {}
         for m in methods:
-            v = [r[metric] for r in recs if r.get("style") == st and r["method"] == m and np.isfinite(r[metric])]
+            v = [r[metric] for r in recs if r.get("style") == st and r["method"] == m and np.isfinite(r.get(metric, np.nan))]
             vals[m] = float(np.median(v)) if v else float("nan")
         best = max((v for v in vals.values() if np.isfinite(v)), default=None)
         for m in methods:
@@ -150,7 +150,7 @@ def targets_table(recs, summary, speed):
     """The issue's targets for the default fill, each with its measured figure in this run."""
     def med(method, metric, style=None):
         v = [r[metric] for r in recs if r["method"] == method and "restored" in r
-             and (style is None or r["style"] == style) and np.isfinite(r[metric])]
+             and (style is None or r["style"] == style) and np.isfinite(r.get(metric, np.nan))]
         return float(np.median(v)) if v else float("nan")
 
     by = {s["method"]: s for s in summary}
@@ -162,8 +162,11 @@ def targets_table(recs, summary, speed):
     body = med("auto", "body", "flat")
     row("flat-colour art: body share (median) ≥ 0.80", fmt(body), body >= 0.8)
     lines_flat, lines_all = med("auto", "lines", "flat"), by.get("auto", {}).get("lines_median", float("nan"))
-    row("line recall (median) ≥ 0.8: flat art / all cases", f"{fmt(lines_flat)} / {fmt(lines_all)}",
+    row("line recall (median, Canny) ≥ 0.8: flat art / all cases", f"{fmt(lines_flat)} / {fmt(lines_all)}",
         lines_flat >= 0.8 and lines_all >= 0.8)
+    drawn_all = by.get("auto", {}).get("lines_drawn_median", float("nan"))
+    row("drawn-line recall (median over the cases with drawn lines: all but painted) ≥ 0.8",
+        f"{fmt(med('auto', 'lines_drawn', 'flat'))} flat / {fmt(drawn_all)} all", drawn_all >= 0.8)
     for metric, label in (("ssim", "median SSIM"), ("restored", "median restored share")):
         ours = by.get("auto", {}).get(f"{metric}_median", float("nan"))
         others = {b: by[b][f"{metric}_median"] for b in BASELINES if b in by}
@@ -253,7 +256,12 @@ def readme(records: list[dict], source: str) -> str:
         "posed arm leaves visible: **restored** = share within 24/255 on every premultiplied RGBA "
         "channel, **body** = the same on the truth's opaque pixels, **SSIM** (mean of "
         "`skimage.metrics.structural_similarity`'s map there), **PSNR**, **lines** = recall of the "
-        "truth's Canny edges (σ 1.5) within 2 px.",
+        "truth's Canny edges (σ 1.5) within 2 px; **drawn lines** = the same recall counted only on "
+        "the truth's Canny edges within 2 px of a line or region boundary `fill_art.py` drew "
+        "(outlines, silhouettes, cel shadow edges, the wallpaper's pattern edges), leaving out the "
+        "edges Canny finds in texture grain and brush streaks; the painted cases have no drawn "
+        "lines (their truth is a real painting), so that median is over the other 20 cases. Both "
+        "are reported; the issue's target is stated on the Canny one.",
         "",
         "## Targets (issue 12), this run",
         "",
@@ -269,7 +277,7 @@ def readme(records: list[dict], source: str) -> str:
         "",
     ]
     for metric, label in (("ssim", "SSIM"), ("restored", "restored share"), ("body", "body share"),
-                          ("lines", "line recall")):
+                          ("lines", "line recall (Canny)"), ("lines_drawn", "drawn-line recall")):
         text += [f"## Median {label} per style", "", style_table(recs, metric), ""]
     text += [f"## Speed: {holes}-pixel hole in a {layer} layer (interleaved medians, same run)", "",
              "\n".join(speed_rows), "", "## Pictures", ""]
