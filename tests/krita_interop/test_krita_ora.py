@@ -100,10 +100,7 @@ def test_posecore_reads_and_poses_kritas_ora(tmp_path, krita_session):
                                atol=2 / 255)  # straight (0,255,0,128) read as premultiplied once
 
     spec = tmp_path / "spec.json"
-    # diffusion: this checks layers and placement; with the default fill the bar's own vacated end
-    # is drawn back (its edges continued over the hole from the root seam's rim -- an open point of
-    # the fill issue, #12), which is not what this interop test is about
-    spec.write_text(json.dumps({"version": 1, "fill": "diffusion", "parts": [{
+    spec.write_text(json.dumps({"version": 1, "parts": [{
         "name": "bar end", "layer": "bar",
         "selection": [{"op": "add", "polygon": [[58, 25], [110, 25], [110, 55], [58, 55]]}],
         "bones": [[60, 40], [80, 40], [98, 40]],
