@@ -34,7 +34,8 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    drawn as a dark region of its own is continued along the new silhouette
    (:func:`_outline_band`), and a patterned opaque backdrop (wallpaper) is one region
    re-synthesised by patches of itself (:func:`patterned`).  Parts of the hole far apart
-   are filled each on its own crop (:func:`separate`).
+   are filled each on its own crop (:func:`separate`); a crop above :data:`SCALE_ABOVE`
+   pixels (a limb of a poster-sized picture) on a coarser grid (:func:`fill_scaled`).
 5. **Ink over**: the drawn curves are composited over the filled regions.
 
 Only hole pixels change; nothing in ``avoid`` is read.
