@@ -66,6 +66,9 @@ PIECE = (50, 400)
 INK_AWAY = 5
 #: most line ends considered (the longest-lived strokes first)
 MAX_ENDS = 48
+#: an opaque piece wholly inside the crop, over a clear backdrop, smaller than this share of
+#: the crop's opaque pixels is a fragment (see :func:`fragments`)
+FRAGMENT = 0.05
 
 
 def crop_box(hole):
@@ -116,6 +119,29 @@ def _label(domain, wall, known, cls, info, ink):
         label[todo] = label[idx[0], idx[1]][todo]
         p[todo] = p[idx[0], idx[1]][todo]
     return label, p
+
+
+def fragments(rgba, known, near):
+    """Opaque known pieces that are left-overs of the cut part, not bodies to grow.
+
+    A lasso that misses a sliver of the moved part's outline leaves it on the backdrop
+    beside the hole; grown into the hole it makes a blob.  A fragment is a connected
+    piece of opaque known pixels (alpha >= 0.5) that touches the ring ``near``, lies
+    wholly inside the crop (a body enters a crop across its border) and holds less
+    than :data:`FRAGMENT` of the crop's opaque known pixels; only over a clear backdrop.
+    """
+    opaque = known & (rgba[..., 3] >= 0.5)
+    if not (known & ~opaque).any() or not opaque.any():
+        return np.zeros(known.shape, bool)
+    lab, n = ndimage.label(opaque, structure=np.ones((3, 3)))
+    size = np.bincount(lab.ravel(), minlength=n + 1)
+    border = np.zeros(n + 1, bool)
+    border[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = True
+    touch = np.zeros(n + 1, bool)
+    touch[np.unique(lab[near & opaque])] = True
+    small = (size < FRAGMENT * opaque.sum()) & touch & ~border
+    small[0] = False
+    return small[lab]
 
 
 def _textured(rgba, ring):
@@ -338,6 +364,9 @@ def fill_crop(layer, hole, avoid, seed=0):
     ink = ink_mask(rgba, known)
     edges = edge_mask(rgba, known)
     cls, info = classes(rgba, known, ink, edges, near & known)
+    frag = fragments(rgba, known, near)
+    ink &= ~frag
+    cls[frag] = -1  # neither a region nor a line: the hole beside it takes the backdrop
     if not info:
         out[hole] = 0.0
         return out
