@@ -490,3 +490,19 @@ def test_default_fill_does_not_draw_a_cut_bars_end_back():
     assert np.all(filled[30:50, 85:100, 3] == 0.0)
     np.testing.assert_array_equal(filled[30:50, 20:50], img[30:50, 20:50])  # the rest stays
     assert res.composite[40, 96, 3] == 0.0
+
+
+def test_illustration_does_not_grow_a_left_over_sliver_of_outline_into_the_hole():
+    """The lasso missed a sliver of the moved part's outline, left on the clear ground beside
+    the hole: the ground it stands on stays clear (no black blob), the body's edge is continued."""
+    h, w = 96, 120
+    truth = outlined_box(h, w, (-10, h + 10, 60, w + 10), [0.9, 0.5, 0.2])
+    layer = truth.copy()
+    layer[40:56, 24:30] = (*INK, 1.0)  # the sliver, 6 px wide, against the hole
+    hole = np.zeros((h, w), bool)
+    hole[36:60, 30:100] = True
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    assert np.all(out[36:60, 30:56, 3] == 0.0), out[36:60, 30:56, 3].max()
+    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.9)
+    assert all(dark[y, 59:64].sum() >= 2 for y in range(36, 60))

@@ -128,7 +128,9 @@ def fragments(rgba, known, near):
     beside the hole; grown into the hole it makes a blob.  A fragment is a connected
     piece of opaque known pixels (alpha >= 0.5) that touches the ring ``near``, lies
     wholly inside the crop (a body enters a crop across its border) and holds less
-    than :data:`FRAGMENT` of the crop's opaque known pixels; only over a clear backdrop.
+    than :data:`FRAGMENT` of the crop's opaque known pixels, and is dark (its mean at most
+    :data:`BAND_DARK` light: ink; a body's corner cut off by the footprint keeps its
+    region); only over a clear backdrop.
     """
     opaque = known & (rgba[..., 3] >= 0.5)
     if not (known & ~opaque).any() or not opaque.any():
@@ -139,7 +141,8 @@ def fragments(rgba, known, near):
     border[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = True
     touch = np.zeros(n + 1, bool)
     touch[np.unique(lab[near & opaque])] = True
-    small = (size < FRAGMENT * opaque.sum()) & touch & ~border
+    light = ndimage.mean(lightness(rgba), lab, np.arange(n + 1))
+    small = (size < FRAGMENT * opaque.sum()) & touch & ~border & (np.asarray(light) <= BAND_DARK)
     small[0] = False
     return small[lab]
 
