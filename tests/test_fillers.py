@@ -454,3 +454,55 @@ def test_illustration_fills_far_apart_holes_each_on_its_own_crop():
     for hole in (a, b):
         alone = filler("illustration").fill(layer, hole, hole.copy())
         assert np.array_equal(both[hole].view(np.uint32), alone[hole].view(np.uint32))
+
+
+def test_illustration_fills_a_poster_sized_hole_on_a_coarser_grid():
+    """A crop above SCALE_ABOVE pixels is filled on a coarser grid: the two flat regions and
+    the ink line between them still come back, opaque, in their own colours."""
+    h, w = 640, 640
+    truth = outlined_box(h, w, (-10, h + 10, 320, w + 10), [0.9, 0.5, 0.2], width=8,
+                         backdrop=[0.2, 0.4, 0.8])
+    yy, xx = np.mgrid[:h, :w]
+    hole = (yy - 320) ** 2 + (xx - 320) ** 2 < 200 ** 2
+    assert illustration.crop_box(hole)[0].stop ** 2 > illustration.SCALE_ABOVE
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)  # junk: never read
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    assert np.all(out[hole, 3] > 1 - 1 / 255)
+    err = np.abs(out - truth).max(axis=-1)[hole]
+    assert np.mean(err <= 24 / 255) > 0.95, np.mean(err <= 24 / 255)
+    dark = out[..., :3].sum(-1) < 0.6
+    assert all(dark[y, 316:332].sum() >= 4 for y in range(130, 510))
+
+
+def test_default_fill_does_not_draw_a_cut_bars_end_back():
+    """A bar on a clear layer, its end cut off and bent down (the Krita ORA interop case): the
+    end's vacated place turns clear; the bar's two edges are not joined around it again."""
+    import posecore
+    from posecore.document import Document
+    img = np.zeros((80, 120, 4), np.float32)
+    img[30:50, 20:100] = (0.8, 0.3, 0.1, 1.0)
+    spec = posecore.load_spec({"version": 1, "parts": [{"name": "bar end",
+        "selection": [{"op": "add", "polygon": [[58, 25], [110, 25], [110, 55], [58, 55]]}],
+        "bones": [[60, 40], [80, 40], [98, 40]], "pose": [[60, 40], [74, 52], [82, 70]]}]})
+    res = posecore.apply_spec(Document.single(img), spec)
+    filled = res.filled[0].pixels
+    assert np.all(filled[30:50, 85:100, 3] == 0.0)
+    np.testing.assert_array_equal(filled[30:50, 20:50], img[30:50, 20:50])  # the rest stays
+    assert res.composite[40, 96, 3] == 0.0
+
+
+def test_illustration_does_not_grow_a_left_over_sliver_of_outline_into_the_hole():
+    """The lasso missed a sliver of the moved part's outline, left on the clear ground beside
+    the hole: the ground it stands on stays clear (no black blob), the body's edge is continued."""
+    h, w = 96, 120
+    truth = outlined_box(h, w, (-10, h + 10, 60, w + 10), [0.9, 0.5, 0.2])
+    layer = truth.copy()
+    layer[40:56, 24:30] = (*INK, 1.0)  # the sliver, 6 px wide, against the hole
+    hole = np.zeros((h, w), bool)
+    hole[36:60, 30:100] = True
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    assert np.all(out[36:60, 30:56, 3] == 0.0), out[36:60, 30:56, 3].max()
+    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.9)
+    assert all(dark[y, 59:64].sum() >= 2 for y in range(36, 60))

@@ -34,7 +34,8 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    drawn as a dark region of its own is continued along the new silhouette
    (:func:`_outline_band`), and a patterned opaque backdrop (wallpaper) is one region
    re-synthesised by patches of itself (:func:`patterned`).  Parts of the hole far apart
-   are filled each on its own crop (:func:`separate`).
+   are filled each on its own crop (:func:`separate`); a crop above :data:`SCALE_ABOVE`
+   pixels (a limb of a poster-sized picture) on a coarser grid (:func:`fill_scaled`).
 5. **Ink over**: the drawn curves are composited over the filled regions.
 
 Only hole pixels change; nothing in ``avoid`` is read.
@@ -65,6 +66,9 @@ PIECE = (50, 400)
 INK_AWAY = 5
 #: most line ends considered (the longest-lived strokes first)
 MAX_ENDS = 48
+#: an opaque piece wholly inside the crop, over a clear backdrop, smaller than this share of
+#: the crop's opaque pixels is a fragment (see :func:`fragments`)
+FRAGMENT = 0.05
 
 
 def crop_box(hole):
@@ -115,6 +119,32 @@ def _label(domain, wall, known, cls, info, ink):
         label[todo] = label[idx[0], idx[1]][todo]
         p[todo] = p[idx[0], idx[1]][todo]
     return label, p
+
+
+def fragments(rgba, known, near):
+    """Opaque known pieces that are left-overs of the cut part, not bodies to grow.
+
+    A lasso that misses a sliver of the moved part's outline leaves it on the backdrop
+    beside the hole; grown into the hole it makes a blob.  A fragment is a connected
+    piece of opaque known pixels (alpha >= 0.5) that touches the ring ``near``, lies
+    wholly inside the crop (a body enters a crop across its border) and holds less
+    than :data:`FRAGMENT` of the crop's opaque known pixels, and is dark (its mean at most
+    :data:`BAND_DARK` light: ink; a body's corner cut off by the footprint keeps its
+    region); only over a clear backdrop.
+    """
+    opaque = known & (rgba[..., 3] >= 0.5)
+    if not (known & ~opaque).any() or not opaque.any():
+        return np.zeros(known.shape, bool)
+    lab, n = ndimage.label(opaque, structure=np.ones((3, 3)))
+    size = np.bincount(lab.ravel(), minlength=n + 1)
+    border = np.zeros(n + 1, bool)
+    border[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = True
+    touch = np.zeros(n + 1, bool)
+    touch[np.unique(lab[near & opaque])] = True
+    light = ndimage.mean(lightness(rgba), lab, np.arange(n + 1))
+    small = (size < FRAGMENT * opaque.sum()) & touch & ~border & (np.asarray(light) <= BAND_DARK)
+    small[0] = False
+    return small[lab]
 
 
 def _textured(rgba, ring):
@@ -296,6 +326,34 @@ def _outline(ends, label, cls, domain, cover, ink_rgb):
     return cover, ink_rgb
 
 
+#: a boundary continued within this many px of the clear known pixels around the domain ...
+RIM = 1.5
+#: ... for at least this share of its samples in the domain only repeats the domain's outline
+RIM_SHARE = 0.6
+
+
+def _along_rim(pts, end, rim, domain):
+    """Whether a pair's curve joining boundaries without ink runs along the clear rim of the domain.
+
+    A part cut from its body (a bar's end) leaves a footprint whose outline over the
+    backdrop is the part's own: the body's two edges that reach the cut run on along it,
+    and joining them (a U turn pushed to the footprint's far end) draws the cut part back.
+    Such a curve lies within :data:`RIM` px of clear known pixels (``rim``) for
+    :data:`RIM_SHARE` of its samples in the domain; the caller drops it, and the
+    silhouette there is the harmonic one.  (A lone edge's straight run, :func:`ray`, is
+    kept: a torso's side under a hanging arm may run along the footprint's edge too.)
+    """
+    if end.width > 0:
+        return False
+    h, w = domain.shape
+    y = np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1)
+    x = np.clip(np.round(pts[:, 1]).astype(int), 0, w - 1)
+    inside = domain[y, x]
+    if inside.sum() < 4:
+        return False
+    return float(rim[y, x][inside].mean()) >= RIM_SHARE
+
+
 def fill_crop(layer, hole, avoid, seed=0):
     """Fill ``hole`` of a crop; returns premultiplied RGBA (values only matter on ``hole``)."""
     known = ~avoid
@@ -309,6 +367,9 @@ def fill_crop(layer, hole, avoid, seed=0):
     ink = ink_mask(rgba, known)
     edges = edge_mask(rgba, known)
     cls, info = classes(rgba, known, ink, edges, near & known)
+    frag = fragments(rgba, known, near)
+    ink &= ~frag
+    cls[frag] = -1  # neither a region nor a line: the hole beside it takes the backdrop
     if not info:
         out[hole] = 0.0
         return out
@@ -328,6 +389,10 @@ def fill_crop(layer, hole, avoid, seed=0):
             pts = ray(e, domain)
             if pts is not None:
                 pairs.append((i, None, pts))
+    clear_px = known & (rgba[..., 3] < 0.5)
+    if clear_px.any():
+        rim = ndimage.distance_transform_edt(~clear_px) <= RIM
+        pairs = [pr for pr in pairs if pr[1] is None or not _along_rim(pr[2], ends[pr[0]], rim, domain)]
     cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
     wall &= domain
     label, p = _label(domain, wall, known, cls, info, ink)
@@ -369,8 +434,47 @@ class IllustrationFiller(FillerBase):
         for part in separate(hole, avoid):
             box = crop_box(part)
             sub = out[box]
-            sub[part[box]] = fill_crop(layer[box], part[box], avoid[box], self.seed)[part[box]]
+            sub[part[box]] = fill_scaled(layer[box], part[box], avoid[box], self.seed)[part[box]]
         return out
+
+
+#: crops larger than this many pixels are filled on a grid coarser by an integer factor
+#: (:func:`fill_scaled`)
+SCALE_ABOVE = 200_000
+
+
+def fill_scaled(layer, hole, avoid, seed=0):
+    """:func:`fill_crop` on a crop of at most about :data:`SCALE_ABOVE` pixels.
+
+    A larger crop (a limb of a poster-sized picture) is filled on a grid ``f`` times
+    coarser (``f`` the smallest integer that brings it under the limit): the known pixels
+    averaged per ``f x f`` block (a block with any unknown pixel is unknown, a block with
+    any hole pixel is hole), filled by :func:`fill_crop`, and the result interpolated
+    bilinearly back onto the hole's pixels.  Art that large is drawn with lines and
+    regions many pixels wide, which the coarser grid keeps.
+    """
+    f = int(np.ceil(np.sqrt(hole.size / SCALE_ABOVE)))
+    if f < 2:
+        return fill_crop(layer, hole, avoid, seed)
+    h, w = hole.shape
+    hh, ww = -(-h // f), -(-w // f)
+    pad = ((0, hh * f - h), (0, ww * f - w))
+    known = np.pad(~avoid, pad)
+    lay = np.pad(np.where(known[:h, :w, None], layer, 0.0), pad + ((0, 0),))
+
+    def blocks(a):
+        return a.reshape(hh, f, ww, f, *a.shape[2:]).sum(axis=(1, 3))
+    count = blocks(known.astype(np.float64))
+    small_known = count == f * f
+    small = blocks(lay.astype(np.float64)) / np.maximum(count, 1)[..., None]
+    small_hole = blocks(np.pad(hole, pad).astype(np.int32)) > 0
+    res = fill_crop(small.astype(np.float32), small_hole, ~small_known | small_hole, seed)
+    ys, xs = np.nonzero(hole)
+    cy, cx = (ys + 0.5) / f - 0.5, (xs + 0.5) / f - 0.5
+    out = np.array(layer, np.float32, copy=True)
+    for c in range(4):
+        out[ys, xs, c] = ndimage.map_coordinates(res[..., c], [cy, cx], order=1, mode="nearest")
+    return out
 
 
 def separate(hole, avoid):
