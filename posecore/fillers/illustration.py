@@ -8,7 +8,7 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
 1. **Segment** the known pixels of the crop into ink strokes and classes of regions
    (:mod:`.regions`).  The *domain* is the unknown pixels around the hole (the
    connected components of ``avoid`` that contain hole pixels).
-2. **Continue the lines** that enter the domain: ink strokes and class boundaries are
+2. **Continue the lines** that enter the domain (:mod:`.continuation`): ink strokes and class boundaries are
    paired across it and joined by curves, corners or U turns (:mod:`.strokes`; ink
    lines by region group, :func:`.regions.region_groups`, so a cel-shaded region's
    outline is one line whatever tone lies beside it); ink curves are drawn with the
@@ -42,16 +42,15 @@ Only hole pixels change; nothing in ``avoid`` is read.
 """
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 from scipy import ndimage
 
 from .base import FillerBase
+from .continuation import continue_lines, outline
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
-from .regions import RING, classes, edge_mask, ink_mask, lightness, line_ends, region_groups
-from .strokes import draw, pair_ends, ray
+from .regions import RING, classes, edge_mask, ink_mask, lightness
+from .strokes import draw
 
 MIN_MARGIN = 24
 MAX_MARGIN = 64
@@ -64,8 +63,6 @@ PIECES = 5
 PIECE = (50, 400)
 #: pattern sources lie farther than this from every other region, px
 INK_AWAY = 5
-#: most line ends considered (the longest-lived strokes first)
-MAX_ENDS = 48
 #: an opaque piece wholly inside the crop, over a clear backdrop, smaller than this share of
 #: the crop's opaque pixels is a fragment (see :func:`fragments`)
 FRAGMENT = 0.05
@@ -304,56 +301,6 @@ def _outline_band(label, cls, info, domain, ring):
     return np.where(band, k, label)
 
 
-def _outline(ends, label, cls, domain, cover, ink_rgb):
-    """Ink along the new boundaries between classes that an ink line separates on the ring."""
-    seps = {}
-    for e in ends:
-        if e.width > 0 and e.left >= 0 and e.right >= 0 and e.left != e.right:
-            seps.setdefault((min(e.left, e.right), max(e.left, e.right)), []).append(e)
-    full = np.where(domain, label, cls)
-    for (a, b), es in seps.items():
-        width = float(np.median([e.width for e in es]))
-        colour = np.median([e.colour for e in es], axis=0)
-        for s, t in ((a, b), (b, a)):
-            mine = domain & (label == s)
-            if not mine.any() or not (full == t).any():
-                continue
-            d = ndimage.distance_transform_edt(full != t)
-            c = np.where(mine, np.clip(width / 2 + 1.0 - d, 0.0, 1.0), 0.0)
-            more = c > cover
-            cover = np.where(more, c, cover)
-            ink_rgb[more] = colour
-    return cover, ink_rgb
-
-
-#: a boundary continued within this many px of the clear known pixels around the domain ...
-RIM = 1.5
-#: ... for at least this share of its samples in the domain only repeats the domain's outline
-RIM_SHARE = 0.6
-
-
-def _along_rim(pts, end, rim, domain):
-    """Whether a pair's curve joining boundaries without ink runs along the clear rim of the domain.
-
-    A part cut from its body (a bar's end) leaves a footprint whose outline over the
-    backdrop is the part's own: the body's two edges that reach the cut run on along it,
-    and joining them (a U turn pushed to the footprint's far end) draws the cut part back.
-    Such a curve lies within :data:`RIM` px of clear known pixels (``rim``) for
-    :data:`RIM_SHARE` of its samples in the domain; the caller drops it, and the
-    silhouette there is the harmonic one.  (A lone edge's straight run, :func:`ray`, is
-    kept: a torso's side under a hanging arm may run along the footprint's edge too.)
-    """
-    if end.width > 0:
-        return False
-    h, w = domain.shape
-    y = np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1)
-    x = np.clip(np.round(pts[:, 1]).astype(int), 0, w - 1)
-    inside = domain[y, x]
-    if inside.sum() < 4:
-        return False
-    return float(rim[y, x][inside].mean()) >= RIM_SHARE
-
-
 def fill_crop(layer, hole, avoid, seed=0):
     """Fill ``hole`` of a crop; returns premultiplied RGBA (values only matter on ``hole``)."""
     known = ~avoid
@@ -373,31 +320,12 @@ def fill_crop(layer, hole, avoid, seed=0):
     if not info:
         out[hole] = 0.0
         return out
-    ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
-    clear = {k for k, c in enumerate(info) if c["clear"]}
-    group = region_groups(cls, info)
-    by_group = [replace(e, left=int(group[e.left]) if e.left >= 0 else -1,
-                        right=int(group[e.right]) if e.right >= 0 else -1) if e.width > 0 else e
-                for e in ends]  # an ink line bounds a whole region, whatever its shading
-    pairs = pair_ends(by_group, domain, clear, ink)
-    paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
-    for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight
-        inner = e.left >= 0 and e.right >= 0 and e.left not in clear and e.right not in clear
-        # and lone silhouette boundaries without ink (backdrop on one side, body on the other)
-        edge = e.width == 0 and e.left >= 0 and e.right >= 0 and (e.left in clear) != (e.right in clear)
-        if i not in paired and ((inner and (e.width == 0 or e.left == e.right)) or edge):
-            pts = ray(e, domain)
-            if pts is not None:
-                pairs.append((i, None, pts))
-    clear_px = known & (rgba[..., 3] < 0.5)
-    if clear_px.any():
-        rim = ndimage.distance_transform_edt(~clear_px) <= RIM
-        pairs = [pr for pr in pairs if pr[1] is None or not _along_rim(pr[2], ends[pr[0]], rim, domain)]
+    ends, pairs = continue_lines(rgba, known, cls, info, ink, domain)
     cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
     wall &= domain
     label, p = _label(domain, wall, known, cls, info, ink)
     label = _outline_band(label, cls, info, domain, near & known)
-    cover, ink_rgb = _outline(ends, label, cls, domain, cover, ink_rgb)
+    cover, ink_rgb = outline(ends, label, cls, domain, cover, ink_rgb)
     rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed)
     alpha = _silhouette(alpha, label, p, info, domain, cls)
     prem = rgb * alpha[..., None]

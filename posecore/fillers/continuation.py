@@ -1,0 +1,106 @@
+"""Continue the lines that enter a fill domain: which line ends join, and ink along new boundaries.
+
+Step 2 of :mod:`posecore.fillers.illustration`.  The line ends found on the domain's ring
+(:func:`.regions.line_ends`: ink strokes and class boundaries) are paired across the
+domain and joined by curves, corners or U turns (:func:`.strokes.pair_ends`; ink lines by
+region group, :func:`.regions.region_groups`, so a cel-shaded region's outline is one
+line whatever tone lies beside it).  A line left unpaired runs on straight across the
+domain when it lies inside a body (shadow edges, folds) or is the figure's edge without
+ink (backdrop on one side, body on the other).  A curve without ink that only runs along
+the clear rim of the domain is dropped (:func:`along_rim`).  After labelling,
+:func:`outline` inks the new boundaries between classes an ink line separates.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy import ndimage
+
+from .regions import line_ends, region_groups
+from .strokes import pair_ends, ray
+
+#: most line ends considered (the longest-lived strokes first)
+MAX_ENDS = 48
+#: a boundary continued within this many px of the clear known pixels around the domain ...
+RIM = 1.5
+#: ... for at least this share of its samples in the domain only repeats the domain's outline
+RIM_SHARE = 0.6
+
+
+def continue_lines(rgba, known, cls, info, ink, domain):
+    """The line ends entering ``domain`` and the curves that continue them.
+
+    Returns ``(ends, pairs)``: the :class:`~.regions.End` list (at most
+    :data:`MAX_ENDS`) and the ``(i, j, points)`` pairs of :func:`.strokes.pair_ends`
+    (``j`` None for a lone line run on straight, :func:`.strokes.ray`), ready for
+    :func:`.strokes.draw`.
+    """
+    ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
+    clear = {k for k, c in enumerate(info) if c["clear"]}
+    group = region_groups(cls, info)
+    by_group = [replace(e, left=int(group[e.left]) if e.left >= 0 else -1,
+                        right=int(group[e.right]) if e.right >= 0 else -1) if e.width > 0 else e
+                for e in ends]  # an ink line bounds a whole region, whatever its shading
+    pairs = pair_ends(by_group, domain, clear, ink)
+    paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
+    for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight
+        inner = e.left >= 0 and e.right >= 0 and e.left not in clear and e.right not in clear
+        # and lone silhouette boundaries without ink (backdrop on one side, body on the other)
+        edge = e.width == 0 and e.left >= 0 and e.right >= 0 and (e.left in clear) != (e.right in clear)
+        if i not in paired and ((inner and (e.width == 0 or e.left == e.right)) or edge):
+            pts = ray(e, domain)
+            if pts is not None:
+                pairs.append((i, None, pts))
+    clear_px = known & (rgba[..., 3] < 0.5)
+    if clear_px.any():
+        rim = ndimage.distance_transform_edt(~clear_px) <= RIM
+        pairs = [pr for pr in pairs if pr[1] is None or not along_rim(pr[2], ends[pr[0]], rim, domain)]
+    return ends, pairs
+
+
+def along_rim(pts, end, rim, domain):
+    """Whether a pair's curve joining boundaries without ink runs along the clear rim of the domain.
+
+    A part cut from its body (a bar's end) leaves a footprint whose outline over the
+    backdrop is the part's own: the body's two edges that reach the cut run on along it,
+    and joining them (a U turn pushed to the footprint's far end) draws the cut part back.
+    Such a curve lies within :data:`RIM` px of clear known pixels (``rim``) for
+    :data:`RIM_SHARE` of its samples in the domain; the caller drops it, and the
+    silhouette there is the harmonic one.  (A lone edge's straight run, :func:`.strokes.ray`, is
+    kept: a torso's side under a hanging arm may run along the footprint's edge too.)
+    """
+    if end.width > 0:
+        return False
+    h, w = domain.shape
+    y = np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1)
+    x = np.clip(np.round(pts[:, 1]).astype(int), 0, w - 1)
+    inside = domain[y, x]
+    if inside.sum() < 4:
+        return False
+    return float(rim[y, x][inside].mean()) >= RIM_SHARE
+
+
+def outline(ends, label, cls, domain, cover, ink_rgb):
+    """Ink along the new boundaries between classes that an ink line separates on the ring.
+
+    Returns the ink coverage and colour ``(cover, ink_rgb)`` with the new ink added.
+    """
+    seps = {}
+    for e in ends:
+        if e.width > 0 and e.left >= 0 and e.right >= 0 and e.left != e.right:
+            seps.setdefault((min(e.left, e.right), max(e.left, e.right)), []).append(e)
+    full = np.where(domain, label, cls)
+    for (a, b), es in seps.items():
+        width = float(np.median([e.width for e in es]))
+        colour = np.median([e.colour for e in es], axis=0)
+        for s, t in ((a, b), (b, a)):
+            mine = domain & (label == s)
+            if not mine.any() or not (full == t).any():
+                continue
+            d = ndimage.distance_transform_edt(full != t)
+            c = np.where(mine, np.clip(width / 2 + 1.0 - d, 0.0, 1.0), 0.0)
+            more = c > cover
+            cover = np.where(more, c, cover)
+            ink_rgb[more] = colour
+    return cover, ink_rgb
