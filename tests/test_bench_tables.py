@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from posecore_bench import figures, tables
+from posecore_bench import figures, reproduce, tables
 
 REPO = Path(__file__).resolve().parents[1]
 FILES = [*tables.SECTIONS, *tables.WHOLE]
@@ -68,12 +68,12 @@ def synthetic_run() -> list[dict]:
 fills = ("restored", "body", "ssim", "psnr", "lines")
 #: a figure of every section above, as the tables print it
 EXPECTED = {
-    "README.md": ["777×", "6,543 triangles", "13 min (full run, 2031-01-02 03:04 UTC)", "0.777 (0.777)",
+    "README.md": ["780×", "6,543 triangles", "13 min (full run, 2031-01-02 03:04 UTC)", "0.777 (0.777)",
                   "**0.912**"],
     "benchmarks/README.md": ["| weights | 1 | 10 min |", "| fill | 9 | 2.4 min |", "took 13 min"],
     "benchmarks/pose/README.md": ["| pose-elbow-60 | bones-rigid/neighbours | 0.912 |", "Seed 9",
                                   "| arm0-elbow+57/hugging | 0.946 | 0.857 | 0.968 | 0 | 3 |"],
-    "benchmarks/RESULTS.md": ["777×", "2031-01-02 03:04 UTC"],
+    "benchmarks/RESULTS.md": ["780×", "2031-01-02 03:04 UTC"],
     "benchmarks/fill/README.md": ["reported here on seed 7", "0.777 / 0.777 / 0.777", "1.37×",
                                   "![flat/raise](case-flat-raise.png)", "a synthetic note"],
 }
@@ -200,3 +200,101 @@ def test_a_partial_run_is_called_partial(checkout):
     assert run(checkout) == 0
     readme = (checkout / "README.md").read_text()
     assert "A partial (`--only weights fill`) run" in readme and "A full run" not in readme
+
+
+# --------------------------------------------------------------------------- --reproduce
+
+def paired(case, baseline, ours, ratios, **extra):
+    """A timed row whose runs ran back to back: ours_i, then baseline_i = ours_i * ratios[i]."""
+    o = [ours * (1 + 0.2 * i) for i in range(len(ratios))]  # the machine slows down, both sides alike
+    b = [x * q for x, q in zip(o, ratios)]
+    rec = timed(case, baseline, float(sorted(o)[len(o) // 2]), float(sorted(b)[len(b) // 2]), **extra)
+    rec.update(ours_min_s=min(o), ours_max_s=max(o), ours_samples=o,
+               baseline_min_s=min(b), baseline_max_s=max(b), baseline_samples=b)
+    rec["ratio"] = rec["baseline_s"] / rec["ours_s"]
+    return rec
+
+
+def test_the_ratio_range_pairs_the_back_to_back_runs():
+    """Pairs 9, 10, 11: the range is 9/1.5 .. 11*1.5 (to 2 digits, outward), not the cross range of
+    the slowest and fastest runs (which the drifting machine makes ~1.7 times wider each way)."""
+    r = paired("weights-512-20", "paper-grid", 0.01, [9.0, 10.0, 11.0])
+    lo, hi = tables.ratio_range(r)
+    assert (lo, hi) == (pytest.approx(9 / reproduce.RUN_TO_RUN, rel=0.05), pytest.approx(11 * reproduce.RUN_TO_RUN, rel=0.05))
+    assert lo <= 9 / reproduce.RUN_TO_RUN and hi >= 11 * reproduce.RUN_TO_RUN  # rounded outward
+    cross = r["baseline_min_s"] / r["ours_max_s"], r["baseline_max_s"] / r["ours_min_s"]
+    assert cross[0] < 9 / 1.3 and cross[1] > 11 * 1.3
+    assert tables.ratio(r).startswith("10× (")  # two digits: the range does not support a third
+
+
+def two_runs(checkout):
+    a = synthetic_run()
+    a[1] = paired("weights-512-20", "paper-grid", 0.0125, [700.0, 777.0, 820.0], mesh_vertices=3300,
+                  mesh_triangles=6543, ours_max_dw=0.0123, baseline_max_dw=0.0456)
+    b = json.loads(json.dumps(a))
+    b[0]["date"], b[0]["load"] = "2031-01-02 05:06 UTC", 1.5  # run facts: shown, not compared
+    return a, b
+
+
+def reproduce_rc(checkout, a, b, capsys) -> tuple[int, str]:
+    pa, pb = checkout / "a.json", checkout / "b.json"
+    pa.write_text(json.dumps(a))
+    pb.write_text(json.dumps(b))
+    rc = tables.main([str(pa), "--root", str(checkout), "--reproduce", str(pb)])
+    return rc, capsys.readouterr().out
+
+
+def test_reproduce_passes_a_run_inside_every_range(checkout, capsys):
+    a, b = two_runs(checkout)
+    lo, hi = tables.ratio_range(a[1])
+    b[1]["ratio"] = hi * 0.99                 # inside, near the top
+    b[1]["ours_s"] *= 1.3                     # a slower machine: inside ×1.5 of the runs
+    b[2]["baseline_s"] *= 1.05
+    pose = next(r for r in b if r.get("kind") == "pose")
+    pose["iou"] += 1e-5                       # below the printed precision (0.801)
+    rc, out = reproduce_rc(checkout, a, b, capsys)
+    assert rc == 0, out
+    assert "ok   weights-512-20 paper-grid ratio" in out and "0 misses" in out
+    assert "deterministic figures: identical" in out
+
+
+def test_reproduce_fails_a_ratio_outside_its_range(checkout, capsys):
+    a, b = two_runs(checkout)
+    lo, hi = tables.ratio_range(a[1])
+    b[1]["ratio"] = hi * 1.02
+    rc, out = reproduce_rc(checkout, a, b, capsys)
+    assert rc == 1
+    assert "MISS weights-512-20 paper-grid ratio" in out and "1 misses" in out, out
+    assert "needs ×1.6" in out and "have ×1.5, pairs" in out  # the widening that would hold B
+
+
+def test_reproduce_fails_a_time_outside_its_range(checkout, capsys):
+    a, b = two_runs(checkout)
+    b[2]["ours_s"] = a[2]["ours_max_s"] * reproduce.RUN_TO_RUN * 1.1
+    rc, out = reproduce_rc(checkout, a, b, capsys)
+    assert rc == 1 and "MISS fill-speed-auto inpaint-biharmonic ours_s" in out, out
+
+
+@pytest.mark.parametrize("kind, field, value", [("pose", "iou", 0.8021), ("fill-summary", "ssim_median", 0.7781),
+                                                ("pose-family-case", "seam_px", 4)])
+def test_reproduce_fails_a_deterministic_figure_that_prints_differently(checkout, capsys, kind, field, value):
+    a, b = two_runs(checkout)
+    next(r for r in b if r.get("kind") == kind and r.get(field) is not None)[field] = value
+    rc, out = reproduce_rc(checkout, a, b, capsys)
+    assert rc == 1 and "deterministic figure differs" in out, out
+    assert "measured figures:" in out and "MISS" not in out  # the measured ones all reproduce
+
+
+def test_reproduce_fails_a_record_missing_from_the_other_run(checkout, capsys):
+    a, b = two_runs(checkout)
+    rc, out = reproduce_rc(checkout, a, [r for r in b if r.get("case") != "fill-speed-auto"], capsys)
+    assert rc == 1 and "fill-speed-auto / inpaint-biharmonic (None): in A, not in B" in out, out
+
+
+def test_what_counts_as_measured():
+    for key in ("ours_s", "baseline_s", "ratio", "time_median_s", "peak_mb", "exponent", "rw_cpu_s",
+                "api_pose_cpu_s_without_fill", "exponent_peak_mb_beyond_rw", "cli_wall_s"):
+        assert reproduce.noisy(key), key
+    for key in ("iou", "ssim_median", "tear_px", "ours_max_dw", "mesh_triangles", "ours_runs", "hole_pixels",
+                "output_mb", "ours_min_s", "ours_samples", "load", "max_abs_diff", "psnr_p10", "band_length_pct"):
+        assert not reproduce.noisy(key), key

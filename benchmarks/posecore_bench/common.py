@@ -19,31 +19,28 @@ def _timeit(fn: Callable[[], object]) -> float:
 
 
 class Timing(float):
-    """A median in seconds (use it as a float) that also carries its runs' min and max.
+    """A median in seconds (use it as a float) that also carries its runs: min, max and each one.
 
-    :func:`record` stores ``min`` / ``max`` / ``runs`` beside the median, so every row of
-    every table shows the spread of its interleaved repetitions.
+    :func:`record` stores ``min`` / ``max`` / ``runs`` and the runs themselves (``samples``, in
+    the order they ran) beside the median, so every row of every table shows the spread of its
+    interleaved repetitions, and the ratio's range can pair run *i* of ours with run *i* of the
+    baseline (measured back to back: see :mod:`.reproduce`).
     """
 
     min: float
     max: float
     runs: int
+    samples: list[float]
 
     def __new__(cls, samples):
         samples = [float(s) for s in samples]
         self = super().__new__(cls, float(np.median(samples)))
-        self.min, self.max, self.runs = min(samples), max(samples), len(samples)
+        self.min, self.max, self.runs, self.samples = min(samples), max(samples), len(samples), samples
         return self
 
     def scaled(self, factor: float) -> "Timing":
         """The same runs times ``factor`` (an extrapolation)."""
-        return _spread(float(self) * factor, self.min * factor, self.max * factor, self.runs)
-
-
-def _spread(median: float, lo: float, hi: float, runs: int) -> Timing:
-    t = Timing([median])
-    t.min, t.max, t.runs = lo, hi, runs
-    return t
+        return Timing([s * factor for s in self.samples])
 
 
 def interleaved(ours: Callable, baseline: Callable | None, runs: int, baseline_runs: int | None = None,
@@ -67,13 +64,14 @@ def interleaved(ours: Callable, baseline: Callable | None, runs: int, baseline_r
 def _spread_fields(prefix: str, t) -> dict:
     if not isinstance(t, Timing):
         return {}
-    return {f"{prefix}_min_s": t.min, f"{prefix}_max_s": t.max, f"{prefix}_runs": t.runs}
+    return {f"{prefix}_min_s": t.min, f"{prefix}_max_s": t.max, f"{prefix}_runs": t.runs,
+            f"{prefix}_samples": [float(f"{s:.4g}") for s in t.samples]}
 
 
 def record(case: str, baseline: str, ours_s: float | None, baseline_s: float | None,
            target: str = "", met: bool | None = None, **extra) -> dict:
-    """One row: ``ours_s`` / ``baseline_s`` medians (with ``*_min_s``, ``*_max_s``, ``*_runs``
-    when they are :class:`Timing`), ``ratio = baseline_s / ours_s``, target and whether met."""
+    """One row: ``ours_s`` / ``baseline_s`` medians (with ``*_min_s``, ``*_max_s``, ``*_runs`` and
+    ``*_samples``, the runs in order, when they are :class:`Timing`), ``ratio = baseline_s / ours_s``, target and whether met."""
     ratio = baseline_s / ours_s if (ours_s and baseline_s is not None) else None
     rec = {"case": case, "baseline": baseline,
            "ours_s": None if ours_s is None else float(ours_s),

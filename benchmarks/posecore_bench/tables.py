@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
 from . import figures, report
+from .reproduce import EXPONENT, RUN_TO_RUN, SINGLE, figure_range, fmt, fmt_range, noisy
 
 ROOT = Path(__file__).resolve().parents[2]
 #: extra fields shown in the notes column of RESULTS.md
@@ -26,41 +28,46 @@ NOTE_KEYS = ("max_abs_diff", "exponent", "peak_mb", "mesh_vertices", "baseline_m
              "reference_triangles", "output_pixels", "hole_pixels", "load")
 
 
-def seconds(s) -> str:
+def seconds(s, rng: tuple[float, float] | None = None) -> str:
+    """A time in ms or s, with the significant digits its range supports (3 without one)."""
     if s is None:
         return "-"
-    return f"{s * 1e3:.3g} ms" if s < 1 else f"{s:.3g} s"
+    return f"{fmt(s * 1e3, rng and (rng[0] * 1e3, rng[1] * 1e3))} ms" if s < 1 else f"{fmt(s, rng)} s"
+
+
+def seconds_range(rng: tuple[float, float]) -> str:
+    lo, hi = rng
+    return f"{fmt_range((lo * 1e3, hi * 1e3))} ms" if hi < 1 else f"{fmt_range(rng)} s"
 
 
 def spread(r: dict, who: str) -> str:
-    """``median (min-max, n runs)`` of ``ours`` or ``baseline``."""
+    """``median (range, n runs)`` of ``ours`` or ``baseline``: the range another run's median falls in
+    (:func:`.reproduce.figure_range`: the runs' min-max widened by the run-to-run factor)."""
     med = r.get(f"{who}_s")
     if med is None:
         return "-"
-    lo, hi, n = r.get(f"{who}_min_s"), r.get(f"{who}_max_s"), r.get(f"{who}_runs")
-    if lo is None or n is None:
-        return seconds(med)
-    if n == 1:
-        return f"{seconds(med)} (1 run)"
-    return f"{seconds(med)} ({seconds(lo)}–{seconds(hi)}, {n} runs)"
+    rng, n = figure_range(r, f"{who}_s"), r.get(f"{who}_runs") or 1
+    return f"{seconds(med, rng)} ({seconds_range(rng)}, {n} run{'s' if n > 1 else ''})"
 
 
 def ratio_range(r: dict) -> tuple[float, float] | None:
-    """The ratio's range over the runs: slowest baseline run / fastest of ours and back."""
-    keys = ("baseline_min_s", "baseline_max_s", "ours_min_s", "ours_max_s")
-    if any(r.get(k) is None for k in keys) or not r["ours_min_s"] or not r["ours_max_s"]:
-        return None
-    return r["baseline_min_s"] / r["ours_max_s"], r["baseline_max_s"] / r["ours_min_s"]
+    """The ratio's range: where another run's ratio falls (:func:`.reproduce.figure_range`: the
+    back-to-back pairs' ratios' min-max, widened by the measured run-to-run factor)."""
+    return figure_range(r, "ratio") if r.get("ratio") is not None else None
 
 
 def ratio(r: dict, with_range: bool = True) -> str:
     if r.get("ratio") is None:
         return "-"
-    text = f"{r['ratio']:.3g}×"
-    rng = ratio_range(r) if with_range else None
-    if rng and (rng[1] - rng[0]) > 1e-3 * r["ratio"]:
-        text += f" ({rng[0]:.3g}–{rng[1]:.3g})"
-    return text
+    rng = ratio_range(r)
+    text = f"{fmt(r['ratio'], rng)}×"
+    return text + f" ({fmt_range(rng)})" if with_range and rng else text
+
+
+def measured(r: dict, key: str) -> str:
+    """A measured figure other than a time (peak MB, an exponent) with its range."""
+    rng = figure_range(r, key)
+    return f"{fmt(r[key], rng)} ({fmt_range(rng)})" if rng else str(r[key])
 
 
 def accuracy(r: dict, who: str) -> str:
@@ -69,11 +76,23 @@ def accuracy(r: dict, who: str) -> str:
 
 
 def met(r: dict) -> str:
-    return {True: "yes", False: "**no**", None: ""}[r.get("met")]
+    """yes / no, and "(borderline)" when the ratio's range holds the ``ratio >= X`` target's X."""
+    text = {True: "yes", False: "**no**", None: ""}[r.get("met")]
+    return text + " (borderline)" if text and borderline(r) else text
+
+
+def borderline(r: dict) -> bool:
+    """Whether another run may meet a ``ratio >= X`` target this one did not, or the other way."""
+    m = re.search(r"ratio\s*>=\s*([\d.]+)(?:\s*/\s*([\d.]+))?", str(r.get("target", "")))
+    rng = ratio_range(r)
+    if not m or not rng:
+        return False
+    x = float(m.group(1)) / (float(m.group(2)) if m.group(2) else 1.0)
+    return rng[0] < x <= rng[1]
 
 
 def notes(r: dict) -> str:
-    extra = [f"{k}={r[k]:.3g}" if isinstance(r[k], float) else f"{k}={r[k]}"
+    extra = [f"{k}={measured(r, k)}" if noisy(k) else f"{k}={r[k]:.3g}" if isinstance(r[k], float) else f"{k}={r[k]}"
              for k in NOTE_KEYS if r.get(k) is not None]
     if r.get("note"):
         extra.append(str(r["note"]))
@@ -101,10 +120,16 @@ def kind_table(records: list[dict]) -> str:
     skip = {"baseline", "ours_s", "baseline_s", "ratio", "kind"}
     keys: list[str] = []
     for r in records:
-        keys += [k for k in r if k not in skip and k not in keys and not k.endswith(("_min_s", "_max_s", "_runs"))]
-    fmt = lambda v: f"{v:.3g}" if isinstance(v, float) else ("" if v is None else str(v))  # noqa: E731
+        keys += [k for k in r if k not in skip and k not in keys
+                 and not k.endswith(("_min_s", "_max_s", "_runs", "_samples"))]
+
+    def cell(r, k):
+        v = r.get(k)
+        if noisy(k) and isinstance(v, (int, float)) and not isinstance(v, bool):
+            return measured(r, k)
+        return f"{v:.3g}" if isinstance(v, float) else ("" if v is None else str(v))
     lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-    lines += ["| " + " | ".join(fmt(r.get(k)) for k in keys) + " |" for r in records]
+    lines += ["| " + " | ".join(cell(r, k) for k in keys) + " |" for r in records]
     return "\n".join(lines)
 
 
@@ -129,12 +154,13 @@ def readme_table(records: list[dict]) -> str:
         acc = f"{accuracy(best, 'ours')} / {accuracy(best, 'baseline')}" if best.get("ours_max_dw") is not None else ""
         targets = "; ".join(f"{r['baseline']}: {r['target']} ({'met' if r.get('met') else 'NOT met'})"
                             for r in rows if r.get("target"))
-        lines.append(f"| {case} | {best['baseline']} | {seconds(best['ours_s'])} | {seconds(best['baseline_s'])} "
+        lines.append(f"| {case} | {best['baseline']} | {seconds(best['ours_s'], figure_range(best, 'ours_s'))} "
+                     f"| {seconds(best['baseline_s'], figure_range(best, 'baseline_s'))} "
                      f"| **{ratio(best)}** | {others} | {acc} | {esc(targets)} |")
     fits = [r for r in records if r.get("ratio") is None and not r.get("kind") and r.get("met") is not None]
     for r in fits:
-        value = r.get("exponent", r.get("peak_mb"))
-        value = "" if value is None else f"{value:.3g}"
+        key = "exponent" if r.get("exponent") is not None else "peak_mb"
+        value = "" if r.get(key) is None else measured(r, key)
         target = esc(f"{r['target']} ({'met' if r['met'] else 'NOT met'})")
         lines.append(f"| {r['case']} | {r['baseline']} | | | {value} | | | {target} |")
     return "\n".join(lines)
@@ -173,8 +199,7 @@ def results_md(records: list[dict], source: str) -> str:
     parts = ["# Latest `posecore bench` results", "",
              "Generated by `python -m posecore_bench.tables` from one run; do not edit by hand.", "",
              header(meta, source), "",
-             "Timings are medians of interleaved runs (ours, baseline, ours, ...) in one process, with the "
-             "min–max of the runs; the ratio's range is slowest/fastest run of one side over the other's. "
+             "Timings are medians of interleaved runs (ours, baseline, ours, ...) in one process. " + RANGES + " "
              "max|Δw|: the largest difference of a solver's weights from a fine reference (an independent FEM "
              "solve on a finer mesh: `reference_triangles` in the notes, ~16× ours in a full run, ~2× in a quick "
              "one) at the pixel centres inside the cage.", "",
@@ -189,13 +214,23 @@ def results_md(records: list[dict], source: str) -> str:
     return "\n".join(parts) + "\n"
 
 
+#: what a printed range is (README.md and RESULTS.md say it beside the tables)
+RANGES = (f"Every range is where another run's figure falls on this machine (the check: `python -m "
+          f"posecore_bench.tables --reproduce A.json B.json`, see benchmarks/README.md): a ratio's is the min–max "
+          f"of the ratios of the back-to-back pairs (ours run i, baseline run i), a time's the min–max of its "
+          f"runs, both widened ×{RUN_TO_RUN:g} (the run-to-run factor measured on this machine); a figure "
+          f"measured once (no range of runs: `1 run`, or the fastest of n) ×{SINGLE:g} either way, a fitted "
+          f"exponent ±{EXPONENT:g}. Figures are printed to the digits their range supports. Timings depend "
+          f"on the machine's load (the load average at the start is in the header).")
+
+
 def speed_section(records: list[dict], source: str) -> str:
     meta, rows = split(records)
     return "\n".join([
         f"Generated by `python -m posecore_bench.tables {source}`. {header(meta, source).splitlines()[0]} "
-        "Ratio = baseline time / ours, median of interleaved runs (range over the runs); per case the "
+        "Ratio = baseline time / ours, median of interleaved runs; per case the "
         "strongest baseline (the one closest to ours) comes first. All rows, spreads and notes: "
-        "[benchmarks/RESULTS.md](benchmarks/RESULTS.md).", "",
+        "[benchmarks/RESULTS.md](benchmarks/RESULTS.md). " + RANGES, "",
         readme_table([r for r in rows if not r.get("kind")])])
 
 
@@ -258,6 +293,17 @@ def stray(root: Path, texts: dict[Path, str]) -> list[str]:
     return out
 
 
+def reproduce_main(root: Path, a: list[dict], b: list[dict], needed: bool) -> int:
+    """``--reproduce``: run B against run A's printed figures (see :mod:`.reproduce`)."""
+    from .reproduce import check
+    for why in one_run(a) + one_run(b):
+        print(f"warning: {why}", file=sys.stderr)
+    lines, misses = check(lambda recs: {str(p.relative_to(root)): t for p, t in render(root, recs, "A").items()},
+                          a, b, needed)
+    print("\n".join(lines))
+    return 1 if misses else 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m posecore_bench.tables", description=__doc__.splitlines()[0])
     ap.add_argument("records", nargs="?", default="benchmarks/results.json")
@@ -265,9 +311,16 @@ def main(argv=None) -> int:
     ap.add_argument("--check", action="store_true",
                     help="write nothing; exit 1 if a file is not what the records give or a README figure "
                          "lies outside the generated sections")
+    ap.add_argument("--reproduce", metavar="B.json",
+                    help="write nothing; list every figure the tables print from RECORDS (run A) and whether run "
+                         "B reproduces it (inside A's printed range; deterministic figures identical); exit 1 on "
+                         "a miss")
+    ap.add_argument("--needed", action="store_true", help="with --reproduce: the widening every figure needs")
     args = ap.parse_args(argv)
     root = Path(args.root)
     records = json.loads(Path(args.records).read_text())
+    if args.reproduce:
+        return reproduce_main(root, records, json.loads(Path(args.reproduce).read_text()), args.needed)
     source = Path(args.records).resolve()
     source = str(source.relative_to(root.resolve())) if source.is_relative_to(root.resolve()) else str(source)
     outputs = render(root, records, source)
