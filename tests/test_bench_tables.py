@@ -216,12 +216,13 @@ def paired(case, baseline, ours, ratios, **extra):
 
 
 def test_the_ratio_range_pairs_the_back_to_back_runs():
-    """Pairs 9, 10, 11: the range is 9/1.5 .. 11*1.5 (to 2 digits, outward), not the cross range of
+    """Pairs 9, 10, 11: the range is 9/f .. 11*f (to 2 digits, outward), not the cross range of
     the slowest and fastest runs (which the drifting machine makes ~1.7 times wider each way)."""
+    f = reproduce.FACTORS["pairs"]
     r = paired("weights-512-20", "paper-grid", 0.01, [9.0, 10.0, 11.0])
     lo, hi = tables.ratio_range(r)
-    assert (lo, hi) == (pytest.approx(9 / reproduce.RUN_TO_RUN, rel=0.05), pytest.approx(11 * reproduce.RUN_TO_RUN, rel=0.05))
-    assert lo <= 9 / reproduce.RUN_TO_RUN and hi >= 11 * reproduce.RUN_TO_RUN  # rounded outward
+    assert (lo, hi) == (pytest.approx(9 / f, rel=0.05), pytest.approx(11 * f, rel=0.05))
+    assert lo <= 9 / f and hi >= 11 * f  # rounded outward
     cross = r["baseline_min_s"] / r["ours_max_s"], r["baseline_max_s"] / r["ours_min_s"]
     assert cross[0] < 9 / 1.3 and cross[1] > 11 * 1.3
     assert tables.ratio(r).startswith("10× (")  # two digits: the range does not support a third
@@ -261,16 +262,17 @@ def test_reproduce_passes_a_run_inside_every_range(checkout, capsys):
 def test_reproduce_fails_a_ratio_outside_its_range(checkout, capsys):
     a, b = two_runs(checkout)
     lo, hi = tables.ratio_range(a[1])
-    b[1]["ratio"] = hi * 1.02
+    b[1]["ratio"] = hi * 1.1
     rc, out = reproduce_rc(checkout, a, b, capsys)
     assert rc == 1
     assert "MISS weights-512-20 paper-grid ratio" in out and "1 misses" in out, out
-    assert "needs ×1.6" in out and "have ×1.5, pairs" in out  # the widening that would hold B
+    need = hi * 1.1 / 820  # the widening that would hold B, beside the one the range has
+    assert f"needs ×{need:.2f} (have ×{reproduce.FACTORS['pairs']:g}, pairs)" in out, out
 
 
 def test_reproduce_fails_a_time_outside_its_range(checkout, capsys):
     a, b = two_runs(checkout)
-    b[2]["ours_s"] = a[2]["ours_max_s"] * reproduce.RUN_TO_RUN * 1.1
+    b[2]["ours_s"] = a[2]["ours_max_s"] * reproduce.FACTORS["runs"] * 1.1
     rc, out = reproduce_rc(checkout, a, b, capsys)
     assert rc == 1 and "MISS fill-speed-auto inpaint-biharmonic ours_s" in out, out
 

@@ -16,10 +16,10 @@ The ranges.  A row timed by :func:`.common.interleaved` records its runs in orde
 (``ours_samples``, ``baseline_samples``): run *i* of ours and run *i* of the baseline ran back
 to back, so machine noise hits both alike; the ratio's range is the min-max of the per-pair
 ratios ``baseline_i / ours_i``, and a time's range the min-max of its runs.  Both are widened
-by :data:`RUN_TO_RUN`, the factor by which one run's figures were measured to move against
-another's beyond their own repetitions.  A figure measured once (or recorded as the fastest of
-n runs, or a median over cases without its runs) gets ``value / SINGLE .. value * SINGLE``,
-a fitted exponent ``value ± EXPONENT``.  The factors are data, measured with
+by :data:`FACTORS`, how far one run's figures were measured to move against another's beyond
+their own repetitions.  A figure measured once (or recorded as the fastest of n runs, or a
+median over cases without its runs) gets its own, wider factor, a fitted exponent
+``value ± EXPONENT``.  The factors are data, measured with
 ``--reproduce ... --needed`` (the widening each figure would need) on the runs listed in
 benchmarks/README.md ("Reproducing the figures").
 """
@@ -29,12 +29,19 @@ import difflib
 import math
 import re
 
-#: widening of a repeated figure's min-max (pairs' ratios, runs' times): run-to-run movement beyond it
-RUN_TO_RUN = 1.5
-#: a figure measured once: value / SINGLE .. value * SINGLE
-SINGLE = 2.0
-#: a fitted exponent: value - EXPONENT .. value + EXPONENT
-EXPONENT = 0.25
+#: How far one run's figures were measured to move against another's, beyond their own spread:
+#: the widening of each kind of range (:func:`spread`).  Measured with ``--needed`` on two quick
+#: runs of this 2-core machine shared with five other jobs (load average 2.2 and 5.8 at their
+#: starts): the largest widening a figure needed, times 1.25, rounded up to a half; checked on two
+#: further runs (benchmarks/README.md, "Reproducing the figures").
+FACTORS = {
+    "pairs": 2.0,         # a ratio from back-to-back pairs: needed ×1.49
+    "runs": 7.0,          # a time's min-max over its runs (or an old record's cross ratio): needed ×5.44
+    "single-time": 4.5,   # a time measured once or kept as the fastest of n: needed ×3.46
+    "single-ratio": 6.0,  # a ratio of two such times (separate processes): needed ×4.67
+}
+#: a fitted exponent: value - EXPONENT .. value + EXPONENT (needed ±0.52)
+EXPONENT = 0.7
 
 #: fields that tell records apart (a record of A is compared with the record of B that has the same ones)
 IDENTITY = ("kind", "case", "baseline", "method", "config", "mode", "style", "pose", "lasso", "figure", "name",
@@ -79,17 +86,24 @@ def spread(r: dict, key: str) -> tuple[float, float, str] | None:
     return v, v, "single"
 
 
-def widen(lo: float, hi: float, how: str) -> tuple[float, float]:
+def factor(how: str, key: str) -> float:
+    """The widening of a range of kind ``how`` (see :data:`FACTORS`) for field ``key``."""
+    if how == "single":
+        return FACTORS["single-ratio" if key == "ratio" else "single-time"]
+    return FACTORS[how]
+
+
+def widen(lo: float, hi: float, how: str, key: str) -> tuple[float, float]:
     if how == "exponent":
         return lo - EXPONENT, hi + EXPONENT
-    f = SINGLE if how == "single" else RUN_TO_RUN
+    f = factor(how, key)
     return (lo / f, hi * f) if lo > 0 else (lo * f, hi / f) if hi < 0 else (lo * f, hi * f)
 
 
 def raw_range(r: dict, key: str) -> tuple[float, float] | None:
     """The range of figure ``key`` of record ``r`` before rounding (None: not a number)."""
     s = spread(r, key)
-    return None if s is None else widen(*s)
+    return None if s is None else widen(*s, key)
 
 
 def widening(r: dict, key: str, vb: float) -> str:
@@ -99,7 +113,7 @@ def widening(r: dict, key: str, vb: float) -> str:
         return f"±{max(lo - vb, vb - hi, 0):.2g} (have ±{EXPONENT})"
     if lo <= 0 or vb <= 0:
         return "?"
-    return f"×{max(lo / vb, vb / hi, 1.0):.2f} (have ×{SINGLE if how == 'single' else RUN_TO_RUN}, {how})"
+    return f"×{max(lo / vb, vb / hi, 1.0):.2f} (have ×{factor(how, key):g}, {how})"
 
 
 def _round(x: float, digits: int, up: bool) -> float:
@@ -251,7 +265,8 @@ def check(render, a: list[dict], b: list[dict], needed: bool = False) -> tuple[l
             lines.append(f"run fact: section {s['name']}: A {sa[s['name']]['seconds']} s, B {s['seconds']} s")
             if s["records"] != sa[s["name"]]["records"]:
                 misses.append(f"section {s['name']}: A wrote {sa[s['name']]['records']} records, B {s['records']}")
-    return lines + [f"{len(misses)} misses"] + misses, misses
+    listed = set(lines)
+    return lines + [m for m in misses if m not in listed] + [f"{len(misses)} misses"], misses
 
 
 def _figures(ra: dict, rb: dict, name: str):

@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from . import figures, report
-from .reproduce import EXPONENT, RUN_TO_RUN, SINGLE, figure_range, fmt, fmt_range, noisy
+from .reproduce import EXPONENT, FACTORS, figure_range, fmt, fmt_range, noisy
 
 ROOT = Path(__file__).resolve().parents[2]
 #: extra fields shown in the notes column of RESULTS.md
@@ -217,11 +217,13 @@ def results_md(records: list[dict], source: str) -> str:
 #: what a printed range is (README.md and RESULTS.md say it beside the tables)
 RANGES = (f"Every range is where another run's figure falls on this machine (the check: `python -m "
           f"posecore_bench.tables --reproduce A.json B.json`, see benchmarks/README.md): a ratio's is the min–max "
-          f"of the ratios of the back-to-back pairs (ours run i, baseline run i), a time's the min–max of its "
-          f"runs, both widened ×{RUN_TO_RUN:g} (the run-to-run factor measured on this machine); a figure "
-          f"measured once (no range of runs: `1 run`, or the fastest of n) ×{SINGLE:g} either way, a fitted "
-          f"exponent ±{EXPONENT:g}. Figures are printed to the digits their range supports. Timings depend "
-          f"on the machine's load (the load average at the start is in the header).")
+          f"of the ratios of its back-to-back pairs (ours run i, baseline run i) widened ×{FACTORS['pairs']:g}, "
+          f"a time's the min–max of its runs widened ×{FACTORS['runs']:g}; a figure without runs (`1 run`, "
+          f"the fastest of n, a median over cases) ×{FACTORS['single-time']:g} (a ratio of two such "
+          f"×{FACTORS['single-ratio']:g}), a fitted exponent ±{EXPONENT:g}: the run-to-run movement measured "
+          f"between two runs on this 2-core machine while shared with other jobs (load 2–6). Times move with "
+          f"the machine's load (the load average at the start is in the header); ratios of back-to-back pairs "
+          f"much less. Figures are printed to the digits their range supports.")
 
 
 def speed_section(records: list[dict], source: str) -> str:
