@@ -39,7 +39,10 @@ from test_bad_input import GOOD, bar_pixels, run_cli, write_png
 COUNTS: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
 
 def fuzz(examples: int) -> settings:
-    return settings(max_examples=examples, deadline=None, database=None, print_blob=True,
+    """The fuzzers' settings: the same cases every run (``derandomize``: the examples follow from each
+    test's source, not from a random seed or a database of earlier failures), so a red CI run is
+    reproduced by running it again."""
+    return settings(max_examples=examples, deadline=None, database=None, derandomize=True, print_blob=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
                                            HealthCheck.data_too_large, HealthCheck.filter_too_much])
 
