@@ -93,7 +93,13 @@ def nothing_written(d: Path) -> None:
 
 def kill_when_writing(d: Path, out: str, sig: int) -> None:
     """Send ``sig`` to the posecore process working in ``d`` once its temp file for ``out``
-    exists (that is, in the middle of writing the output)."""
+    exists (that is, in the middle of writing the output).
+
+    The process is looked up (a scan of /proc, tens of ms on a loaded machine) while it is still
+    reading and posing, before its temp file appears; from then on the watcher only lists ``d``,
+    so the signal lands within one poll of the temp file's creation and not after the rename
+    (under load, a lookup made only then let the write finish first).
+    """
     def find_pid():
         for p in Path("/proc").iterdir():
             if p.name.isdigit():
@@ -106,12 +112,14 @@ def kill_when_writing(d: Path, out: str, sig: int) -> None:
 
     def watch():
         end = time.monotonic() + 300
+        pid, scanned = None, 0.0
         while time.monotonic() < end:
-            if any(f.name.startswith(f".{out}.") for f in d.iterdir()):
-                pid = find_pid()
-                if pid:
-                    os.kill(pid, sig)
-                    return
+            writing = any(name.startswith(f".{out}.") for name in os.listdir(d))
+            if pid is None and (writing or time.monotonic() - scanned > 0.02):  # a scan every 20 ms at most
+                pid, scanned = find_pid(), time.monotonic()
+            if writing and pid:
+                os.kill(pid, sig)
+                return
             time.sleep(0.0005)
     threading.Thread(target=watch, daemon=True).start()
 
