@@ -29,19 +29,41 @@ import difflib
 import math
 import re
 
-#: How far one run's figures were measured to move against another's, beyond their own spread:
-#: the widening of each kind of range (:func:`spread`).  Measured with ``--needed`` on two quick
-#: runs of this 2-core machine shared with five other jobs (load average 2.2 and 5.8 at their
-#: starts): the largest widening a figure needed, times 1.25, rounded up to a half; checked on two
-#: further runs (benchmarks/README.md, "Reproducing the figures").
-FACTORS = {
-    "pairs": 2.0,         # a ratio from back-to-back pairs: needed ×1.49
-    "runs": 7.0,          # a time's min-max over its runs (or an old record's cross ratio): needed ×5.44
-    "single-time": 4.5,   # a time measured once or kept as the fastest of n: needed ×3.46
-    "single-ratio": 6.0,  # a ratio of two such times (separate processes): needed ×4.67
+#: How far one run's figures were measured to move against another's, beyond their own spread: the
+#: largest widening a figure needed (``--reproduce ... --needed``, both ways) between two quick runs of
+#: this 2-core machine shared with five other jobs, per kind of range (:func:`spread`).
+MEASURED = {
+    "runs": ("2026-12-22 05:57 and 06:00 UTC", "2.2 and 5.8"),
+    "pairs": 1.49,        # a ratio from back-to-back pairs
+    "runs-time": 5.44,    # a time's min-max over its runs
+    "single-time": 3.46,  # a time measured once, kept as the fastest of n, or a median over cases
+    "single-ratio": 4.67,  # a ratio of two such times (separate processes, not interleaved)
+    "exponent": 0.52,     # a fitted exponent (±)
 }
-#: a fitted exponent: value - EXPONENT .. value + EXPONENT (needed ±0.52)
-EXPONENT = 0.7
+#: the widenings used: the measured ones times :data:`MARGIN`, rounded up to a half (exponents: a tenth)
+MARGIN = 1.25
+FACTORS = {"pairs": math.ceil(MEASURED["pairs"] * MARGIN * 2) / 2,
+           "runs": math.ceil(MEASURED["runs-time"] * MARGIN * 2) / 2,
+           "single-time": math.ceil(MEASURED["single-time"] * MARGIN * 2) / 2,
+           "single-ratio": math.ceil(MEASURED["single-ratio"] * MARGIN * 2) / 2}
+#: a fitted exponent: value - EXPONENT .. value + EXPONENT
+EXPONENT = math.ceil(MEASURED["exponent"] * MARGIN * 10) / 10
+
+
+def factors_section() -> str:
+    """benchmarks/README.md: the factors, what they were measured on, and what is not a run-to-run figure."""
+    when, load = MEASURED["runs"]
+    rows = [("ratio of back-to-back pairs", "pairs", "pairs"), ("time, min–max of its runs", "runs-time", "runs"),
+            ("time without runs (measured once, fastest of n, median over cases)", "single-time", "single-time"),
+            ("ratio of two times without runs", "single-ratio", "single-ratio")]
+    lines = [f"Measured between two `posecore bench --quick` runs ({when}, load average {load} at their starts, "
+             f"the machine shared with other jobs); widening = the largest a figure needed, ×{MARGIN:g}, "
+             "rounded up (one figure left out: the first run's `exemplar` fill times, which included numba "
+             "compiling its kernels; see above):", "", "| range | needed | widening |", "|---|---:|---:|"]
+    lines += [f"| {what} | ×{MEASURED[m]:.2f} | ×{FACTORS[f]:g} |" for what, m, f in rows]
+    lines.append(f"| fitted exponent | ±{MEASURED['exponent']:.2f} | ±{EXPONENT:g} |")
+    return "\n".join(lines)
+
 
 #: fields that tell records apart (a record of A is compared with the record of B that has the same ones)
 IDENTITY = ("kind", "case", "baseline", "method", "config", "mode", "style", "pose", "lasso", "figure", "name",

@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from . import figures, report
-from .reproduce import EXPONENT, FACTORS, figure_range, fmt, fmt_range, noisy
+from .reproduce import EXPONENT, FACTORS, factors_section, figure_range, fmt, fmt_range, noisy
 
 ROOT = Path(__file__).resolve().parents[2]
 #: extra fields shown in the notes column of RESULTS.md
@@ -249,7 +249,8 @@ SECTIONS = {
         "fill": lambda rows, meta, source: report.fill_summary(rows),
         "pose": lambda rows, meta, source: report.pose_summary(rows),
     },
-    "benchmarks/README.md": {"run-time": lambda rows, meta, source: report.run_time(meta)},
+    "benchmarks/README.md": {"run-time": lambda rows, meta, source: report.run_time(meta),
+                             "reproduce": lambda rows, meta, source: factors_section()},
     "benchmarks/pose/README.md": {
         "pose-table": lambda rows, meta, source: report.pose_table(rows),
         "pose-family": lambda rows, meta, source: report.pose_family(rows),
