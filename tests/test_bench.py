@@ -106,6 +106,13 @@ def test_quick_bench_rows_carry_spread_and_accuracy(quick):
             if r.get(f"{who}_min_s") is not None:
                 assert r[f"{who}_min_s"] <= r[f"{who}_s"] <= r[f"{who}_max_s"], r
                 assert r[f"{who}_runs"] >= 1
+            if r.get(f"{who}_samples") is not None:  # the runs in order, for the per-pair ratios
+                runs = r[f"{who}_samples"]
+                assert len(runs) == r[f"{who}_runs"], r
+                assert min(runs) == pytest.approx(r[f"{who}_min_s"], rel=1e-3), r
+                assert max(runs) == pytest.approx(r[f"{who}_max_s"], rel=1e-3), r
+    interleaved = [r for r in records if r.get("ours_samples") and r.get("baseline_samples")]
+    assert len(interleaved) >= 10, "rows timed by common.interleaved record both sides' runs"
     weights = [r for r in records if r["case"].startswith("weights-")]
     assert {"paper-grid", "harmonic-grid"} <= {r["baseline"] for r in weights}
     for r in weights:
@@ -135,7 +142,7 @@ def test_tables_regenerate_every_readme_from_the_quick_records(quick, tmp_path):
     import shutil
     from pathlib import Path
 
-    from posecore_bench import figures, tables
+    from posecore_bench import figures, reproduce, tables
     _, records = quick
     kinds = {r.get("kind") for r in records}
     assert {"pose", "pose-family", "pose-family-case", "fill", "fill-summary", "fill-about"} <= kinds, kinds
@@ -153,7 +160,10 @@ def test_tables_regenerate_every_readme_from_the_quick_records(quick, tmp_path):
     assert "quick run" in results
     for r in records:
         if r.get("ratio") is not None and not r.get("kind"):
-            assert f"{r['ratio']:.3g}×" in results and f"{r['ratio']:.3g}×" in readme, r
+            shown = f"{reproduce.fmt(r['ratio'], tables.ratio_range(r))}×"  # the digits its range supports
+            assert shown in results and shown in readme, r
+    # the run reproduces itself (every measured figure inside its range, the rest identical)
+    assert tables.main(argv + ["--reproduce", str(tmp_path / "r.json")]) == 0
     pose = (tmp_path / "benchmarks" / "pose" / "README.md").read_text()
     for r in records:
         if r.get("kind") == "pose-family-case" and r["config"] == "default":
