@@ -38,14 +38,16 @@ MEASURED = {
     "runs-time": 5.44,    # a time's min-max over its runs
     "single-time": 3.46,  # a time measured once, kept as the fastest of n, or a median over cases
     "single-ratio": 4.67,  # a ratio of two such times (separate processes, not interleaved)
+    "memory": 1.04,       # a peak memory (RSS of a process, measured once)
     "exponent": 0.52,     # a fitted exponent (±)
 }
-#: the widenings used: the measured ones times :data:`MARGIN`, rounded up to a half (exponents: a tenth)
+#: the widenings used: the measured ones times :data:`MARGIN`, rounded up to a half (memory and exponents: a tenth)
 MARGIN = 1.25
 FACTORS = {"pairs": math.ceil(MEASURED["pairs"] * MARGIN * 2) / 2,
            "runs": math.ceil(MEASURED["runs-time"] * MARGIN * 2) / 2,
            "single-time": math.ceil(MEASURED["single-time"] * MARGIN * 2) / 2,
-           "single-ratio": math.ceil(MEASURED["single-ratio"] * MARGIN * 2) / 2}
+           "single-ratio": math.ceil(MEASURED["single-ratio"] * MARGIN * 2) / 2,
+           "memory": math.ceil(MEASURED["memory"] * MARGIN * 10) / 10}
 #: a fitted exponent: value - EXPONENT .. value + EXPONENT
 EXPONENT = math.ceil(MEASURED["exponent"] * MARGIN * 10) / 10
 
@@ -55,7 +57,8 @@ def factors_section() -> str:
     when, load = MEASURED["runs"]
     rows = [("ratio of back-to-back pairs", "pairs", "pairs"), ("time, min–max of its runs", "runs-time", "runs"),
             ("time without runs (measured once, fastest of n, median over cases)", "single-time", "single-time"),
-            ("ratio of two times without runs", "single-ratio", "single-ratio")]
+            ("ratio of two times without runs", "single-ratio", "single-ratio"),
+            ("peak memory (measured once)", "memory", "memory")]
     lines = [f"Measured between two `posecore bench --quick` runs ({when}, load average {load} at their starts, "
              f"the machine shared with other jobs); widening = the largest a figure needed, ×{MARGIN:g}, "
              "rounded up (one figure left out: the first run's `exemplar` fill times, which included numba "
@@ -108,11 +111,18 @@ def spread(r: dict, key: str) -> tuple[float, float, str] | None:
     return v, v, "single"
 
 
+def range_kind(how: str, key: str) -> str:
+    """The :data:`FACTORS` entry of field ``key`` whose range is of kind ``how`` (:func:`spread`)."""
+    if how != "single":
+        return how
+    if "peak" in key or key.endswith("_mb"):
+        return "memory"
+    return "single-ratio" if key == "ratio" else "single-time"
+
+
 def factor(how: str, key: str) -> float:
     """The widening of a range of kind ``how`` (see :data:`FACTORS`) for field ``key``."""
-    if how == "single":
-        return FACTORS["single-ratio" if key == "ratio" else "single-time"]
-    return FACTORS[how]
+    return FACTORS[range_kind(how, key)]
 
 
 def widen(lo: float, hi: float, how: str, key: str) -> tuple[float, float]:

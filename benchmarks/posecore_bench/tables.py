@@ -46,8 +46,9 @@ def spread(r: dict, who: str) -> str:
     med = r.get(f"{who}_s")
     if med is None:
         return "-"
-    rng, n = figure_range(r, f"{who}_s"), r.get(f"{who}_runs") or 1
-    return f"{seconds(med, rng)} ({seconds_range(rng)}, {n} run{'s' if n > 1 else ''})"
+    rng, n = figure_range(r, f"{who}_s"), r.get(f"{who}_runs")
+    runs = f", {n} run{'s' if n > 1 else ''}" if n else ""
+    return f"{seconds(med, rng)} ({seconds_range(rng)}{runs})"
 
 
 def ratio_range(r: dict) -> tuple[float, float] | None:
@@ -105,7 +106,7 @@ def esc(text) -> str:
 
 
 def speed_table(records: list[dict]) -> str:
-    lines = ["| case | baseline | ours: median (min–max) | baseline: median (min–max) | ratio (range) "
+    lines = ["| case | baseline | ours: median (range) | baseline: median (range) | ratio (range) "
              "| ours max\\|Δw\\| | baseline max\\|Δw\\| | target | met | notes |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in records:
@@ -220,7 +221,7 @@ RANGES = (f"Every range is where another run's figure falls on this machine (the
           f"of the ratios of its back-to-back pairs (ours run i, baseline run i) widened ×{FACTORS['pairs']:g}, "
           f"a time's the min–max of its runs widened ×{FACTORS['runs']:g}; a figure without runs (`1 run`, "
           f"the fastest of n, a median over cases) ×{FACTORS['single-time']:g} (a ratio of two such "
-          f"×{FACTORS['single-ratio']:g}), a fitted exponent ±{EXPONENT:g}: the run-to-run movement measured "
+          f"×{FACTORS['single-ratio']:g}), a peak memory ×{FACTORS['memory']:g}, a fitted exponent ±{EXPONENT:g}: the run-to-run movement measured "
           f"between two runs on this 2-core machine while shared with other jobs (load 2–6). Times move with "
           f"the machine's load (the load average at the start is in the header); ratios of back-to-back pairs "
           f"much less. Figures are printed to the digits their range supports.")
