@@ -291,6 +291,13 @@ def check(render, a: list[dict], b: list[dict], needed: bool = False) -> tuple[l
             misses += [f"{path}: deterministic figure differs (- A, + B): {d}" for d in diff]
     lines.append(f"deterministic figures: {'identical' if not changed else f'{changed} lines differ'} "
                  f"in {len(ta)} files")
+    if meta_a.get("machine") != meta_b.get("machine"):
+        lines.append(f"run fact: machine A {meta_a.get('machine')!r}, B {meta_b.get('machine')!r}")
+    for k, ra in ia.items():  # a target met in one run and not the other: its figure's range holds the threshold
+        rb = ib.get(k)
+        if rb is not None and _measured("met", ra) and ra.get("met") != rb.get("met"):
+            lines.append(f"run fact: {ra['case']} / {ra['baseline']} target {ra.get('target')!r}: met in A "
+                         f"{ra.get('met')}, in B {rb.get('met')} (its figures are compared above)")
     sa = {s["name"]: s for s in meta_a.get("sections", [])}
     for s in meta_b.get("sections", []):
         if s["name"] in sa:

@@ -84,7 +84,7 @@ def met(r: dict) -> str:
 
 def borderline(r: dict) -> bool:
     """Whether another run may meet a ``ratio >= X`` target this one did not, or the other way."""
-    m = re.search(r"ratio\s*>=\s*([\d.]+)(?:\s*/\s*([\d.]+))?", str(r.get("target", "")))
+    m = re.search(r"(?:ratio\s*>=|≥)\s*([\d.]+)(?:\s*/\s*([\d.]+))?", str(r.get("target", "")))
     rng = ratio_range(r)
     if not m or not rng:
         return False
@@ -153,8 +153,8 @@ def readme_table(records: list[dict]) -> str:
         best, rest = rows[0], rows[1:]
         others = ", ".join(f"{r['baseline']} {ratio(r, False)}" for r in rest)
         acc = f"{accuracy(best, 'ours')} / {accuracy(best, 'baseline')}" if best.get("ours_max_dw") is not None else ""
-        targets = "; ".join(f"{r['baseline']}: {r['target']} ({'met' if r.get('met') else 'NOT met'})"
-                            for r in rows if r.get("target"))
+        targets = "; ".join(f"{r['baseline']}: {r['target']} ({'met' if r.get('met') else 'NOT met'}"
+                            f"{', borderline' if borderline(r) else ''})" for r in rows if r.get("target"))
         lines.append(f"| {case} | {best['baseline']} | {seconds(best['ours_s'], figure_range(best, 'ours_s'))} "
                      f"| {seconds(best['baseline_s'], figure_range(best, 'baseline_s'))} "
                      f"| **{ratio(best)}** | {others} | {acc} | {esc(targets)} |")
