@@ -300,3 +300,13 @@ def test_what_counts_as_measured():
     for key in ("iou", "ssim_median", "tear_px", "ours_max_dw", "mesh_triangles", "ours_runs", "hole_pixels",
                 "output_mb", "ours_min_s", "ours_samples", "load", "max_abs_diff", "psnr_p10", "band_length_pct"):
         assert not reproduce.noisy(key), key
+
+
+def test_a_target_inside_the_ratio_range_is_borderline():
+    """Met at the median, but another run's ratio may fall below the target: the table says so."""
+    r = paired("batch-20", "serial", 1.0, [1.6, 1.8, 2.0], target="ratio >= 1.7", met=True)
+    assert tables.met(r) == "yes (borderline)"
+    clear = paired("batch-20", "serial", 1.0, [9.0, 10.0, 11.0], target="ratio >= 1.7", met=True)
+    assert tables.met(clear) == "yes"
+    default = paired("fill-speed-auto", "inpaint-biharmonic", 0.1, [0.9, 1.1, 1.2], target="≥ 1× (default)", met=True)
+    assert tables.met(default) == "yes (borderline)"
