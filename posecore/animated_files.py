@@ -23,7 +23,6 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +33,7 @@ import numpy as np
 from .data import PixelFormat
 from .document import Document, Group, Layer
 from .errors import PosecoreError, PosecoreWarning
-from .formats import _fsync, _mode_for, format_for, write_document
+from .formats import _fsync, _mode_for, format_for, new_temp, release_signals, write_document
 from .pixels import from_working
 
 ANIMATED = {"webp": "WEBP", "png": "PNG", "apng": "PNG", "gif": "GIF"}
@@ -216,12 +215,9 @@ def encode(path: Path, output: Output, frames: Sequence[np.ndarray], fps: float,
 def atomic(path: Path):
     """A temporary file in ``path``'s folder, renamed over ``path`` when the block succeeds."""
     folder = path.parent if str(path.parent) else Path(".")
+    tmp, held = new_temp(path, folder, f".{path.name}.")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
-    except OSError as exc:
-        raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
-    os.close(fd)
-    try:
+        release_signals(held)  # a signal held since the temp file was made unwinds here: removed below
         yield Path(tmp)
         _fsync(tmp)
         os.chmod(tmp, _mode_for(path))

@@ -225,3 +225,37 @@ def test_native_library_chatter_is_silenced_and_stderr_restored(capfd):
         os.write(2, b"libpng error: IDAT: CRC error\n")
     os.write(2, b"after\n")
     assert capfd.readouterr().err == "after\n"
+
+
+@pytest.mark.parametrize("writer", ["still", "animated"])
+def test_a_signal_just_as_the_temp_file_is_made_leaves_nothing(tmp_path, monkeypatch, writer):
+    """SIGTERM delivered the moment the temp file exists (before the write's cleanup is armed):
+    the unwinding signals are held until it is, so nothing is left behind and the previous output
+    survives (the sigterm-mid-write catalogue rows hit this window under load)."""
+    import signal
+    import tempfile
+
+    from posecore.cli import Terminated, _terminate
+
+    real = tempfile.mkstemp
+
+    def mkstemp(*args, **kwargs):
+        made = real(*args, **kwargs)
+        signal.raise_signal(signal.SIGTERM)  # runs the handler at once unless the signal is held
+        return made
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    old = signal.signal(signal.SIGTERM, _terminate)
+    out = tmp_path / ("out.png" if writer == "still" else "out.webp")
+    out.write_bytes(PREVIOUS)
+    try:
+        with pytest.raises(Terminated):
+            if writer == "still":
+                write_document(out, document())
+            else:
+                from posecore.animated_files import atomic
+                with atomic(out) as tmp:
+                    tmp.write_bytes(b"frames")
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert out.read_bytes() == PREVIOUS
+    assert listing(tmp_path) == [out.name]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -74,12 +75,9 @@ def write_document(path: str | Path, document: Document) -> None:
         raise PosecoreError(f"output folder does not exist: {folder}")
     if path.is_dir():
         raise PosecoreError(f"output {path} is a folder, not a file")
+    tmp, held = new_temp(path, folder, temp_prefix(path.name, path.suffix))
     try:
-        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name, path.suffix), suffix=path.suffix, dir=folder)
-    except OSError as exc:  # a read-only folder, no space for even an empty file, ...
-        raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
-    os.close(fd)
-    try:
+        release_signals(held)  # a signal that came since the temp file was made unwinds from here: removed below
         try:
             with quiet_native_stderr():
                 fmt.write(Path(tmp), document)
@@ -97,6 +95,36 @@ def write_document(path: str | Path, document: Document) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+#: the signals that unwind the CLI (SIGINT as KeyboardInterrupt, SIGTERM/SIGHUP as cli.Terminated)
+UNWINDING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def new_temp(path: Path, folder: Path, prefix: str) -> tuple[str, object]:
+    """A new empty temp file for ``path`` in ``folder``, and the signal mask to restore.
+
+    The unwinding signals are held from before the file exists: the caller enters the ``try``
+    that removes the file, then calls :func:`release_signals` in it, so a signal arriving just
+    as the file is made cannot leave it behind (it used to, between ``mkstemp`` and the ``try``).
+    """
+    try:
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, UNWINDING)
+    except (AttributeError, ValueError, OSError):  # no pthread_sigmask on this platform
+        held = None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=path.suffix, dir=folder)
+    except OSError as exc:  # a read-only folder, no space for even an empty file, ...
+        release_signals(held)
+        raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
+    os.close(fd)
+    return tmp, held
+
+
+def release_signals(held) -> None:
+    """Restore the signal mask :func:`new_temp` saved (held signals are delivered now)."""
+    if held is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def temp_prefix(name: str, suffix: str) -> str:
