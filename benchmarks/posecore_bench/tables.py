@@ -10,6 +10,12 @@ generated sections (``<!-- bench:NAME:begin -->`` ... ``<!-- bench:NAME:end -->`
 (:data:`SECTIONS`).  Nothing is typed in by hand: a figure that is not in the records is
 not in the tables.  ``--check`` writes nothing and exits 1 when a file is not what the
 records give, or when one of those READMEs has a figure outside its generated sections.
+
+    python -m posecore_bench.tables A.json --reproduce B.json [--needed]
+
+writes nothing: it lists every figure these tables print from run ``A`` and whether run ``B``
+reproduces it (inside ``A``'s printed range, or printed identically for a deterministic figure;
+:mod:`.reproduce`), and exits 1 on a miss.
 """
 from __future__ import annotations
 
