@@ -75,15 +75,9 @@ def write_document(path: str | Path, document: Document) -> None:
         raise PosecoreError(f"output folder does not exist: {folder}")
     if path.is_dir():
         raise PosecoreError(f"output {path} is a folder, not a file")
-    tmp = None
+    tmp, held = new_temp(path, folder, temp_prefix(path.name, path.suffix))
     try:
-        with signals_deferred():  # a signal while the temp file is made comes once its name is known
-            try:
-                fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name, path.suffix), suffix=path.suffix,
-                                           dir=folder)
-            except OSError as exc:  # a read-only folder, no space for even an empty file, ...
-                raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
-            os.close(fd)
+        release_signals(held)  # a signal that came since the temp file was made unwinds from here: removed below
         try:
             with quiet_native_stderr():
                 fmt.write(Path(tmp), document)
@@ -96,32 +90,41 @@ def write_document(path: str | Path, document: Document) -> None:
         except OSError as exc:  # disk full, permissions, ...: bad luck, not a bug
             raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
     except BaseException:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
         raise
 
 
-@contextlib.contextmanager
-def signals_deferred():
-    """SIGINT, SIGTERM and SIGHUP that arrive inside the block reach their handlers at its end
-    (in the main thread; elsewhere the handlers stay as they are)."""
-    caught: list[int] = []
-    saved = {}
+#: the signals that unwind the CLI (SIGINT as KeyboardInterrupt, SIGTERM/SIGHUP as cli.Terminated)
+UNWINDING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def new_temp(path: Path, folder: Path, prefix: str) -> tuple[str, object]:
+    """A new empty temp file for ``path`` in ``folder``, and the signal mask to restore.
+
+    The unwinding signals are held from before the file exists: the caller enters the ``try``
+    that removes the file, then calls :func:`release_signals` in it, so a signal arriving just
+    as the file is made cannot leave it behind (it used to, between ``mkstemp`` and the ``try``).
+    """
     try:
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-            saved[sig] = signal.signal(sig, lambda signum, frame: caught.append(signum))
-    except ValueError:  # not the main thread: signals go to the main thread's handlers anyway
-        pass
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, UNWINDING)
+    except (AttributeError, ValueError, OSError):  # no pthread_sigmask on this platform
+        held = None
     try:
-        yield
-    finally:
-        for sig, handler in saved.items():
-            signal.signal(sig, handler)
-        for signum in caught:
-            signal.raise_signal(signum)
+        fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=path.suffix, dir=folder)
+    except OSError as exc:  # a read-only folder, no space for even an empty file, ...
+        release_signals(held)
+        raise PosecoreError(f"cannot write {path}: {exc.strerror or exc}") from None
+    os.close(fd)
+    return tmp, held
+
+
+def release_signals(held) -> None:
+    """Restore the signal mask :func:`new_temp` saved (held signals are delivered now)."""
+    if held is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def temp_prefix(name: str, suffix: str) -> str:
