@@ -100,6 +100,7 @@ def _main(argv) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", PosecoreWarning)
             code = run(argv)
+            sys.stdout.flush()  # a reader that went away shows here, not at the interpreter's exit
         for w in caught:
             if issubclass(w.category, PosecoreWarning):
                 say("warning", w.message)
@@ -110,6 +111,12 @@ def _main(argv) -> int:
     except KeyboardInterrupt:
         say("error", "interrupted")
         return 130
+    except BrokenPipeError:  # the reader went away (``posecore plugins | head -1``): nothing to say
+        try:  # the interpreter's last flush must not fail again
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is no file (embedded)
+            pass
+        return 141  # as a shell reports a command ended by SIGPIPE
     except Terminated as exc:
         say("error", f"terminated by {signal.Signals(exc.signum).name}")
         return 128 + exc.signum

@@ -4,9 +4,11 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
+import pytest
 
 from helpers import SAMPLES
 
@@ -82,3 +84,21 @@ def test_missing_input_and_usage_errors_are_one_line(tmp_path):
         assert run.returncode == 2, args
         lines = run.stderr.splitlines()
         assert len(lines) == 1 and lines[0].startswith("posecore: error: "), run.stderr
+
+
+@pytest.mark.parametrize("how", ["module", "command"])
+def test_a_reader_that_went_away_gets_no_error(how):
+    """``posecore plugins | head -1`` after head has quit: no message, no traceback, the exit
+    status of a command ended by SIGPIPE (not an internal error's 1)."""
+    import shutil
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before anything is written
+    command = shutil.which("posecore", path=str(Path(sys.executable).parent))
+    argv = [sys.executable, "-m", "posecore"] if how == "module" or command is None else [command]
+    try:
+        proc = subprocess.run(argv + ["plugins"], stdout=write, stderr=subprocess.PIPE, text=True,
+                              timeout=120)
+    finally:
+        os.close(write)
+    assert proc.stderr == ""
+    assert proc.returncode == 141
