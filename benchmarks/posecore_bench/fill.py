@@ -176,6 +176,17 @@ def quality(filled, truth, area, drawn=None):
 
 # --------------------------------------------------------------------------- runs
 
+def _warm_up(meths, case) -> None:
+    """One untimed call of every method on ``case``: compiled kernels (numba's, on the first run
+    after a source change) are built before any time is taken."""
+    remaining, hole, avoid, _ = engine_hole(case)
+    for _, fn in meths:
+        try:
+            fn(remaining.copy(), hole.copy(), avoid.copy())
+        except Exception:  # a failing method fails again below, where it becomes a record
+            pass
+
+
 def run_family(seed, quick=False, keep=()):
     """Records of every method on every case of the family ``seed``; pictures of ``keep``."""
     from . import fill_art
@@ -185,6 +196,7 @@ def run_family(seed, quick=False, keep=()):
         cases = fill_art.family(seed)
     meths, notes = methods()
     recs, shots = [], {}
+    _warm_up(meths, cases[0])
     for case in cases:
         remaining, hole, avoid, arm = engine_hole(case)
         area = hole & (arm[..., 3] <= 1.0 / 255.0)
