@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import plugins
+from . import plugins, root_seal
 from .data import Patch, Rig, nonzero_box
 from .document import place
 from .pixels import CanvasView, PastedCanvas, disjoint_over_into, exceeds_alpha, over_into, window_of
@@ -85,6 +85,7 @@ def _compose(layer_alpha, hdr: bool, remaining, posed, fill, unread, own_remaini
         np.copyto(filled[hy0:hy1, hx0:hx1], np.asarray(result[hy0:hy1, hx0:hx1], np.float32),
                   where=hole[hy0:hy1, hx0:hx1, None])
         del result, given
+        _seal(filled, parts_all, (x0, y0), hole, remaining, hole_box)
     del footprint
     filled_box = filled[y0:y1, x0:x1].copy()  # what ``under`` keeps under opaque parts
     composite = filled  # (composed in place: the filled layer is no longer needed outside the box)
@@ -123,6 +124,23 @@ def _compose(layer_alpha, hdr: bool, remaining, posed, fill, unread, own_remaini
         return out
 
     return composite, under, hole
+
+
+def _seal(filled, parts_all, parts_origin, hole, remaining, hole_box) -> None:
+    """:func:`~posecore.root_seal.seal_root` on the hole's box grown by what it reads, in place."""
+    h, w = hole.shape
+    m = root_seal.GAP + int(root_seal.BAND) + 2
+    sx0, sy0 = max(hole_box[0] - m, 0), max(hole_box[1] - m, 0)
+    sx1, sy1 = min(hole_box[2] + m, w), min(hole_box[3] + m, h)
+    px, py = parts_origin
+    parts_alpha = np.zeros((sy1 - sy0, sx1 - sx0), np.float32)
+    ax0, ay0 = max(sx0, px), max(sy0, py)
+    ax1, ay1 = min(sx1, px + parts_all.shape[1]), min(sy1, py + parts_all.shape[0])
+    if ax1 > ax0 and ay1 > ay0:
+        parts_alpha[ay0 - sy0:ay1 - sy0, ax0 - sx0:ax1 - sx0] = parts_all[ay0 - py:ay1 - py, ax0 - px:ax1 - px, 3]
+    sub_hole = hole[sy0:sy1, sx0:sx1]
+    kept = (remaining[sy0:sy1, sx0:sx1, 3] >= root_seal.OPAQUE) & ~sub_hole
+    root_seal.seal_root(filled[sy0:sy1, sx0:sx1], parts_alpha, sub_hole, kept)
 
 
 def unread_seams(rigs: Sequence[Rig], box=None) -> np.ndarray | None:
