@@ -27,6 +27,10 @@ def compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence["PosedPart
             unread: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fill the vacated area and put the posed parts back.
 
+    After the fill (any filler but ``none``) the root is sealed: vacated pixels left clear in
+    a narrow notch between the posed parts and the body's kept rim take the body's colour
+    (:func:`posecore.root_seal.seal_root`).
+
     Parameters
     ----------
     layer : the source layer, before any part was taken off.
@@ -85,7 +89,8 @@ def _compose(layer_alpha, hdr: bool, remaining, posed, fill, unread, own_remaini
         np.copyto(filled[hy0:hy1, hx0:hx1], np.asarray(result[hy0:hy1, hx0:hx1], np.float32),
                   where=hole[hy0:hy1, hx0:hx1, None])
         del result, given
-        _seal(filled, parts_all, (x0, y0), hole, remaining, hole_box)
+        if fill != "none":  # ("none": the vacated area stays clear, the root's notch too)
+            _seal(filled, parts_all, (x0, y0), hole, remaining, hole_box)
     del footprint
     filled_box = filled[y0:y1, x0:x1].copy()  # what ``under`` keeps under opaque parts
     composite = filled  # (composed in place: the filled layer is no longer needed outside the box)

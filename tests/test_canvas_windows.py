@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import posecore
+from posecore import root_seal
 from posecore.data import PixelFormat
 from posecore.document import place
 from posecore.pixels import disjoint_over, over
@@ -38,6 +39,9 @@ def old_compose(layer: np.ndarray, remaining: np.ndarray, posed: Sequence[PosedP
         result = posecore.plugins.get("hole_fillers", fill).fill(remaining.copy(), hole.copy(), avoid)
         filled = remaining.copy()
         filled[hole] = np.asarray(result, np.float32)[hole]
+        if fill != "none":  # the root's notch sealed as compose does, here on the whole canvas
+            kept = (remaining[..., 3] >= root_seal.OPAQUE) & ~hole
+            root_seal.seal_root(filled, parts_all[..., 3], hole, kept)
     composite = filled
     for p in posed:
         composite = disjoint_over(place(p.patch.pixels, p.patch.x, p.patch.y, w, h), composite)
