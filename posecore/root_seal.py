@@ -64,19 +64,34 @@ def root_notch(filled_alpha: np.ndarray, parts_alpha: np.ndarray, hole: np.ndarr
     hole : (H, W) bool, the vacated area.
     kept : (H, W) bool, the body's opaque pixels the selection left (not vacated).
     """
-    opaque = (filled_alpha >= OPAQUE) | (parts_alpha >= OPAQUE)
+    out = np.zeros_like(hole)
     shown = 1.0 - (1.0 - filled_alpha) * (1.0 - parts_alpha)
     candidates = hole & (shown < 1.0 - 1.0 / 512)
     # the root: kept opaque body pixels touching the vacated area
     root = kept & ndimage.binary_dilation(hole, np.ones((3, 3), bool))
     if not candidates.any() or not root.any():
-        return np.zeros_like(hole)
-    near = ndimage.distance_transform_edt(~root) <= band
-    full = bridged(opaque, gap)
+        return out
+    candidates &= ndimage.distance_transform_edt(~root) <= band
+    box = _box(candidates, gap + 3)
+    if box is None:
+        return out
+    opaque = (filled_alpha[box] >= OPAQUE) | (parts_alpha[box] >= OPAQUE)
+    full = bridged(opaque, gap)  # (on the candidates' box: a bridge reads gap px around them)
     # clear pixels bridged over, and part-covered ones inside what the bridges close (not
     # the soft outline of the art against the backdrop)
     inside = ~opaque | ndimage.binary_erosion(full, np.ones((3, 3), bool), border_value=1)
-    return candidates & near & full & inside
+    out[box] = candidates[box] & full & inside
+    return out
+
+
+def _box(mask: np.ndarray, margin: int):
+    """The slices of ``mask``'s nonzero box grown by ``margin`` (clipped), None when empty."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if rows.size == 0:
+        return None
+    h, w = mask.shape
+    return (slice(max(rows[0] - margin, 0), min(rows[-1] + margin + 1, h)),
+            slice(max(cols[0] - margin, 0), min(cols[-1] + margin + 1, w)))
 
 
 def seal_root(filled: np.ndarray, parts_alpha: np.ndarray, hole: np.ndarray, kept: np.ndarray,
@@ -94,8 +109,10 @@ def seal_root(filled: np.ndarray, parts_alpha: np.ndarray, hole: np.ndarray, kep
     """
     notch = root_notch(filled[..., 3], parts_alpha, hole, kept, gap, band)
     n = int(notch.sum())
-    if n:
-        _, (iy, ix) = ndimage.distance_transform_edt(~kept, return_indices=True)
-        ys, xs = np.nonzero(notch)
-        filled[ys, xs] = filled[iy[ys, xs], ix[ys, xs]]
+    if n:  # (the nearest kept pixel is within ``band``: the root is kept)
+        box = _box(notch, int(np.ceil(band)) + 1)
+        _, (iy, ix) = ndimage.distance_transform_edt(~kept[box], return_indices=True)
+        sub = filled[box]
+        ys, xs = np.nonzero(notch[box])
+        sub[ys, xs] = sub[iy[ys, xs], ix[ys, xs]]
     return n
