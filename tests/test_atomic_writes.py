@@ -227,33 +227,35 @@ def test_native_library_chatter_is_silenced_and_stderr_restored(capfd):
     assert capfd.readouterr().err == "after\n"
 
 
-def test_a_signal_while_the_temp_file_is_made_removes_it(tmp_path, monkeypatch):
-    """SIGTERM right after the temp file exists and before its name is returned (the CLI's
-    handler raises): the handler runs once the name is known, so the file is removed."""
+@pytest.mark.parametrize("writer", ["still", "animated"])
+def test_a_signal_just_as_the_temp_file_is_made_leaves_nothing(tmp_path, monkeypatch, writer):
+    """SIGTERM delivered the moment the temp file exists (before the write's cleanup is armed):
+    the unwinding signals are held until it is, so nothing is left behind and the previous output
+    survives (the sigterm-mid-write catalogue rows hit this window under load)."""
     import signal
     import tempfile
 
     from posecore.cli import Terminated, _terminate
-    made = []
+
     real = tempfile.mkstemp
 
     def mkstemp(*args, **kwargs):
-        fd, name = real(*args, **kwargs)
-        made.append(name)
-        os.kill(os.getpid(), signal.SIGTERM)  # handled at the next bytecode: still in here
-        for _ in range(1000):
-            pass
-        return fd, name
-
+        made = real(*args, **kwargs)
+        signal.raise_signal(signal.SIGTERM)  # runs the handler at once unless the signal is held
+        return made
     monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
-    saved = signal.signal(signal.SIGTERM, _terminate)
+    old = signal.signal(signal.SIGTERM, _terminate)
+    out = tmp_path / ("out.png" if writer == "still" else "out.webp")
+    out.write_bytes(PREVIOUS)
     try:
-        out = tmp_path / "out.png"
-        out.write_bytes(PREVIOUS)
         with pytest.raises(Terminated):
-            write_document(out, document())
+            if writer == "still":
+                write_document(out, document())
+            else:
+                from posecore.animated_files import atomic
+                with atomic(out) as tmp:
+                    tmp.write_bytes(b"frames")
     finally:
-        signal.signal(signal.SIGTERM, saved)
-    assert made and not Path(made[0]).exists()
+        signal.signal(signal.SIGTERM, old)
     assert out.read_bytes() == PREVIOUS
-    assert listing(tmp_path) == ["out.png"]
+    assert listing(tmp_path) == [out.name]
