@@ -140,14 +140,18 @@ def kind_table(records: list[dict]) -> str:
     return "\n".join(lines)
 
 
+#: rows that are physical floors, not peers (one ``np.copyto`` of the output): never "strongest"
+FLOORS = frozenset({"copyto"})
+
+
 def by_case(records: list[dict]) -> dict[str, list[dict]]:
     """Timed rows grouped by case, in run order; within a case the strongest baseline first
-    (the lowest ratio: the peer that comes closest to ours)."""
+    (the lowest ratio: the peer that comes closest to ours), the floors (:data:`FLOORS`) last."""
     cases: dict[str, list[dict]] = {}
     for r in records:
         if r.get("ratio") is not None:
             cases.setdefault(r["case"], []).append(r)
-    return {c: sorted(rows, key=lambda r: r["ratio"]) for c, rows in cases.items()}
+    return {c: sorted(rows, key=lambda r: (r["baseline"] in FLOORS, r["ratio"])) for c, rows in cases.items()}
 
 
 def readme_table(records: list[dict]) -> str:
