@@ -418,10 +418,16 @@ def _connected(workers: int, scheduler: str | None, client=None):
         yield c
 
 
-#: the nanny's environment for worker processes: Dask's default MALLOC_TRIM_THRESHOLD_
-#: turns off glibc's adaptive mmap threshold, so every large numpy temporary is a fresh
-#: mmap with its page faults (posecore's jobs ran ~40 % slower); keep one thread per process
-WORKER_ENVIRON = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+#: Dask settings for the worker processes of :func:`local_cluster`:
+#:
+#: * the nanny's environment: Dask's default MALLOC_TRIM_THRESHOLD_ turns off glibc's
+#:   adaptive mmap threshold, so every large numpy temporary is a fresh mmap with its page
+#:   faults (posecore's jobs ran ~40 % slower); keep one thread per process;
+#: * no statistical profiler: each worker samples its stacks every 10 ms for a dashboard the
+#:   cluster does not serve, which cost 15-20 % of a worker's CPU per job (and the
+#:   scheduler's time to take in the samples).
+WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                 "distributed.worker.profile.enabled": False}
 
 
 @contextlib.contextmanager
@@ -429,7 +435,7 @@ def local_cluster(workers: int):
     """A LocalCluster of ``workers`` single-threaded processes, quiet, set up for posecore."""
     import dask
     from distributed import LocalCluster
-    with dask.config.set(WORKER_ENVIRON), LocalCluster(
+    with dask.config.set(WORKER_CONFIG), LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
             silence_logs=logging.CRITICAL) as cluster:
         yield cluster

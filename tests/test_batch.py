@@ -117,6 +117,26 @@ def test_a_failing_job_reports_one_line_and_the_others_finish_then_reruns_skip(s
     assert forced.stdout.startswith("batch: 3 done, 0 skipped, 1 failed")
 
 
+#: whether Dask's statistical profiler is switched on in a worker (a lambda: sent by value)
+_profiling = lambda: bool(__import__("dask").config.get("distributed.worker.profile.enabled"))  # noqa: E731
+
+
+def test_the_local_clusters_workers_run_without_malloc_trim_or_profiler():
+    from distributed import Client
+
+    from posecore.batch import local_cluster
+    with local_cluster(2) as cluster, Client(cluster) as client:
+        trim = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_", "unset"))
+        profiled = client.run(_profiling)
+        # a profiling worker files its stack samples once a second (3 cycles in 3 s, busy or not)
+        client.gather(client.map(time.sleep, [1.5, 1.5], pure=False))
+        time.sleep(1.5)
+        samples = client.run(lambda dask_worker: len(dask_worker.profile_history))
+    assert set(trim.values()) == {"unset"} and len(trim) == 2
+    assert set(profiled.values()) == {False}
+    assert set(samples.values()) == {0}
+
+
 def test_a_killed_workers_jobs_are_rerun_elsewhere_with_nothing_lost(serial):
     from distributed import Client
 
@@ -161,7 +181,8 @@ def test_an_existing_scheduler_with_dask_worker_processes(serial, tmp_path):
         address = json.loads(sched_file.read_text())["address"]
         (tmp_path / "dask").mkdir()                    # the README's worker configuration
         (tmp_path / "dask" / "posecore.yaml").write_text(
-            "distributed: {nanny: {pre-spawn-environ: {MALLOC_TRIM_THRESHOLD_: null}}}\n")
+            "distributed: {nanny: {pre-spawn-environ: {MALLOC_TRIM_THRESHOLD_: null}}, "
+            "worker: {profile: {enabled: false}}}\n")
         worker_env = dict(env, DASK_CONFIG=str(tmp_path / "dask"))
         procs.append(subprocess.Popen([str(bin_dir / "dask"), "worker", address, "--nworkers", "2",
                                        "--nthreads", "1", "--no-dashboard"],
@@ -171,7 +192,9 @@ def test_an_existing_scheduler_with_dask_worker_processes(serial, tmp_path):
         from distributed import Client
         with Client(address, timeout=30) as client:
             seen = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_", "unset"))
+            profiled = client.run(_profiling)
         assert len(seen) == 2 and set(seen.values()) == {"unset"}
+        assert set(profiled.values()) == {False}      # the README's yaml reaches the workers
         assert proc.returncode == 0, proc.stderr
         assert proc.stdout.startswith("batch: 8 done, 0 skipped, 0 failed")
         assert files(d / "remote") == expected
