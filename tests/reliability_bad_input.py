@@ -8,6 +8,7 @@ output is intact and no temp file is left (the catalogue's runner checks both).
 from __future__ import annotations
 
 import atexit
+import contextlib
 import json
 import os
 import signal
@@ -111,6 +112,10 @@ def kill_when_writing(d: Path, out: str, sig: int) -> None:
         return None
 
     def watch():
+        # this thread first when it wakes (root may raise its priority; CI runs as root): on a
+        # loaded machine a watcher at the test run's own priority could sleep through the write
+        with contextlib.suppress(OSError):
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), -10)
         end = time.monotonic() + 300
         pid, scanned = None, 0.0
         while time.monotonic() < end:
