@@ -53,8 +53,12 @@ def two_part_spec(n_parts=3):
 
 # --------------------------------------------------------------------------- the Limits object
 
-def test_defaults_and_each_variable():
+def test_defaults_and_each_variable(monkeypatch):
+    import posecore.limits
+    # the memory default follows the machine's available memory, which moves between two reads
+    monkeypatch.setattr(posecore.limits, "available_memory", lambda: 8 << 30)
     assert Limits.from_env({}) == Limits()
+    assert Limits().max_memory == int((8 << 30) * posecore.limits.DEFAULT_MEMORY_SHARE)
     lim = Limits.from_env({"POSECORE_MAX_PIXELS": "10", "POSECORE_MAX_ARCHIVE_BYTES": "20",
                            "POSECORE_MAX_PARTS": "3", "POSECORE_MAX_JOINTS": "4"})
     assert (lim.max_pixels, lim.max_archive_bytes, lim.max_parts, lim.max_joints) == (10, 20, 3, 4)
