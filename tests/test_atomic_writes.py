@@ -259,3 +259,41 @@ def test_a_signal_just_as_the_temp_file_is_made_leaves_nothing(tmp_path, monkeyp
         signal.signal(signal.SIGTERM, old)
     assert out.read_bytes() == PREVIOUS
     assert listing(tmp_path) == [out.name]
+
+
+def test_a_signal_as_the_encoder_opens_its_file_prints_no_second_line(tmp_path, monkeypatch, capfd):
+    """An interrupt landing the moment OpenImageIO has opened the temp file (before any row is
+    written): the half-made PNG is closed while native stderr is silenced, so libpng's
+    "No IDATs written into file" never follows posecore's one error line (the sighup-mid-write
+    catalogue row caught it in CI), and nothing is left behind."""
+    import gc
+
+    import posecore.formats.oiio as oiio_format
+    real = oiio_format.oiio.ImageOutput
+
+    class Interrupted:
+        def __init__(self, out):
+            self.out = out
+
+        def open(self, *args):
+            self.out.open(*args)
+            raise KeyboardInterrupt      # as the CLI's SIGINT handler would, right after open()
+
+        def __getattr__(self, name):
+            return getattr(self.out, name)
+
+    class Outputs:
+        @staticmethod
+        def create(*args):
+            return Interrupted(real.create(*args))
+    monkeypatch.setattr(oiio_format.oiio, "ImageOutput", Outputs)
+    out = tmp_path / "out.png"
+    out.write_bytes(PREVIOUS)
+    capfd.readouterr()
+    with pytest.raises(KeyboardInterrupt) as info:
+        write_document(out, document())
+    del info
+    gc.collect()
+    assert capfd.readouterr().err == ""
+    assert out.read_bytes() == PREVIOUS
+    assert listing(tmp_path) == ["out.png"]

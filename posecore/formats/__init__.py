@@ -12,6 +12,7 @@ import os
 import signal
 import sys
 import tempfile
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -210,6 +211,11 @@ def quiet_native_stderr():
         os.dup2(sink, 2)
         try:
             yield
+        except BaseException as exc:
+            # native objects the failed call still holds (in its frames' locals) are freed
+            # now, while fd 2 is silenced, not when the error is reported
+            traceback.clear_frames(exc.__traceback__)
+            raise
         finally:
             os.dup2(saved, 2)
     finally:

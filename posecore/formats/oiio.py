@@ -304,11 +304,14 @@ def _encode(target, ext: str, spec, strips, what) -> None:
     out = oiio.ImageOutput.create(ext)
     if out is None:
         raise PosecoreError(f"cannot write {what}: {_first_line(oiio.geterror(), 'unknown format')}")
-    if not out.open(str(target), spec):
-        raise PosecoreError(f"cannot write {what}: {_first_line(out.geterror(), 'cannot open for writing')}")
-    if isinstance(strips, np.ndarray):
-        strips = [(0, spec.height, strips)]
+    # closed in the finally whatever unwinds (a signal landing as open() returns, too): an
+    # output left open is finished by its destructor later, outside quiet_native_stderr, and
+    # libpng prints "No IDATs written into file" after posecore's one error line
     try:
+        if not out.open(str(target), spec):
+            raise PosecoreError(f"cannot write {what}: {_first_line(out.geterror(), 'cannot open for writing')}")
+        if isinstance(strips, np.ndarray):
+            strips = [(0, spec.height, strips)]
         ok = True
         for y0, y1, rows in strips:
             rows = np.ascontiguousarray(rows)
