@@ -14,6 +14,7 @@ from posecore.data import Patch
 from posecore.pipeline import is_folded
 from posecore.warpers import maps
 from posecore.warpers.mesh import MeshWarper, warp_reference
+from posecore.warpers.raster import rasterize
 
 from helpers import SAMPLES
 
@@ -92,6 +93,37 @@ def test_the_identity_is_exact(rigs):
                                   (rig.part.x, rig.part.y))[..., 0] != maps.OUTSIDE
         assert covered[px[..., 3] > 0].all()
         assert np.array_equal(inside[covered], px[covered])
+
+
+def test_spans_of_every_length_write_only_their_own_pixels():
+    """Overlapping triangles from a fraction of a pixel to 14 px wide, in a random order: spans of
+    0 to 14 pixels, shorter and longer than the branch-free head (``maps.HEAD``).  The map covers
+    exactly the pixels the per-pixel reference covers, with the value of the triangle drawn last:
+    a head store past a span's end lands in the spill pixel, never on a neighbour's pixel."""
+    rng = np.random.default_rng(0)
+    n = 400
+    centre = rng.uniform(2, 38, (n, 1, 2))
+    size = rng.uniform(0.3, 7.0, (n, 1, 1))
+    screen = (centre + size * rng.uniform(-1, 1, (n, 3, 2))).reshape(-1, 2)
+    triangles = np.arange(3 * n).reshape(n, 3)
+    attr = rng.uniform(0, 100, screen.shape)  # unrelated per triangle: a stray store shows
+    order = rng.permutation(n)
+    box = (0, 0, 40, 40)
+    where = maps.source_map(screen, triangles, order, attr, box, (0, 0))
+    coords, hit = rasterize(screen, triangles, order, attr, box)
+    assert np.array_equal(where[..., 0] != maps.OUTSIDE, hit)
+    assert (where[~hit] == maps.OUTSIDE).all()
+    assert np.abs(where[hit] - (coords[hit] - 0.5)).max() < 1e-4
+    assert hit.sum() > 500
+
+
+def test_a_source_map_needs_its_spill_pixel():
+    screen = np.array([[0.0, 0.0], [8.0, 0.0], [0.0, 8.0]])
+    args = (screen, np.array([[0, 1, 2]]), np.arange(1), screen, (0, 0, 8, 8), (0, 0))
+    with pytest.raises(ValueError):
+        maps.fill_source_map(*args, np.full(2 * 8 * 8, maps.OUTSIDE, np.float32))
+    where = maps.fill_source_map(*args, maps.scratch_map(8, 8))
+    assert where.shape == (8, 8, 2) and (where[..., 0] != maps.OUTSIDE).sum() == 36
 
 
 def test_remap_is_exact_bilinear_on_float_pixels():

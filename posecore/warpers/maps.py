@@ -10,6 +10,9 @@ centres on an edge are covered by both triangles.  A row's span ends are where t
 crosses the triangle's edges, each edge evaluated from its lower vertex to its upper one,
 so two triangles sharing an edge compute the same crossing: no cracks.  Where the posed mesh
 folds over itself the triangle drawn last wins.
+
+The map's buffer ends in one spill pixel: a span's first :data:`HEAD` stores are made
+without a branch, those past the span's end into the spill (:func:`_span`).
 """
 from __future__ import annotations
 
@@ -25,6 +28,8 @@ from .raster import triangle_at
 OUTSIDE = np.float32(-16.0)
 #: pixel centres this close to a triangle (in pixels) count as inside it
 TOL = 1e-6
+#: pixels of every row span stored without a branch (the rest of a longer span in a loop)
+HEAD = 4
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
@@ -104,19 +109,34 @@ def _source_map(screen, tris, order, attr, x0, y0, h, w, sx, sy, flat):
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy", boundscheck=False)
 def _span(flat, row, xl, xr, x0, xlast, uo, ux, uy, vo, vx, vy, py):
-    """Fill the pixels of row ``py`` whose centres lie in [xl - TOL, xr + TOL]."""
+    """Fill the pixels of row ``py`` whose centres lie in [xl - TOL, xr + TOL].
+
+    The first :data:`HEAD` pixels are stored unconditionally, those past the span's end into
+    the spill pixel (the last of ``flat``): most spans of a small triangle are that short,
+    and a loop whose length varies row by row costs a mispredicted branch per row.
+    """
     c0 = max(int(math.ceil(xl - TOL - 0.5)), x0)
     c1 = min(int(math.floor(xr + TOL - 0.5)), xlast)
+    n = c1 - c0 + 1
     u = uo + ux * c0 + uy * py
     v = vo + vx * c0 + vy * py
-    # unsigned indices: no negative-index wraparound in the innermost loop
+    # unsigned indices: no negative-index wraparound in the stores
     i = uint64(2 * (row + c0))
-    for _ in range(c1 - c0 + 1):
-        flat[i] = u
-        flat[i + uint64(1)] = v
+    spill = uint64(flat.shape[0] - 2)
+    for j in range(HEAD):
+        k = i + uint64(2 * j) if j < n else spill
+        flat[k] = u
+        flat[k + uint64(1)] = v
         u += ux
         v += vx
-        i += uint64(2)
+    if n > HEAD:
+        k = i + uint64(2 * HEAD)
+        for _ in range(n - HEAD):
+            flat[k] = u
+            flat[k + uint64(1)] = v
+            u += ux
+            v += vx
+            k += uint64(2)
 
 
 def source_map(screen: np.ndarray, triangles: np.ndarray, order: np.ndarray, attr: np.ndarray,
@@ -140,19 +160,30 @@ def source_map(screen: np.ndarray, triangles: np.ndarray, order: np.ndarray, att
     """
     x0, y0, x1, y1 = box
     h, w = max(y1 - y0, 0), max(x1 - x0, 0)
-    out = np.full((h, w, 2), OUTSIDE, np.float32)
-    fill_source_map(screen, triangles, order, attr, box, origin, out)
-    return out
+    return fill_source_map(screen, triangles, order, attr, box, origin,
+                           np.full(map_floats(h, w), OUTSIDE, np.float32))
 
 
-def fill_source_map(screen, triangles, order, attr, box, origin, out: np.ndarray) -> None:
-    """:func:`source_map` into ``out`` ((h, w, 2) float32, C-contiguous, already :data:`OUTSIDE`)."""
-    if not out.flags.c_contiguous:
-        raise ValueError("fill_source_map needs a C-contiguous map")
-    if out.size and len(order):
+def map_floats(h: int, w: int) -> int:
+    """Floats in the buffer of an (h, w) source map: the map, then one spill pixel."""
+    return 2 * h * w + 2
+
+
+def fill_source_map(screen, triangles, order, attr, box, origin, buf: np.ndarray) -> np.ndarray:
+    """:func:`source_map` into ``buf``, a buffer of :func:`map_floats` float32 already :data:`OUTSIDE`.
+
+    Returns the (h, w, 2) map, a view of ``buf``; the spill pixel after it takes the stores of
+    the span heads that fall past a span's end (:func:`_span`).
+    """
+    x0, y0, x1, y1 = box
+    h, w = max(y1 - y0, 0), max(x1 - x0, 0)
+    if buf.dtype != np.float32 or buf.shape != (map_floats(h, w),) or not buf.flags.c_contiguous:
+        raise ValueError(f"fill_source_map needs a C-contiguous float32 buffer of {map_floats(h, w)} floats")
+    if h and w and len(order):
         _source_map(np.ascontiguousarray(screen, np.float64), _indices(triangles), _indices(order),
-                    np.ascontiguousarray(attr, np.float64), box[0], box[1], out.shape[0], out.shape[1],
-                    float(origin[0]) + 0.5, float(origin[1]) + 0.5, out.reshape(-1))
+                    np.ascontiguousarray(attr, np.float64), x0, y0, h, w,
+                    float(origin[0]) + 0.5, float(origin[1]) + 0.5, buf)
+    return buf[:2 * h * w].reshape(h, w, 2)
 
 
 def _indices(a: np.ndarray) -> np.ndarray:
@@ -166,18 +197,19 @@ KEEP_FLOATS = 2 ** 23
 
 
 def scratch_map(h: int, w: int) -> np.ndarray:
-    """A (h, w, 2) float32 map filled with :data:`OUTSIDE`, in memory this thread reuses.
+    """A buffer for an (h, w) source map (:func:`map_floats`) filled with :data:`OUTSIDE`, in
+    memory this thread reuses.
 
     A frame's map is dropped as soon as it is sampled; reusing its memory spares the page
     faults of a fresh allocation.  Valid until the thread's next call.
     """
-    n = h * w * 2
+    n = map_floats(h, w)
     buf = getattr(_scratch, "buf", None)
     if buf is None or buf.size < n:
-        buf = np.empty(max(n, 1), np.float32)
+        buf = np.empty(n, np.float32)
         if n <= KEEP_FLOATS:
             _scratch.buf = buf
-    out = buf[:n].reshape(h, w, 2)
+    out = buf[:n]
     out.fill(OUTSIDE)
     return out
 

@@ -49,8 +49,8 @@ class MeshWarper:
         """Posed pixels of ``part`` for mesh vertices moved from ``rest`` to ``posed``."""
         height, width = canvas
         box = posed_box(posed, width, height)
-        where = scratch_map(box[3] - box[1], box[2] - box[0])
-        fill_source_map(posed, triangles, order, rest, box, (part.x, part.y), where)
+        buf = scratch_map(box[3] - box[1], box[2] - box[0])
+        where = fill_source_map(posed, triangles, order, rest, box, (part.x, part.y), buf)
         return Patch(sample_map(part.pixels, where), box[0], box[1])
 
 
