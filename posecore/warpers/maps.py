@@ -79,32 +79,36 @@ def _source_map(screen, tris, order, attr, x0, y0, h, w, sx, sy, flat):
         above1 = qy1 - TOL
         row = (r0 - y0) * w - x0      # flat pixel index of column 0 of row py
         py = r0
+        yc = r0 + 0.5                 # the row's centre, py + 0.5 (kept as a float: no conversion a row)
         # rows below vertex 1: the long edge and edge 0-1
-        while py <= r1 and py + 0.5 < above1:
-            dy = max(py + 0.5, qy0) - qy0
+        while py <= r1 and yc < above1:
+            dy = max(yc, qy0) - qy0
             xa = qx0 + dy * s02
             xb = qx0 + dy * s01
-            _span(flat, row, min(xa, xb), max(xa, xb), x0, xlast, uo, ux, uy, vo, vx, vy, py)
+            _span(flat, row, min(xa, xb), max(xa, xb), x0, xlast, uo, ux, uy, vo, vx, vy, yc - 0.5)
             row += w
             py += 1
+            yc += 1.0
         # rows at vertex 1 (within TOL of it): both short edges and the vertex itself
-        while py <= r1 and py + 0.5 <= below1:
-            ycl = min(max(py + 0.5, qy0), qy2)
+        while py <= r1 and yc <= below1:
+            ycl = min(max(yc, qy0), qy2)
             xa = qx0 + (ycl - qy0) * s02
             xb = qx0 + (min(ycl, qy1) - qy0) * s01
             xc = qx1 + (max(ycl, qy1) - qy1) * s12
             _span(flat, row, min(min(min(xa, xb), xc), qx1), max(max(max(xa, xb), xc), qx1),
-                  x0, xlast, uo, ux, uy, vo, vx, vy, py)
+                  x0, xlast, uo, ux, uy, vo, vx, vy, yc - 0.5)
             row += w
             py += 1
+            yc += 1.0
         # rows above vertex 1: the long edge and edge 1-2
         while py <= r1:
-            ycl = min(py + 0.5, qy2)
+            ycl = min(yc, qy2)
             xa = qx0 + (ycl - qy0) * s02
             xb = qx1 + (ycl - qy1) * s12
-            _span(flat, row, min(xa, xb), max(xa, xb), x0, xlast, uo, ux, uy, vo, vx, vy, py)
+            _span(flat, row, min(xa, xb), max(xa, xb), x0, xlast, uo, ux, uy, vo, vx, vy, yc - 0.5)
             row += w
             py += 1
+            yc += 1.0
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy", boundscheck=False)
