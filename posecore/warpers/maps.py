@@ -196,8 +196,9 @@ def _indices(a: np.ndarray) -> np.ndarray:
 
 
 _scratch = threading.local()
-#: the largest map a thread keeps for reuse (in floats: 32 MB, a 4-megapixel frame)
-KEEP_FLOATS = 2 ** 23
+#: the largest map buffer a thread keeps for reuse (in floats: 32 MB, a 4-megapixel frame's map
+#: and its spill pixel)
+KEEP_FLOATS = 2 ** 23 + 2
 
 
 def scratch_map(h: int, w: int) -> np.ndarray:
