@@ -444,6 +444,52 @@ def test_illustration_resynthesises_a_patterned_backdrop():
     assert err["illustration"] < 0.3 * err["diffusion"], err
 
 
+def grained_body(h=128, w=128, seed=0):
+    """An opaque painted region: light falling across it (x) and a fine colour grain (sigma 1.5)."""
+    rng = np.random.default_rng(seed)
+    noise = ndimage.gaussian_filter(rng.standard_normal((h, w)), 1.5)
+    shade = 0.45 + 0.3 * np.mgrid[:h, :w][1] / w + 0.08 * noise / noise.std()
+    return premul(np.clip(np.array([0.9, 0.75, 0.5]) * shade[..., None], 0, 1), np.ones((h, w)))
+
+
+def grain_detail(img):
+    rgb = img[..., :3].astype(np.float64)
+    return rgb - np.stack([ndimage.gaussian_filter(rgb[..., c], 1.5) for c in range(3)], -1)
+
+
+def test_illustration_resynthesises_the_grain_of_a_textured_region_over_its_shading():
+    """A grained, shaded region: the hole gets grain of the region's own strength (the harmonic
+    fill has none) and the shading continues (the colour at the scale of the light is the
+    truth's, as the harmonic fill's is)."""
+    truth = grained_body()
+    hole = disc(128, 128, 64, 64, 24)
+    ring = ndimage.binary_dilation(hole, iterations=illustration.RING) & ~hole
+    assert illustration.grain(grain_detail(truth), ring) > illustration.TEXTURE
+    layer = truth.copy()
+    layer[hole] = 0.0
+    inner = ndimage.binary_erosion(hole, iterations=3)
+    got = {}
+    for name in ("diffusion", "illustration"):
+        out = filler(name).fill(layer, hole, hole.copy())
+        low = [ndimage.gaussian_filter(img[..., 0].astype(np.float64), 6) for img in (out, truth)]
+        got[name] = (illustration.grain(grain_detail(out), inner),
+                     float(np.abs(low[0] - low[1])[inner].mean()))
+    want = illustration.grain(grain_detail(truth), inner)
+    assert got["diffusion"][0] < 0.1 * want, (got, want)
+    assert 0.5 * want < got["illustration"][0] < 1.5 * want, (got, want)
+    assert got["illustration"][1] < max(1.5 * got["diffusion"][1], 0.02), got
+
+
+def test_illustration_keeps_flat_regions_flat():
+    """A flat region has no grain: the hole gets its colour exactly (no patches laid in)."""
+    layer = premul(np.broadcast_to([0.3, 0.6, 0.4], (96, 96, 3)).copy(), np.ones((96, 96)))
+    hole = disc(96, 96, 48, 48, 20)
+    junk = layer.copy()
+    junk[hole] = 0.0
+    out = filler("illustration").fill(junk, hole, hole.copy())
+    assert np.abs(out[hole] - layer[hole]).max() < 1 / 255
+
+
 def test_illustration_fills_far_apart_holes_each_on_its_own_crop():
     """Two holes far apart give, each, exactly what filling it alone gives."""
     h, w = 120, 400

@@ -318,7 +318,7 @@ def _apply_vote(lv, scale):
 
 
 def synthesise(init, known, hole, seed=0, em_coarse=2, em_fine=2, pm_iters=3,
-               max_levels=MAX_LEVELS):
+               max_levels=MAX_LEVELS, sharp=False):
     """Patch-synthesise the hole colour of ``init`` (premultiplied, hole alpha fixed).
 
     Parameters
@@ -337,6 +337,9 @@ def synthesise(init, known, hole, seed=0, em_coarse=2, em_fine=2, pm_iters=3,
         PatchMatch iterations per EM round.
     max_levels : int or None
         At most this many pyramid levels (None: as deep as the hole needs).
+    sharp : bool
+        Finish with every hole pixel the centre of its own best source patch instead of
+        the vote (the vote's average of overlapping patches softens fine grain).
 
     Returns
     -------
@@ -400,7 +403,13 @@ def synthesise(init, known, hole, seed=0, em_coarse=2, em_fine=2, pm_iters=3,
             scale = float(np.median(lv.cost[lv.tys, lv.txs])) + 1e-6
             _apply_vote(lv, scale)
         prev = lv
-    return pyramid[0].img
+    lv = pyramid[0]
+    if sharp and lv.tys.size:
+        ys, xs = np.nonzero(lv.hole & (lv.nnf_y >= 0))
+        sy, sx = lv.nnf_y[ys, xs], lv.nnf_x[ys, xs]
+        sa = np.maximum(lv.img[sy, sx, 3:4], 1e-3)
+        lv.img[ys, xs, :3] = np.clip(lv.img[sy, sx, :3] / sa, 0, 1) * lv.alpha[ys, xs, None]
+    return lv.img
 
 
 class ExemplarFiller(FillerBase):

@@ -24,10 +24,11 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    line.
 4. **Fill each region from itself**: straight colour and alpha by a harmonic fill of
    that class's own known pixels only (pixels next to ink or other classes left out),
-   inside that class's part of the domain.  A class whose ring is textured (high
-   frequency energy above :data:`TEXTURE`) is then re-synthesised by PatchMatch
-   (:func:`posecore.fillers.exemplar.synthesise`) from patches lying wholly inside
-   that class.  A class that is clear on the ring (alpha < 0.5, the backdrop) fills
+   inside that class's part of the domain.  A class whose ring is grained (the robust
+   std of its fine detail above :data:`TEXTURE`, :func:`grain`) then gets its grain
+   re-synthesised by PatchMatch (:func:`posecore.fillers.exemplar.synthesise`) from
+   patches lying wholly inside that class, laid over the harmonic fill's shading
+   (detail finer than :data:`GRAIN_SIGMA` only).  A class that is clear on the ring (alpha < 0.5, the backdrop) fills
    with its own alpha, so a transparent backdrop stays transparent.  Where an opaque
    class meets a clear one without ink the silhouette gets a 1 px antialiased edge
    (the coverage rule of :mod:`.coverage` on the summed indicators).  A thick outline
@@ -54,9 +55,11 @@ from .strokes import draw
 
 MIN_MARGIN = 24
 MAX_MARGIN = 64
-#: a class is textured when the std of its ring's colour minus its Gaussian blur
-#: (sigma 1.5) exceeds this
-TEXTURE = 0.06
+#: a class is textured when the grain of its ring (the robust std, 1.4826 x the median absolute
+#: deviation, of its colour minus its Gaussian blur at sigma 1.5; the largest over R, G, B)
+#: exceeds this: painted grain lies everywhere, while the few antialiased edge pixels of flat or
+#: shaded art do not move a median
+TEXTURE = 0.028
 #: a class on the ring in at least this many pieces of median size within PIECE px is a
 #: piece of a pattern (see :func:`patterned`)
 PIECES = 5
@@ -152,7 +155,14 @@ def _textured(rgba, ring):
     inner = ndimage.binary_erosion(ring, iterations=2)
     if inner.sum() < 32:
         return False
-    return float((rgb - blur)[inner].std(axis=0).max()) > TEXTURE
+    return grain(rgb - blur, inner) > TEXTURE
+
+
+def grain(detail, mask):
+    """Robust std (1.4826 x the median absolute deviation) of ``detail`` (H, W, 3) on ``mask``,
+    the largest over the channels."""
+    d = detail[mask]
+    return float((1.4826 * np.median(np.abs(d - np.median(d, axis=0)), axis=0)).max())
 
 
 def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
@@ -189,7 +199,7 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
         a_part = out_a[part]
         out_a[part] = np.where(a_part > 1 - 1 / 255, 1.0, a_part)
         if _textured(layer, src & near):
-            _resynthesise(layer, src, part, out_rgb, out_a, seed)
+            _resynthesise(layer, src, part, out_rgb, out_a, seed, grain=True)
     out_a[domain & (out_a < 1 / 255)] = 0.0
     _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a)
     return out_rgb, out_a
@@ -230,19 +240,39 @@ def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out
     _resynthesise(layer, src, part, out_rgb, out_a, seed)
 
 
-def _resynthesise(layer, src, part, out_rgb, out_a, seed):
+#: a textured class keeps the harmonic fill's shading (its colour blurred by a Gaussian of
+#: this sigma, px) and takes only the finer grain from the re-synthesised patches
+GRAIN_SIGMA = 4.0
+
+
+def _resynthesise(layer, src, part, out_rgb, out_a, seed, grain=False):
     """Straight colour ``out_rgb`` on ``part`` re-synthesised by patches lying wholly in
     ``src`` (:func:`posecore.fillers.exemplar.synthesise`), the harmonic fill as its start
-    and the alpha ``out_a`` kept; in place."""
+    and the alpha ``out_a`` kept; in place.
+
+    With ``grain`` only the patches' detail finer than :data:`GRAIN_SIGMA` is taken and laid
+    over the harmonic fill's own shading (a painted region: its grain re-synthesised, its
+    light and colour continued from its ring, never carried in from a distant part of it).
+    """
     from .exemplar import synthesise
     est = np.zeros(layer.shape, np.float32)
     est[src] = layer[src]
     est[part, :3] = out_rgb[part] * out_a[part, None]
     est[part, 3] = out_a[part]
-    res = synthesise(est, src, part, seed=seed)
-    if res is not None:
-        a = np.maximum(res[part, 3].astype(np.float64), 1e-6)
-        out_rgb[part] = np.clip(res[part, :3] / a[:, None], 0, 1)
+    res = synthesise(est, src, part, seed=seed, sharp=grain)
+    if res is None:
+        return
+    a = np.maximum(res[part, 3].astype(np.float64), 1e-6)
+    synth = np.clip(res[part, :3] / a[:, None], 0, 1)
+    if grain:
+        both = src | part
+        straight_res = np.zeros(layer.shape[:2] + (3,))
+        straight_res[both] = res[both, :3] / np.maximum(res[both, 3:4], 1e-6)
+        w = ndimage.gaussian_filter(both.astype(np.float64), GRAIN_SIGMA)
+        low = np.stack([ndimage.gaussian_filter(straight_res[..., c], GRAIN_SIGMA) for c in range(3)], -1)
+        low = low[part] / np.maximum(w[part], 1e-6)[:, None]
+        synth = np.clip(out_rgb[part] + synth - low, 0, 1)
+    out_rgb[part] = synth
 
 
 def _silhouette(alpha, label, p, info, domain, cls):
