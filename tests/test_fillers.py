@@ -375,6 +375,29 @@ def test_illustration_closes_an_outline_whose_whole_side_was_covered():
     assert np.all(out[30:90, side + 4:78] == 0.0)
 
 
+def test_a_line_end_knows_the_region_beside_it_when_the_hole_runs_along_the_line():
+    """An arm lay along the inside of a box's right outline: where the outline enters the hole,
+    the body beside it is unknown for 20 px back along the line; the end still finds the body
+    on one side and the backdrop on the other (so it pairs with the box's top outline)."""
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask, line_ends
+    h, w = 120, 120
+    rgba = outlined_box(h, w, (20, 125, -10, 80), [0.3, 0.7, 0.4]).astype(np.float64)
+    domain = np.zeros((h, w), bool)
+    domain[10:60, 60:90] = True  # the corner, outline and all
+    domain[60:80, 60:76] = True  # the body beside the outline below it
+    known = ~domain
+    rgba[domain] = 0.0
+    ink = ink_mask(rgba, known)
+    near = ndimage.distance_transform_edt(~domain) <= RING
+    cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near & known)
+    body = int(cls[90, 40])
+    ground = int(cls[90, 100])
+    assert not info[body]["clear"] and info[ground]["clear"]
+    side = [e for e in line_ends(rgba, cls, ink, domain) if e.width > 0 and e.point[0] > 50]
+    assert len(side) == 1 and side[0].direction[0] < -0.9, side
+    assert {side[0].left, side[0].right} == {body, ground}, side
+
+
 def test_illustration_never_samples_across_an_ink_line():
     """Two regions of different colours separated by ink: each side of the hole keeps its own colour."""
     h, w = 96, 96

@@ -193,7 +193,8 @@ def _axis(pts, entry):
 
 
 #: (px back along the stroke, px farther out) probed for the class beside a line end, in order
-_SIDE_PROBES = tuple((b, e) for b in (2.0, 5.0, 8.0, REACH) for e in (0.0, 2.0, 4.0))
+#: (up to 30 px back: an arm lying along the inside of an outline hides the body beside it)
+_SIDE_PROBES = tuple((b, e) for b in (2.0, 5.0, 8.0, REACH, 18.0, 24.0, 30.0) for e in (0.0, 2.0, 4.0))
 
 
 def _side_classes(cls, point, direction, offset):
