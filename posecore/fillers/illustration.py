@@ -28,9 +28,10 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    std of its fine detail above :data:`TEXTURE`, :func:`grain`) then gets its grain
    re-synthesised by PatchMatch (:func:`posecore.fillers.exemplar.synthesise`) from
    patches lying wholly inside that class, laid over the harmonic fill's shading
-   (detail finer than :data:`GRAIN_SIGMA` only).  A class that is clear on the ring (alpha < 0.5, the backdrop) fills
-   with its own alpha, so a transparent backdrop stays transparent.  Where an opaque
-   class meets a clear one without ink the silhouette gets a 1 px antialiased edge
+   (detail finer than :data:`GRAIN_SIGMA` only).  A class that is clear on the ring
+   (alpha < 0.5, the backdrop) fills with its own alpha, so a transparent backdrop
+   stays transparent.  Where an opaque class meets a clear one without ink the
+   silhouette gets a 1 px antialiased edge
    (the coverage rule of :mod:`.coverage` on the summed indicators).  A thick outline
    drawn as a dark region of its own is continued along the new silhouette
    (:func:`_outline_band`), and a patterned opaque backdrop (wallpaper) is one region
@@ -199,7 +200,7 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
         a_part = out_a[part]
         out_a[part] = np.where(a_part > 1 - 1 / 255, 1.0, a_part)
         if _textured(layer, src & near):
-            _resynthesise(layer, src, part, out_rgb, out_a, seed, grain=True)
+            _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=True)
     out_a[domain & (out_a < 1 / 255)] = 0.0
     _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a)
     return out_rgb, out_a
@@ -245,13 +246,13 @@ def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out
 GRAIN_SIGMA = 4.0
 
 
-def _resynthesise(layer, src, part, out_rgb, out_a, seed, grain=False):
+def _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=False):
     """Straight colour ``out_rgb`` on ``part`` re-synthesised by patches lying wholly in
     ``src`` (:func:`posecore.fillers.exemplar.synthesise`), the harmonic fill as its start
     and the alpha ``out_a`` kept; in place.
 
-    With ``grain`` only the patches' detail finer than :data:`GRAIN_SIGMA` is taken and laid
-    over the harmonic fill's own shading (a painted region: its grain re-synthesised, its
+    With ``grain_only`` only the patches' detail finer than :data:`GRAIN_SIGMA` is taken and
+    laid over the harmonic fill's own shading (a painted region: its grain re-synthesised, its
     light and colour continued from its ring, never carried in from a distant part of it).
     """
     from .exemplar import synthesise
@@ -259,12 +260,12 @@ def _resynthesise(layer, src, part, out_rgb, out_a, seed, grain=False):
     est[src] = layer[src]
     est[part, :3] = out_rgb[part] * out_a[part, None]
     est[part, 3] = out_a[part]
-    res = synthesise(est, src, part, seed=seed, sharp=grain)
+    res = synthesise(est, src, part, seed=seed, sharp=grain_only)
     if res is None:
         return
     a = np.maximum(res[part, 3].astype(np.float64), 1e-6)
     synth = np.clip(res[part, :3] / a[:, None], 0, 1)
-    if grain:
+    if grain_only:
         both = src | part
         straight_res = np.zeros(layer.shape[:2] + (3,))
         straight_res[both] = res[both, :3] / np.maximum(res[both, 3:4], 1e-6)
