@@ -152,7 +152,7 @@ def _textured(rgba, ring):
     if ring.sum() < 64:
         return False
     rgb = rgba[..., :3].astype(np.float64)
-    blur = np.stack([ndimage.gaussian_filter(rgb[..., c], 1.5) for c in range(3)], -1)
+    blur = ndimage.gaussian_filter(rgb, (1.5, 1.5, 0))  # each channel on its own
     inner = ndimage.binary_erosion(ring, iterations=2)
     if inner.sum() < 32:
         return False
@@ -270,7 +270,7 @@ def _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=False):
         straight_res = np.zeros(layer.shape[:2] + (3,))
         straight_res[both] = res[both, :3] / np.maximum(res[both, 3:4], 1e-6)
         w = ndimage.gaussian_filter(both.astype(np.float64), GRAIN_SIGMA)
-        low = np.stack([ndimage.gaussian_filter(straight_res[..., c], GRAIN_SIGMA) for c in range(3)], -1)
+        low = ndimage.gaussian_filter(straight_res, (GRAIN_SIGMA, GRAIN_SIGMA, 0))
         low = low[part] / np.maximum(w[part], 1e-6)[:, None]
         synth = np.clip(out_rgb[part] + synth - low, 0, 1)
     out_rgb[part] = synth
