@@ -8,7 +8,8 @@ the shoulder).  :func:`seal_root` gives such pixels the colour of the body next 
 A pixel is sealed when it is
 
 * vacated (in the hole: the part's art was there at rest, so the backdrop is never painted),
-* clear after the fill and under the posed parts (alpha < 0.5 of both),
+* not opaque once filled and covered by the posed parts (their combined alpha below
+  1 - 1/512),
 * bridged: on a straight segment of at most :data:`GAP` px from opaque art to opaque art (a
   union of closings by segments) -- a notch, not an open gap such as the space
   between a lowered arm and the torso,
@@ -22,6 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import ndimage
+
+from .fillers.coverage import bbox
 
 #: widest gap (px) a notch may have: segments of this length + 1, in :data:`ORIENTATIONS`
 #: directions, close it (a bridge from opaque to opaque), a wider opening stays open
@@ -72,9 +75,9 @@ def root_notch(filled_alpha: np.ndarray, parts_alpha: np.ndarray, hole: np.ndarr
     if not candidates.any() or not root.any():
         return out
     candidates &= ndimage.distance_transform_edt(~root) <= band
-    box = _box(candidates, gap + 3)
-    if box is None:
+    if not candidates.any():
         return out
+    box = bbox(candidates, gap + 3)
     opaque = (filled_alpha[box] >= OPAQUE) | (parts_alpha[box] >= OPAQUE)
     full = bridged(opaque, gap)  # (on the candidates' box: a bridge reads gap px around them)
     # clear pixels bridged over, and part-covered ones inside what the bridges close (not
@@ -82,16 +85,6 @@ def root_notch(filled_alpha: np.ndarray, parts_alpha: np.ndarray, hole: np.ndarr
     inside = ~opaque | ndimage.binary_erosion(full, np.ones((3, 3), bool), border_value=1)
     out[box] = candidates[box] & full & inside
     return out
-
-
-def _box(mask: np.ndarray, margin: int):
-    """The slices of ``mask``'s nonzero box grown by ``margin`` (clipped), None when empty."""
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    if rows.size == 0:
-        return None
-    h, w = mask.shape
-    return (slice(max(rows[0] - margin, 0), min(rows[-1] + margin + 1, h)),
-            slice(max(cols[0] - margin, 0), min(cols[-1] + margin + 1, w)))
 
 
 def seal_root(filled: np.ndarray, parts_alpha: np.ndarray, hole: np.ndarray, kept: np.ndarray,
@@ -110,7 +103,7 @@ def seal_root(filled: np.ndarray, parts_alpha: np.ndarray, hole: np.ndarray, kep
     notch = root_notch(filled[..., 3], parts_alpha, hole, kept, gap, band)
     n = int(notch.sum())
     if n:  # (the nearest kept pixel is within ``band``: the root is kept)
-        box = _box(notch, int(np.ceil(band)) + 1)
+        box = bbox(notch, int(np.ceil(band)) + 1)
         _, (iy, ix) = ndimage.distance_transform_edt(~kept[box], return_indices=True)
         sub = filled[box]
         ys, xs = np.nonzero(notch[box])
