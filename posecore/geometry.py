@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def polygon_area(poly: np.ndarray) -> float:
@@ -118,24 +119,20 @@ def turns_over(rest: np.ndarray, posed: np.ndarray, triangles: np.ndarray) -> bo
     return bool(_turns_over(rest, posed, triangles))
 
 
+@njit(cache=True, nogil=True, inline="always")
 def _signed_area2(p, i, j, k):  # pragma: no cover - compiled
     return (p[j, 0] - p[i, 0]) * (p[k, 1] - p[i, 1]) - (p[j, 1] - p[i, 1]) * (p[k, 0] - p[i, 0])
 
 
-def _compile():
-    from numba import njit
-    area = njit(cache=True, nogil=True, inline="always")(_signed_area2)
-
-    @njit(cache=True, nogil=True)
-    def kernel(rest, posed, triangles):  # pragma: no cover - compiled
-        for t in range(triangles.shape[0]):
-            i, j, k = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-            r = area(rest, i, j, k)
-            s = 1.0 if r > 0 else (-1.0 if r < 0 else 0.0)
-            if s * area(posed, i, j, k) < -1e-9:
-                return True
-        return False
-    return kernel
-
-
-_turns_over = _compile()
+# Module-level kernels, not a closure built at import: numba's on-disk cache never matched a
+# closure over another compiled function, so every process compiled it again (0.7 s) and added
+# an entry to the cache index.
+@njit(cache=True, nogil=True)
+def _turns_over(rest, posed, triangles):  # pragma: no cover - compiled
+    for t in range(triangles.shape[0]):
+        i, j, k = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        r = _signed_area2(rest, i, j, k)
+        s = 1.0 if r > 0 else (-1.0 if r < 0 else 0.0)
+        if s * _signed_area2(posed, i, j, k) < -1e-9:
+            return True
+    return False
