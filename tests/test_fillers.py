@@ -467,6 +467,33 @@ def test_illustration_resynthesises_a_patterned_backdrop():
     assert err["illustration"] < 0.3 * err["diffusion"], err
 
 
+def dotted(h, w, period, dot, back):
+    """An opaque wallpaper of small antialiased dots (radius 0.3 ``period``) on ``back``."""
+    yy, xx = np.mgrid[:h, :w] + 0.5
+    d = np.hypot(xx % period - period / 2, yy % period - period / 2) - 0.3 * period
+    m = np.clip(0.5 - d, 0, 1)[..., None]
+    return premul(np.asarray(back) * (1 - m) + np.asarray(dot) * m, np.ones((h, w)))
+
+
+@pytest.mark.parametrize("dot,body", [((0.15, 0.3, 0.4), None), ((0.3, 0.7, 0.2), (0.35, 0.75, 0.3))],
+                         ids=["dark", "body-coloured"])
+def test_illustration_resynthesises_a_wallpaper_of_small_dots(dot, body):
+    """Dots too small to be regions (dark ones are taken as ink, lighter ones merge into the
+    class around them or into a body of their colour beside the hole) are still a pattern: the
+    hole gets dots by patches, not the flat fill of the backdrop."""
+    truth = dotted(128, 128, 11.0, dot, (0.93, 0.69, 0.6))
+    if body is not None:
+        truth[:, :30] = premul(np.broadcast_to(body, (128, 30, 3)), np.ones((128, 30)))
+    hole = disc(128, 128, 64, 64, 22)
+    layer = truth.copy()
+    layer[hole] = 0.0
+    err = {name: float(np.mean((filler(name).fill(layer, hole, hole.copy())[hole] - truth[hole]) ** 2))
+           for name in ("diffusion", "illustration")}
+    assert err["illustration"] < 0.5 * err["diffusion"], err
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    assert out[hole, 0].std() > 0.7 * truth[hole, 0].std()
+
+
 def grained_body(h=128, w=128, seed=0):
     """An opaque painted region: light falling across it (x) and a fine colour grain (sigma 1.5)."""
     rng = np.random.default_rng(seed)

@@ -206,12 +206,19 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
     return out_rgb, out_a
 
 
-def patterned(cls, info, near):
+def patterned(cls, info, near, rgba=None, ink=None):
     """The classes that are pieces of a patterned backdrop (an opaque layer: no class is
-    clear; on a figure over a clear backdrop none is): on the ring ``near`` each falls
-    into at least :data:`PIECES` connected pieces of median size within :data:`PIECE`
-    pixels (stripes, checks, dots of a wallpaper; the specks of painted texture are
-    smaller), as a bool array per class."""
+    clear; on a figure over a clear backdrop none is), as a bool array per class.
+
+    A class is one when on the ring ``near`` it falls into at least :data:`PIECES` connected
+    pieces of median size within :data:`PIECE` pixels (stripes, checks, large dots of a
+    wallpaper; the specks of painted texture are smaller), or when it holds at least
+    :data:`PIECES` dots (:func:`dots`) touching the ring, alike in size (the upper quartile of
+    their sizes at most :data:`DOT_ALIKE` times the lower: a printed pattern's dots are one
+    shape, the specks of painted texture are not): small dots that segmentation could not keep
+    as regions (taken as ink, or merged into the class around them, or into a class of their
+    own colour elsewhere) are the pattern's too.
+    """
     out = np.zeros(len(info), bool)
     if any(c["clear"] for c in info):  # a backdrop the figure stands on, not a painted body
         return out
@@ -220,22 +227,68 @@ def patterned(cls, info, near):
         if n >= PIECES:
             size = np.bincount(lab.ravel())[1:]
             out[k] = PIECE[0] <= float(np.median(size)) < PIECE[1]
+        if not out[k] and rgba is not None:
+            size = dots(rgba, cls, info, k, near, ink)
+            if size.size >= PIECES:
+                q1, q3 = np.percentile(size, [25, 75])
+                out[k] = q3 <= DOT_ALIKE * q1
     return out
+
+
+#: a dot of a pattern holds DOT[0] up to DOT[1] pixels, and this share of the pixels around it
+#: are its backdrop's
+DOT = (16, 400)
+DOT_AROUND = 0.75
+#: the dots of a pattern are alike: upper quartile of their sizes over the lower at most this
+DOT_ALIKE = 1.5
+
+
+def dots(rgba, cls, info, k, near, ink=None, labels=False):
+    """Dots inside class ``k`` that touch the ring ``near``: connected pieces of known pixels unlike
+    it (ink, another class, or its own pixels whose straight colour is more than :data:`.SAME`
+    from its colour) of :data:`DOT` pixels, with at least :data:`DOT_AROUND` of the known
+    pixels around each of class ``k``.
+
+    Returns the dots' sizes in pixels (``labels=False``) or the bool mask of their pixels.
+    """
+    from .regions import SAME
+    known = cls >= 0 if ink is None else (cls >= 0) | ink
+    own = known & (cls == k)
+    colour = np.asarray(info[k]["colour"], float)
+    off = own & (np.abs(straight(rgba) - colour).max(axis=-1) > SAME)
+    unlike = known & ((cls != k) | off)
+    lab, n = ndimage.label(unlike)
+    if n == 0:
+        return np.zeros(0, np.int64) if not labels else np.zeros(cls.shape, bool)
+    size = np.bincount(lab.ravel(), minlength=n + 1)
+    around = ndimage.binary_dilation(unlike) & ~unlike & known
+    beside = ndimage.grey_dilation(lab, size=(3, 3))
+    total = np.bincount(beside[around], minlength=n + 1)
+    mine = np.bincount(beside[around & own & ~off], minlength=n + 1)
+    touch = np.zeros(n + 1, bool)
+    touch[np.unique(lab[near & unlike])] = True
+    ok = (size >= DOT[0]) & (size < DOT[1]) & touch & (mine >= DOT_AROUND * np.maximum(total, 1))
+    ok[0] = False
+    return ok[lab] if labels else size[ok]
 
 
 def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a):
     """Re-synthesise, by patches of the pattern itself, the domain pixels whose class is a
-    piece of a pattern (:func:`patterned`): the pattern's classes are one region there."""
-    pat = patterned(cls, info, near)
+    piece of a pattern (:func:`patterned`): the pattern's classes and their dots are one
+    region there."""
+    pat = patterned(cls, info, near, layer, ink)
     if not pat.any():
         return
     part = domain & (label >= 0) & pat[np.maximum(label, 0)]
-    # sources: the pattern's pixels and the ink drawn in it (dark stripes), away from every
-    # other region by more than an outline's width
-    other = (cls >= 0) & ~pat[np.maximum(cls, 0)]
+    # sources: the pattern's pixels, its dots and the ink drawn in it (dark stripes), away from
+    # every other region by more than an outline's width
+    inside = np.zeros(cls.shape, bool)
+    for k in np.flatnonzero(pat):
+        inside |= dots(layer, cls, info, k, np.ones(cls.shape, bool), ink, labels=True)
+    other = (cls >= 0) & ~pat[np.maximum(cls, 0)] & ~inside
     known = ~domain & ((cls >= 0) | ink)
     src = known & ~(domain | other) & ~ndimage.binary_dilation(other, iterations=INK_AWAY)
-    src &= (cls < 0) | pat[np.maximum(cls, 0)]
+    src &= (cls < 0) | pat[np.maximum(cls, 0)] | inside
     if part.sum() < 16 or src.sum() < 64:
         return
     _resynthesise(layer, src, part, out_rgb, out_a, seed)
