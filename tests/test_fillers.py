@@ -494,6 +494,27 @@ def test_illustration_resynthesises_a_wallpaper_of_small_dots(dot, body):
     assert out[hole, 0].std() > 0.7 * truth[hole, 0].std()
 
 
+def test_illustration_rebuilds_shading_that_darkens_towards_the_silhouette():
+    """A softly shaded body darkening towards its edge (no outline) over a clear backdrop, the
+    hole across the edge: the body's part of the hole darkens towards the new edge as the
+    truth does (a harmonic fill of the colour stays as light as the ring), and the backdrop's
+    part stays clear."""
+    h, w = 128, 128
+    xx = np.mgrid[:h, :w][1] + 0.5
+    edge = 80.0
+    depth = np.clip((edge - xx) / 32.0, 0, 1)
+    rgb = np.array([0.5, 0.85, 0.7]) * (0.45 + 0.55 * np.sqrt(depth))[..., None]
+    truth = premul(np.clip(rgb, 0, 1), np.clip(edge - xx + 0.5, 0, 1))
+    hole = disc(h, w, 64, edge, 20)
+    layer = truth.copy()
+    layer[hole] = 0.0
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    body = hole & (truth[..., 3] >= 1.0) & (xx > edge - 12)
+    err = np.abs(out - truth).max(axis=-1)
+    assert np.mean(err[body] <= 24 / 255) > 0.9, np.mean(err[body] <= 24 / 255)
+    assert np.all(out[hole & (xx > edge + 3), 3] == 0.0)
+
+
 def grained_body(h=128, w=128, seed=0):
     """An opaque painted region: light falling across it (x) and a fine colour grain (sigma 1.5)."""
     rng = np.random.default_rng(seed)

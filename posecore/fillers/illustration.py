@@ -24,7 +24,10 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    line.
 4. **Fill each region from itself**: straight colour and alpha by a harmonic fill of
    that class's own known pixels only (pixels next to ink or other classes left out),
-   inside that class's part of the domain.  A class whose ring is grained (the robust
+   inside that class's part of the domain; an untextured opaque class whose known pixels
+   darken towards the backdrop (soft shading) is filled as colour over that darkening and
+   multiplied back by it at the distance to the new silhouette (:func:`edge_shading`).
+   A class whose ring is grained (the robust
    std of its fine detail above :data:`TEXTURE`, :func:`grain`) then gets its grain
    re-synthesised by PatchMatch (:func:`posecore.fillers.exemplar.synthesise`) from
    patches lying wholly inside that class, laid over the harmonic fill's shading
@@ -184,6 +187,8 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
         same &= ~nk | (nc == cls)
     core = known & (cls >= 0) & same
     values = np.concatenate([rgb, alpha[..., None]], -1)
+    to_edge = _edge_distances(domain, known, cls, info, label)
+    lum = lightness(layer)
     for k in np.unique(label[domain]):
         if k < 0:
             continue
@@ -191,19 +196,107 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
         src = core & (cls == k)
         if not src.any():
             src = known & (cls == k)
-        filled = weighted_harmonic(part, src, np.ones(cls.shape), values,
+        shade = None
+        textured = not info[k]["clear"] and _textured(layer, src & near)
+        if to_edge is not None and not info[k]["clear"] and not textured:
+            shade = edge_shading(lum, src, *to_edge)
+        vals = values if shade is None else np.concatenate([rgb / shade[0][..., None], alpha[..., None]], -1)
+        filled = weighted_harmonic(part, src, np.ones(cls.shape), vals,
                                    [*info[k]["colour"], 0.0 if info[k]["clear"] else 1.0], coarse=True)
+        if shade is not None:
+            filled[:, :3] *= shade[1][part][:, None]
         out_rgb[part] = np.clip(filled[:, :3], 0, 1)
         out_a[part] = np.clip(filled[:, 3], 0, 1)
         if info[k]["clear"]:
             continue
         a_part = out_a[part]
         out_a[part] = np.where(a_part > 1 - 1 / 255, 1.0, a_part)
-        if _textured(layer, src & near):
+        if textured:
             _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=True)
     out_a[domain & (out_a < 1 / 255)] = 0.0
     _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a)
     return out_rgb, out_a
+
+
+def _edge_distances(domain, known, cls, info, label):
+    """Distances to the backdrop (clear classes), px: on the labelled crop (the new silhouette
+    in the domain) and on the known pixels only; the distance to the domain.  None when no
+    class is clear or every class is."""
+    clear = np.array([c["clear"] for c in info])
+    if clear.all() or not clear.any():
+        return None
+    full = np.where(domain, label, cls)
+    backdrop = (full >= 0) & clear[np.maximum(full, 0)]
+    known_backdrop = known & (cls >= 0) & clear[np.maximum(cls, 0)]
+    return (ndimage.distance_transform_edt(~backdrop), ndimage.distance_transform_edt(~known_backdrop),
+            ndimage.distance_transform_edt(~domain))
+
+
+#: shading towards the silhouette is measured up to this distance from it, px
+SHADE_REACH = 24
+#: and rebuilt when the lightness next to the edge is at most this share of the interior's
+SHADE_DARKER = 0.92
+#: a distance (1 px bin) counts with at least this many known pixels
+SHADE_SAMPLES = 6
+#: a profile rising by more than this between neighbouring distances is not a falloff
+SHADE_STEP = 0.06
+
+
+def edge_shading(lum, src, to_edge, to_known_edge, to_domain):
+    """Multiplicative shading by the distance to the silhouette, or None.
+
+    Soft shading darkens a body towards its edge; a silhouette drawn anew in the domain has
+    no known pixels beside it, so a harmonic fill of the colour stays as light as the ring.
+    The profile is measured on the region's known pixels ``src`` whose distance to the known
+    backdrop is reliable (shorter than their distance to the domain, where a hidden edge may lie
+    nearer): the median lightness per 1 px of distance up to :data:`SHADE_REACH` (at least
+    :data:`SHADE_SAMPLES` pixels a distance), made non-decreasing inwards and 1 at
+    :data:`SHADE_REACH`.  It is used when it has no step (:data:`SHADE_STEP`) and the pixels
+    next to the edge are at most :data:`SHADE_DARKER` of the interior.
+
+    Returns
+    -------
+    (known, new) : tuple of (H, W) ndarray, or None
+        The factor at each known pixel's distance to the edge (the reliable one, else at least
+        its distance to the domain) and at each pixel's distance to the labelled silhouette
+        ``to_edge``: the region is filled as colour / ``known`` and multiplied by ``new``, so the
+        darkening is rebuilt along the new edge.
+    """
+    fit = src & (to_known_edge < to_domain)
+    d = np.minimum(to_known_edge[fit], SHADE_REACH + 1).astype(np.int64)
+    if d.size < 4 * SHADE_SAMPLES:
+        return None
+    v = lum[fit]
+    far = v[d > SHADE_REACH]
+    if far.size < SHADE_SAMPLES:
+        return None
+    top = float(np.median(far))
+    prof = np.ones(SHADE_REACH + 2)
+    for b in range(1, SHADE_REACH + 1):
+        sel = d == b
+        if sel.sum() >= SHADE_SAMPLES:
+            prof[b] = float(np.median(v[sel])) / max(top, 1e-6)
+        else:
+            prof[b] = np.nan
+    # bins without samples take the next bin inwards; then non-decreasing inwards, at most 1
+    for b in range(SHADE_REACH, 0, -1):
+        if not np.isfinite(prof[b]):
+            prof[b] = prof[b + 1]
+    prof = np.minimum.accumulate(prof[::-1])[::-1]
+    prof[0] = prof[1]
+    # continuous with the interior: the deepest measured distance is the region's own light
+    prof[:SHADE_REACH + 1] = np.minimum(prof[:SHADE_REACH + 1] / max(prof[SHADE_REACH], 1e-6), 1.0)
+    prof[SHADE_REACH + 1] = 1.0
+    if np.abs(np.diff(prof[1:SHADE_REACH + 1])).max() > SHADE_STEP:
+        return None  # a step: samples of differently lit parts, not a falloff towards the edge
+    if prof[1:4].mean() > SHADE_DARKER:
+        return None
+    def factor(dist):
+        return np.clip(np.interp(np.clip(dist, 0, SHADE_REACH + 1), np.arange(SHADE_REACH + 2), prof), 0.2, 1.0)
+    # a known pixel whose distance to the known backdrop is not reliable lies at least as far
+    # from the hidden edge as from the domain
+    known_dist = np.where(to_known_edge < to_domain, to_known_edge, np.maximum(to_edge, to_domain))
+    return factor(known_dist), factor(to_edge)
 
 
 def patterned(cls, info, near, rgba=None, ink=None):
