@@ -315,13 +315,19 @@ def patterned(cls, info, near, rgba=None, ink=None):
     out = np.zeros(len(info), bool)
     if any(c["clear"] for c in info):  # a backdrop the figure stands on, not a painted body
         return out
+    rgb = None if rgba is None else straight(rgba)
     for k, c in enumerate(info):
         lab, n = ndimage.label(near & (cls == k))
         if n >= PIECES:
             size = np.bincount(lab.ravel())[1:]
             out[k] = PIECE[0] <= float(np.median(size)) < PIECE[1]
-        if not out[k] and rgba is not None:
-            size = dots(rgba, cls, info, k, near, ink)
+        ring_k = near & (cls == k)
+        # (around PIECES dots there are at least half their pixels' worth of the class's own)
+        if not out[k] and rgba is not None and ring_k.sum() >= PIECES * DOT[0] // 2:
+            # dots inside the class touching the ring lie within a dot's extent of its ring pixels
+            win = bbox(ring_k, int(np.sqrt(DOT[1])) + 1)
+            size = dots(rgba[win], cls[win], info, k, near[win], None if ink is None else ink[win],
+                        rgb=rgb[win])
             if size.size >= PIECES:
                 q1, q3 = np.percentile(size, [25, 75])
                 out[k] = q3 <= DOT_ALIKE * q1
@@ -336,33 +342,39 @@ DOT_AROUND = 0.75
 DOT_ALIKE = 1.5
 
 
-def dots(rgba, cls, info, k, near, ink=None, labels=False):
+def dots(rgba, cls, info, k, near, ink=None, labels=False, rgb=None):
     """Dots inside class ``k`` that touch the ring ``near``: connected pieces of known pixels unlike
     it (ink, another class, or its own pixels whose straight colour is more than :data:`.SAME`
     from its colour) of :data:`DOT` pixels, with at least :data:`DOT_AROUND` of the known
-    pixels around each of class ``k``.
+    pixels around each of class ``k``; none when fewer than :data:`PIECES` pieces are of that
+    size and touch the ring.
 
     Returns the dots' sizes in pixels (``labels=False``) or the bool mask of their pixels.
+    ``rgb`` is ``straight(rgba)`` when the caller has it.
     """
     from .regions import SAME
+    none = np.zeros(cls.shape, bool) if labels else np.zeros(0, np.int64)
     known = cls >= 0 if ink is None else (cls >= 0) | ink
     own = known & (cls == k)
     colour = np.asarray(info[k]["colour"], float)
-    off = own & (np.abs(straight(rgba) - colour).max(axis=-1) > SAME)
+    rgb = straight(rgba) if rgb is None else rgb
+    off = own & (np.abs(rgb - colour).max(axis=-1) > SAME)
     unlike = known & ((cls != k) | off)
     lab, n = ndimage.label(unlike)
-    if n == 0:
-        return np.zeros(0, np.int64) if not labels else np.zeros(cls.shape, bool)
     size = np.bincount(lab.ravel(), minlength=n + 1)
-    around = ndimage.binary_dilation(unlike) & ~unlike & known
+    touch = np.zeros(n + 1, bool)
+    touch[np.unique(lab[near & unlike])] = True
+    ok = (size >= DOT[0]) & (size < DOT[1]) & touch
+    ok[0] = False
+    if ok.sum() < PIECES:
+        return none
+    lab = np.where(ok[lab], lab, 0)  # only the candidates' surroundings are looked at
+    around = ndimage.binary_dilation(lab > 0) & ~unlike & known
     beside = ndimage.grey_dilation(lab, size=(3, 3))
     total = np.bincount(beside[around], minlength=n + 1)
     mine = np.bincount(beside[around & own & ~off], minlength=n + 1)
-    touch = np.zeros(n + 1, bool)
-    touch[np.unique(lab[near & unlike])] = True
-    ok = (size >= DOT[0]) & (size < DOT[1]) & touch & (mine >= DOT_AROUND * np.maximum(total, 1))
-    ok[0] = False
-    return ok[lab] if labels else size[ok]
+    ok &= mine >= DOT_AROUND * np.maximum(total, 1)
+    return ok[lab] & (lab > 0) if labels else size[ok]
 
 
 def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a):
