@@ -551,6 +551,23 @@ def test_illustration_resynthesises_the_grain_of_a_textured_region_over_its_shad
     assert got["illustration"][1] < max(1.5 * got["diffusion"][1], 0.02), got
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_painted_grain_is_not_a_wallpaper_of_dots(seed):
+    """The specks of a grained body are dots of unlike sizes, not a printed pattern's (which are
+    alike): the body is not patterned (it keeps its own shading under re-synthesised grain)."""
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
+    truth = grained_body(seed=seed)
+    hole = disc(128, 128, 64, 64, 24)
+    known = ~hole
+    rgba = np.where(known[..., None], truth.astype(np.float64), 0.0)
+    near = (ndimage.distance_transform_edt(~hole) <= RING) & known
+    ink = ink_mask(rgba, known)
+    cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near)
+    assert all(len(illustration.dots(rgba, cls, info, k, near, ink)) >= illustration.PIECES
+               for k in range(len(info)))  # there are specks enough to be dots ...
+    assert not illustration.patterned(cls, info, near, rgba, ink).any()  # ... but not alike
+
+
 def test_illustration_keeps_flat_regions_flat():
     """A flat region has no grain: the hole gets its colour exactly (no patches laid in)."""
     layer = premul(np.broadcast_to([0.3, 0.6, 0.4], (96, 96, 3)).copy(), np.ones((96, 96)))
