@@ -467,6 +467,54 @@ def test_illustration_resynthesises_a_patterned_backdrop():
     assert err["illustration"] < 0.3 * err["diffusion"], err
 
 
+def dotted(h, w, period, dot, back):
+    """An opaque wallpaper of small antialiased dots (radius 0.3 ``period``) on ``back``."""
+    yy, xx = np.mgrid[:h, :w] + 0.5
+    d = np.hypot(xx % period - period / 2, yy % period - period / 2) - 0.3 * period
+    m = np.clip(0.5 - d, 0, 1)[..., None]
+    return premul(np.asarray(back) * (1 - m) + np.asarray(dot) * m, np.ones((h, w)))
+
+
+@pytest.mark.parametrize("dot,body", [((0.15, 0.3, 0.4), None), ((0.3, 0.7, 0.2), (0.35, 0.75, 0.3))],
+                         ids=["dark", "body-coloured"])
+def test_illustration_resynthesises_a_wallpaper_of_small_dots(dot, body):
+    """Dots too small to be regions (dark ones are taken as ink, lighter ones merge into the
+    class around them or into a body of their colour beside the hole) are still a pattern: the
+    hole gets dots by patches, not the flat fill of the backdrop."""
+    truth = dotted(128, 128, 11.0, dot, (0.93, 0.69, 0.6))
+    if body is not None:
+        truth[:, :30] = premul(np.broadcast_to(body, (128, 30, 3)), np.ones((128, 30)))
+    hole = disc(128, 128, 64, 64, 22)
+    layer = truth.copy()
+    layer[hole] = 0.0
+    err = {name: float(np.mean((filler(name).fill(layer, hole, hole.copy())[hole] - truth[hole]) ** 2))
+           for name in ("diffusion", "illustration")}
+    assert err["illustration"] < 0.5 * err["diffusion"], err
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    assert out[hole, 0].std() > 0.7 * truth[hole, 0].std()
+
+
+def test_illustration_rebuilds_shading_that_darkens_towards_the_silhouette():
+    """A softly shaded body darkening towards its edge (no outline) over a clear backdrop, the
+    hole across the edge: the body's part of the hole darkens towards the new edge as the
+    truth does (a harmonic fill of the colour stays as light as the ring), and the backdrop's
+    part stays clear."""
+    h, w = 128, 128
+    xx = np.mgrid[:h, :w][1] + 0.5
+    edge = 80.0
+    depth = np.clip((edge - xx) / 32.0, 0, 1)
+    rgb = np.array([0.5, 0.85, 0.7]) * (0.45 + 0.55 * np.sqrt(depth))[..., None]
+    truth = premul(np.clip(rgb, 0, 1), np.clip(edge - xx + 0.5, 0, 1))
+    hole = disc(h, w, 64, edge, 20)
+    layer = truth.copy()
+    layer[hole] = 0.0
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    body = hole & (truth[..., 3] >= 1.0) & (xx > edge - 12)
+    err = np.abs(out - truth).max(axis=-1)
+    assert np.mean(err[body] <= 24 / 255) > 0.9, np.mean(err[body] <= 24 / 255)
+    assert np.all(out[hole & (xx > edge + 3), 3] == 0.0)
+
+
 def grained_body(h=128, w=128, seed=0):
     """An opaque painted region: light falling across it (x) and a fine colour grain (sigma 1.5)."""
     rng = np.random.default_rng(seed)
@@ -501,6 +549,23 @@ def test_illustration_resynthesises_the_grain_of_a_textured_region_over_its_shad
     assert got["diffusion"][0] < 0.1 * want, (got, want)
     assert 0.5 * want < got["illustration"][0] < 1.5 * want, (got, want)
     assert got["illustration"][1] < max(1.5 * got["diffusion"][1], 0.02), got
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_painted_grain_is_not_a_wallpaper_of_dots(seed):
+    """The specks of a grained body are dots of unlike sizes, not a printed pattern's (which are
+    alike): the body is not patterned (it keeps its own shading under re-synthesised grain)."""
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
+    truth = grained_body(seed=seed)
+    hole = disc(128, 128, 64, 64, 24)
+    known = ~hole
+    rgba = np.where(known[..., None], truth.astype(np.float64), 0.0)
+    near = (ndimage.distance_transform_edt(~hole) <= RING) & known
+    ink = ink_mask(rgba, known)
+    cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near)
+    assert all(len(illustration.dots(rgba, cls, info, k, near, ink)) >= illustration.PIECES
+               for k in range(len(info)))  # there are specks enough to be dots ...
+    assert not illustration.patterned(cls, info, near, rgba, ink).any()  # ... but not alike
 
 
 def test_illustration_keeps_flat_regions_flat():
