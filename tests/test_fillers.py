@@ -398,6 +398,30 @@ def test_a_line_end_knows_the_region_beside_it_when_the_hole_runs_along_the_line
     assert {side[0].left, side[0].right} == {body, ground}, side
 
 
+def test_a_line_end_keeps_its_direction_with_a_pattern_dot_stuck_to_the_line():
+    """A wallpaper's dark dot touches a vertical outline just above the hole: the stroke's
+    pixels near the entry are no longer one elongated line, yet the outline's end is found
+    and points straight down the line (the dot is left over, not averaged in)."""
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask, line_ends
+    h, w = 120, 120
+    rgba = outlined_box(h, w, (-10, 130, 40, 130), [0.3, 0.7, 0.4],
+                        backdrop=[0.9, 0.8, 0.6]).astype(np.float64)
+    dot = disc(h, w, 54, 47, 4.5)
+    rgba[dot, :3] = INK
+    domain = np.zeros((h, w), bool)
+    domain[60:100, 30:70] = True
+    known = ~domain
+    rgba[domain] = 0.0
+    ink = ink_mask(rgba, known)
+    assert ink[dot].all()  # the dot is ink, stuck to the line
+    near = ndimage.distance_transform_edt(~domain) <= RING
+    cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near & known)
+    top = [e for e in line_ends(rgba, cls, ink, domain) if e.width > 0 and e.point[0] < 62]
+    assert len(top) == 1, top
+    assert top[0].direction[0] > 0.99 and abs(top[0].point[1] - 41) < 1.5, top
+    assert 2.0 <= top[0].width <= 4.5, top
+
+
 def test_illustration_never_samples_across_an_ink_line():
     """Two regions of different colours separated by ink: each side of the hole keeps its own colour."""
     h, w = 96, 96

@@ -19,7 +19,8 @@ for filtering only.
   so the two halves of a torso cut by an arm are one class.
 * **Line ends** (:func:`line_ends`): where an ink stroke or a class boundary meets the
   hole: entry point, direction into the hole (principal axis of the stroke's pixels
-  within :data:`REACH` px), width and colour (ink), and the classes on its two sides.
+  within :data:`REACH` px; of an ink line's own branch when a blob is stuck to it,
+  :func:`_branches`), width and colour (ink), and the classes on its two sides.
 """
 from __future__ import annotations
 
@@ -216,6 +217,74 @@ def _side_classes(cls, point, direction, offset):
     return out[0], out[1]
 
 
+#: directions tried for a stroke leaving a line end (one per this many degrees)
+RAY_STEP = 4.0
+#: a stroke pixel within this many px of a tried ray lies on it (the search's thin band)
+RAY_BAND = 1.5
+#: a line end's stroke whose main branch holds less than this share of its pixels near the
+#: entry has something stuck to it (a pattern's dot): the branch alone gives the end
+ALL_SHARE = 0.75
+
+
+def _ray_run(rel):
+    """The ray from a line end along which its stroke runs best: ``(run px, unit ray)``.
+
+    ``rel`` (N, 2) are the stroke's pixels relative to the entry.  A ray's *run* is the
+    number of 1 px bins of distance along it, up to :data:`REACH`, holding a pixel within
+    :data:`RAY_BAND` of it, if the first lies within 3 px of the entry; among the longest
+    runs, the ray with the most pixels in its band.  A line's own direction runs
+    farthest; a blob stuck to it (a pattern's dot, a speck) runs no farther than its size.
+    """
+    ang = np.radians(np.arange(0.0, 360.0, RAY_STEP))
+    u = np.column_stack([np.cos(ang), np.sin(ang)])
+    t = rel @ u.T
+    perp = np.abs(rel @ np.column_stack([-u[:, 1], u[:, 0]]).T)
+    nbins = int(REACH) + 1
+    occ = np.zeros((len(ang), nbins), bool)
+    on = (perp <= RAY_BAND) & (t >= -0.5) & (t < nbins - 0.5)
+    k, i = np.nonzero(on.T)
+    occ[k, np.round(t.T[k, i]).astype(int)] = True
+    run = np.where(occ[:, :3].any(axis=1), occ.sum(axis=1), 0)
+    score = run * (len(rel) + 1) + on.sum(axis=0)
+    best = int(np.argmax(score))
+    return float(run[best]), u[best]
+
+
+def _branches(pts, entry):
+    """The line branches of a stroke's pixels ``pts`` at ``entry`` (at most two):
+    ``[(pixels, elongation)]``.
+
+    The branch whose ray runs farthest (:func:`_ray_run`) is taken with the pixels in a
+    band around its ray (as wide as the stroke measured within 3 px of the ray), then the
+    farthest among the rest.  A blob stuck to a line (a pattern's dot) is left over and
+    never bends the line's direction; two branches are a junction at the hole (a torso's
+    bottom outline meeting a leg's).
+    """
+    out = []
+    rest = pts
+    for _ in range(2):
+        if len(rest) < 6:
+            break
+        rel = rest - entry
+        run, ray = _ray_run(rel)
+        if run < 0.6 * REACH:
+            break
+        t = rel @ ray
+        perp = np.abs(rel @ np.array([-ray[1], ray[0]]))
+        along = (t >= -1.0) & (t <= REACH)
+        core = along & (perp <= 3.0)
+        span = float(np.ptp(t[core])) + 1.0 if core.any() else 1.0
+        band = along & (perp <= max(core.sum() / span / 2.0, 1.0) + 1.0)
+        if band.sum() < 6:
+            break
+        axis, elong = _axis(rest[band], entry)
+        if np.dot(axis, ray) > -0.7:  # the band's axis points back along its ray
+            break
+        out.append((rest[band], elong))
+        rest = rest[~band]
+    return out
+
+
 def _ends_of(strokes, group_of, rgba, cls, dist, ink):
     """Ends of the stroke pixels ``strokes`` (ink or boundaries) adjacent to the hole."""
     contact = strokes & (dist <= 1.5)
@@ -237,23 +306,32 @@ def _ends_of(strokes, group_of, rgba, cls, dist, ink):
         if len(pts) < 6:
             continue
         axis, elong = _axis(pts, entry)
-        proj = (pts - entry) @ axis
-        length = max(float(np.ptp(proj)), 1.0)
-        if elong < 4.0 or length < 0.6 * REACH:
-            continue
+        branches = [(pts, elong)]
         if ink is not None:
-            width = float(np.clip(len(pts) / length, 1.0, INK_MAX))
-            py, px = pts[:, 0].astype(int), pts[:, 1].astype(int)
-            lum = lightness(rgba[py, px])
-            core = lum <= np.percentile(lum, 40)
-            colour = np.median(rgba[py[core], px[core], :3] / np.maximum(a[py[core], px[core]], 1e-6)[:, None],
-                               axis=0)
-            if lightness(np.append(colour, 1.0)) > INK_DARK:
+            # an ink line with a blob stuck to it near the hole (a pattern's dot): the line's
+            # own branch gives the end; a junction (two branches) keeps the old test
+            found = _branches(pts, entry)
+            if len(found) == 1 and len(found[0][0]) < ALL_SHARE * len(pts):
+                branches = found
+        for pts, elong in branches:
+            axis, _ = _axis(pts, entry)
+            proj = (pts - entry) @ axis
+            length = max(float(np.ptp(proj)), 1.0)
+            if elong < 4.0 or length < 0.6 * REACH:
                 continue
-        else:
-            width, colour = 0.0, np.zeros(3)
-        left, right = _side_classes(cls, entry, axis, width / 2 + 2.0)
-        out.append(End(entry, axis, width, np.clip(colour, 0, 1), left, right))
+            if ink is not None:
+                width = float(np.clip(len(pts) / length, 1.0, INK_MAX))
+                py, px = pts[:, 0].astype(int), pts[:, 1].astype(int)
+                lum = lightness(rgba[py, px])
+                core = lum <= np.percentile(lum, 40)
+                colour = np.median(rgba[py[core], px[core], :3]
+                                   / np.maximum(a[py[core], px[core]], 1e-6)[:, None], axis=0)
+                if lightness(np.append(colour, 1.0)) > INK_DARK:
+                    continue
+            else:
+                width, colour = 0.0, np.zeros(3)
+            left, right = _side_classes(cls, entry, axis, width / 2 + 2.0)
+            out.append(End(entry, axis, width, np.clip(colour, 0, 1), left, right))
     return out
 
 
