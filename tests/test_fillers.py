@@ -422,6 +422,28 @@ def test_a_line_end_keeps_its_direction_with_a_pattern_dot_stuck_to_the_line():
     assert 2.0 <= top[0].width <= 4.5, top
 
 
+def test_an_outline_the_ink_mask_missed_beside_the_hole_gives_ink_line_ends():
+    """An arm lay along the inside of a box's left outline: the ink mask's top-hat misses the
+    outline there (the unknown pixels beside it read as more ink), so the outline is a thin
+    class of the ink's colour.  Its line ends are still ink ends; its two edges are not two
+    class boundaries to continue."""
+    from posecore.fillers.continuation import continue_lines
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
+    h, w = 120, 120
+    rgba = outlined_box(h, w, (20, 130, 40, 130), [0.3, 0.7, 0.4]).astype(np.float64)
+    domain = np.zeros((h, w), bool)
+    domain[10:100, 43:60] = True  # along the inside of the left outline
+    domain[60:100, 30:60] = True  # and over it below
+    known = ~domain
+    rgba[domain] = 0.0
+    ink = ink_mask(rgba, known)
+    near = ndimage.distance_transform_edt(~domain) <= RING
+    cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near & known)
+    assert any(np.abs(c["colour"] - INK).max() < 0.02 for c in info)  # the outline is a class
+    ends, _ = continue_lines(rgba, known, cls, info, ink, domain)
+    assert len(ends) >= 2 and all(e.width > 0 for e in ends), ends
+
+
 def test_illustration_never_samples_across_an_ink_line():
     """Two regions of different colours separated by ink: each side of the hole keeps its own colour."""
     h, w = 96, 96

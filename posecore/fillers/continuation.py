@@ -2,7 +2,8 @@
 
 Step 2 of :mod:`posecore.fillers.illustration`.  The line ends found on the domain's ring
 (:func:`.regions.line_ends`: ink strokes and class boundaries) are paired across the
-domain and joined by curves, corners or U turns (:func:`.strokes.pair_ends`; ink lines by
+domain (a thin class of the ink's colour counting as ink, :func:`ink_classes`) and joined
+by curves, corners or U turns (:func:`.strokes.pair_ends`; ink lines by
 region group, :func:`.regions.region_groups`, so a cel-shaded region's outline is one
 line whatever tone lies beside it).  A line left unpaired runs on straight across the
 domain when it lies inside a body (shadow edges, folds) or is the figure's edge without
@@ -17,7 +18,7 @@ from dataclasses import replace
 import numpy as np
 from scipy import ndimage
 
-from .regions import line_ends, region_groups
+from .regions import INK_DARK, INK_MAX, lightness, line_ends, region_groups
 from .strokes import pair_ends, ray
 
 #: most line ends considered (the longest-lived strokes first)
@@ -26,6 +27,8 @@ MAX_ENDS = 48
 RIM = 1.5
 #: ... for at least this share of its samples in the domain only repeats the domain's outline
 RIM_SHARE = 0.6
+#: a thin dark class within this (max over RGB) of the known ink's median colour is ink
+INK_SAME = 0.1
 
 
 def continue_lines(rgba, known, cls, info, ink, domain):
@@ -36,6 +39,7 @@ def continue_lines(rgba, known, cls, info, ink, domain):
     (``j`` None for a lone line run on straight, :func:`.strokes.ray`), ready for
     :func:`.strokes.draw`.
     """
+    ink, cls = ink_classes(rgba, cls, info, ink)
     ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
     clear = {k for k, c in enumerate(info) if c["clear"]}
     group = region_groups(cls, info)
@@ -57,6 +61,32 @@ def continue_lines(rgba, known, cls, info, ink, domain):
         rim = ndimage.distance_transform_edt(~clear_px) <= RIM
         pairs = [pr for pr in pairs if pr[1] is None or not along_rim(pr[2], ends[pr[0]], rim, domain)]
     return ends, pairs
+
+
+def ink_classes(rgba, cls, info, ink):
+    """``(ink, cls)`` with every thin dark class taken for ink: an ink line beside the hole
+    that the ink mask missed (its top-hat reads the unknown pixels' stand-in values) is
+    segmented as a class of its own; as a region its two edges would be two boundaries
+    paired with the regions beside it.  A class is ink when it is opaque, its colour at
+    most :data:`~.regions.INK_DARK` light and within :data:`INK_SAME` of the known ink's
+    median colour, and no pixel of it farther than half of :data:`~.regions.INK_MAX`
+    from its edge.  (For the line ends only: the class stays a region to label and fill.)"""
+    if not ink.any():
+        return ink, cls
+    a = rgba[..., 3][ink]
+    ink_colour = np.median(rgba[..., :3][ink] / np.maximum(a, 1e-6)[:, None], axis=0)
+    ink = ink.copy()
+    cls = cls.copy()
+    for k, c in enumerate(info):
+        if c["clear"] or lightness(np.append(c["colour"], 1.0)) > INK_DARK:
+            continue
+        if np.abs(c["colour"] - ink_colour).max() > INK_SAME:
+            continue
+        m = cls == k
+        if ndimage.distance_transform_edt(m).max() <= INK_MAX / 2:
+            ink |= m
+            cls[m] = -1
+    return ink, cls
 
 
 def along_rim(pts, end, rim, domain):
