@@ -444,6 +444,24 @@ def test_an_outline_the_ink_mask_missed_beside_the_hole_gives_ink_line_ends():
     assert len(ends) >= 2 and all(e.width > 0 for e in ends), ends
 
 
+def test_an_outline_whose_body_side_is_hidden_at_one_end_pairs_by_the_backdrop():
+    """The hole ran along the inside of a torso's side outline, so where that outline enters
+    it the body beside it is unknown; its known side is the backdrop, as at the top outline's
+    end: the two are one ink line.  Without ink (two silhouette boundaries) the backdrop alone
+    still does not make them one."""
+    from dataclasses import replace
+
+    from posecore.fillers.regions import End
+    from posecore.fillers.strokes import compatible
+    ink = np.array([0.1, 0.1, 0.1])
+    top = End(np.array([20.0, 30.0]), np.array([0.0, 1.0]), 3.0, ink, 0, 1)  # backdrop above, body below
+    side = End(np.array([90.0, 60.0]), np.array([-1.0, 0.0]), 3.0, ink, -1, 0)  # body side unknown
+    assert compatible(top, side, clear={0})
+    assert not compatible(replace(top, width=0.0), replace(side, width=0.0), clear={0})
+    # a known body that differs still contradicts
+    assert not compatible(top, replace(side, left=2), clear={0})
+
+
 def test_illustration_never_samples_across_an_ink_line():
     """Two regions of different colours separated by ink: each side of the hole keeps its own colour."""
     h, w = 96, 96

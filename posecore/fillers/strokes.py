@@ -11,7 +11,10 @@ each pair is joined by a curve:
   other side may change at a junction, e.g. a torso's bottom outline has the legs
   below it near the middle and the backdrop near its corner), or, with no opaque
   class shared, when no known side contradicts another and not only clear sides
-  meet (the backdrop alone does not make two outlines one).  Each *side* of an end
+  meet (the backdrop alone does not make two outlines one), except for an ink line
+  whose other side is unknown at one end (the hole ran along the inside of the
+  outline there, hiding the body beside it): the backdrop it bounds at both ends
+  makes it one line.  Each *side* of an end
   is used once: at a junction the torso's bottom outline closes the torso with its
   upper side and the legs with its lower one.  The caller may map classes to region
   groups first (cel tones of one region are one group for ink lines).
@@ -70,8 +73,10 @@ def shared(a, b, clear=()):
     common = [key for s, t, key in sides if s == t and s not in clear]
     if common:
         return common  # the region a line bounds continues: other sides may change at junctions
-    if any(s != t for s, t, _ in sides) or (sides and all(s in clear for s, _, _ in sides)):
+    if any(s != t for s, t, _ in sides):
         return None
+    if sides and all(s in clear for s, _, _ in sides) and not (a.width > 0 and len(sides) == 1):
+        return None  # (an ink line whose body side is unknown at one end: see the module docstring)
     return common
 
 
