@@ -398,6 +398,70 @@ def test_a_line_end_knows_the_region_beside_it_when_the_hole_runs_along_the_line
     assert {side[0].left, side[0].right} == {body, ground}, side
 
 
+def test_a_line_end_keeps_its_direction_with_a_pattern_dot_stuck_to_the_line():
+    """A wallpaper's dark dot touches a vertical outline just above the hole: the stroke's
+    pixels near the entry are no longer one elongated line, yet the outline's end is found
+    and points straight down the line (the dot is left over, not averaged in)."""
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask, line_ends
+    h, w = 120, 120
+    rgba = outlined_box(h, w, (-10, 130, 40, 130), [0.3, 0.7, 0.4],
+                        backdrop=[0.9, 0.8, 0.6]).astype(np.float64)
+    dot = disc(h, w, 54, 47, 4.5)
+    rgba[dot, :3] = INK
+    domain = np.zeros((h, w), bool)
+    domain[60:100, 30:70] = True
+    known = ~domain
+    rgba[domain] = 0.0
+    ink = ink_mask(rgba, known)
+    assert ink[dot].all()  # the dot is ink, stuck to the line
+    near = ndimage.distance_transform_edt(~domain) <= RING
+    cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near & known)
+    top = [e for e in line_ends(rgba, cls, ink, domain) if e.width > 0 and e.point[0] < 62]
+    assert len(top) == 1, top
+    assert top[0].direction[0] > 0.99 and abs(top[0].point[1] - 41) < 1.5, top
+    assert 2.0 <= top[0].width <= 4.5, top
+
+
+def test_an_outline_the_ink_mask_missed_beside_the_hole_gives_ink_line_ends():
+    """An arm lay along the inside of a box's left outline: the ink mask's top-hat misses the
+    outline there (the unknown pixels beside it read as more ink), so the outline is a thin
+    class of the ink's colour.  Its line ends are still ink ends; its two edges are not two
+    class boundaries to continue."""
+    from posecore.fillers.continuation import continue_lines
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
+    h, w = 120, 120
+    rgba = outlined_box(h, w, (20, 130, 40, 130), [0.3, 0.7, 0.4]).astype(np.float64)
+    domain = np.zeros((h, w), bool)
+    domain[10:100, 43:60] = True  # along the inside of the left outline
+    domain[60:100, 30:60] = True  # and over it below
+    known = ~domain
+    rgba[domain] = 0.0
+    ink = ink_mask(rgba, known)
+    near = ndimage.distance_transform_edt(~domain) <= RING
+    cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near & known)
+    assert any(np.abs(c["colour"] - INK).max() < 0.02 for c in info)  # the outline is a class
+    ends, _ = continue_lines(rgba, known, cls, info, ink, domain)
+    assert len(ends) >= 2 and all(e.width > 0 for e in ends), ends
+
+
+def test_an_outline_whose_body_side_is_hidden_at_one_end_pairs_by_the_backdrop():
+    """The hole ran along the inside of a torso's side outline, so where that outline enters
+    it the body beside it is unknown; its known side is the backdrop, as at the top outline's
+    end: the two are one ink line.  Without ink (two silhouette boundaries) the backdrop alone
+    still does not make them one."""
+    from dataclasses import replace
+
+    from posecore.fillers.regions import End
+    from posecore.fillers.strokes import compatible
+    ink = np.array([0.1, 0.1, 0.1])
+    top = End(np.array([20.0, 30.0]), np.array([0.0, 1.0]), 3.0, ink, 0, 1)  # backdrop above, body below
+    side = End(np.array([90.0, 60.0]), np.array([-1.0, 0.0]), 3.0, ink, -1, 0)  # body side unknown
+    assert compatible(top, side, clear={0})
+    assert not compatible(replace(top, width=0.0), replace(side, width=0.0), clear={0})
+    # a known body that differs still contradicts
+    assert not compatible(top, replace(side, left=2), clear={0})
+
+
 def test_illustration_never_samples_across_an_ink_line():
     """Two regions of different colours separated by ink: each side of the hole keeps its own colour."""
     h, w = 96, 96
