@@ -3,12 +3,15 @@
 The adapters live in ``plugins/krita`` and ``plugins/gimp`` (one copy, edited there); building
 copies them to ``posecore/data/krita`` and ``posecore/data/gimp`` in the build tree, where
 ``posecore install krita|gimp`` finds them in an installed wheel (``posecore.install_*``).
-Everything else is in ``pyproject.toml``.
+It also builds ``posecore.warpers._mapfill``, the source-map kernel in C (AVX2), an optional
+extension: where it does not build (no compiler, not x86-64) or the CPU lacks AVX2,
+``posecore.warpers.maps`` runs the same kernel in numba.  Everything else is in ``pyproject.toml``.
 """
 import shutil
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 from setuptools.command.build_py import build_py
 
 HERE = Path(__file__).resolve().parent
@@ -29,4 +32,17 @@ class BuildWithAdapters(build_py):
                                                           "posecore.json", "README.md"))
 
 
-setup(cmdclass={"build_py": BuildWithAdapters})
+class BuildKernel(build_ext):
+    """GCC/Clang flags that keep the C kernel's floats bitwise those of the numba kernel: no
+    fused multiply-add contraction, no fast-math; -O2 (faster than -O3 for this kernel)."""
+
+    def build_extensions(self):
+        if self.compiler.compiler_type == "unix":
+            for ext in self.extensions:
+                ext.extra_compile_args = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
+        super().build_extensions()
+
+
+MAPFILL = Extension("posecore.warpers._mapfill", ["posecore/warpers/_mapfill.c"], optional=True)
+
+setup(cmdclass={"build_py": BuildWithAdapters, "build_ext": BuildKernel}, ext_modules=[MAPFILL])

@@ -13,6 +13,11 @@ folds over itself the triangle drawn last wins.
 
 The map's buffer ends in one spill pixel: a span's first :data:`HEAD` stores are made
 without a branch, those past the span's end into the spill (:func:`_span`).
+
+Two builds of the kernel fill bitwise the same map: ``posecore.warpers._mapfill``, in C with
+AVX2 (four rows of a triangle at a time), where it is built and the CPU has AVX2
+(:data:`C_KERNEL`), and :func:`_source_map`, in numba, everywhere else (a source tree whose
+extension is not built, e.g. for another Python).
 """
 from __future__ import annotations
 
@@ -24,12 +29,21 @@ from numba import njit, uint64
 
 from .raster import triangle_at
 
+try:
+    from . import _mapfill
+except ImportError:          # not built (a source tree) or built for another Python
+    _mapfill = None
+
 #: source coordinate of the pixels no triangle covers (every bilinear tap outside the part)
 OUTSIDE = np.float32(-16.0)
 #: pixel centres this close to a triangle (in pixels) count as inside it
 TOL = 1e-6
 #: pixels of every row span stored without a branch (the rest of a longer span in a loop)
 HEAD = 4
+#: whether the C kernel fills the maps (built, and the CPU has AVX2)
+C_KERNEL = _mapfill is not None and _mapfill.has_avx2()
+#: the C kernel keeps columns and rows in 32-bit lanes: boxes reaching further take numba
+C_BOX_LIMIT = 2 ** 30
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
@@ -184,9 +198,11 @@ def fill_source_map(screen, triangles, order, attr, box, origin, buf: np.ndarray
     if buf.dtype != np.float32 or buf.shape != (map_floats(h, w),) or not buf.flags.c_contiguous:
         raise ValueError(f"fill_source_map needs a C-contiguous float32 buffer of {map_floats(h, w)} floats")
     if h and w and len(order):
-        _source_map(np.ascontiguousarray(screen, np.float64), _indices(triangles), _indices(order),
-                    np.ascontiguousarray(attr, np.float64), x0, y0, h, w,
-                    float(origin[0]) + 0.5, float(origin[1]) + 0.5, buf)
+        in_c = C_KERNEL and min(x0, y0) >= -C_BOX_LIMIT and max(x1, y1) <= C_BOX_LIMIT
+        (_mapfill.fill if in_c else _source_map)(
+            np.ascontiguousarray(screen, np.float64), _indices(triangles), _indices(order),
+            np.ascontiguousarray(attr, np.float64), x0, y0, h, w,
+            float(origin[0]) + 0.5, float(origin[1]) + 0.5, buf)
     return buf[:2 * h * w].reshape(h, w, 2)
 
 
