@@ -48,31 +48,127 @@ static inline double slope(double xa, double ya, double xb, double yb)
 
 AVX2 static inline __m128d high(__m128d p) { return _mm_unpackhi_pd(p, p); }
 
-/* The rows of one triangle, four at a time.  The constants are the per-triangle values of
- * maps._source_map broadcast to the four lanes. */
-typedef struct {
-    V4 qx0, qy0, qx1, qy1, qy2, s02, s01, s12, above1, below1, last;
-    V4 uo, ux, uy, vo, vx, vy, step;
-} Triangle;
+/* Triangles set up four at a time (one per lane) and then drawn one by one, in chunks. */
+#define CHUNK 64
 
-AVX2 static void triangle_rows(const Triangle *t, int64_t r0, int64_t r1, int64_t row, int64_t w,
-                               V4 first_col, V4 last_col, double *pix, double *spill)
+/* A chunk of set-up triangles, a field per array: the per-triangle values of maps._source_map. */
+typedef struct {
+    double qx0[CHUNK], qy0[CHUNK], qx1[CHUNK], qy1[CHUNK], qy2[CHUNK];  /* vertices sorted by y */
+    double s02[CHUNK], s01[CHUNK], s12[CHUNK];   /* the edges' dx/dy, each from its lower vertex */
+    double above1[CHUNK], below1[CHUNK];         /* vertex 1's row band (within TOL) */
+    double last[CHUNK];                          /* the last row's centre */
+    double uo[CHUNK], ux[CHUNK], uy[CHUNK], vo[CHUNK], vx[CHUNK], vy[CHUNK];  /* u, v: affine in px, py */
+    int32_t r0[CHUNK], r1[CHUNK];                /* first and last rows (r1 < r0: nothing drawn) */
+} Chunk;
+
+/* Four vertices (x, y) of `pts` as a vector of x and one of y. */
+AVX2 static inline void load4(const double *pts, const int64_t *idx, V4 *x, V4 *y)
 {
+    V4 lo = _mm256_set_m128d(_mm_loadu_pd(pts + 2 * idx[2]), _mm_loadu_pd(pts + 2 * idx[0]));
+    V4 hi = _mm256_set_m128d(_mm_loadu_pd(pts + 2 * idx[3]), _mm_loadu_pd(pts + 2 * idx[1]));
+    *x = _mm256_unpacklo_pd(lo, hi);
+    *y = _mm256_unpackhi_pd(lo, hi);
+}
+
+/* maps._slope in four lanes */
+AVX2 static inline V4 slope4(V4 xa, V4 ya, V4 xb, V4 yb)
+{
+    V4 rising = _mm256_cmp_pd(yb, ya, _CMP_GT_OQ);
+    V4 dy = _mm256_blendv_pd(_mm256_set1_pd(1.0), _mm256_sub_pd(yb, ya), rising);
+    return _mm256_and_pd(rising, _mm256_div_pd(_mm256_sub_pd(xb, xa), dy));
+}
+
+/* Set up four triangles (vertex indices a, b, c per lane) into lanes i .. i + 3 of `ch`. */
+AVX2 static void setup4(Chunk *ch, int i, const double *screen, const double *attr, const int64_t *a,
+                        const int64_t *b, const int64_t *c, double sx, double sy, int64_t y0, int64_t ylast)
+{
+    const V4 tol = _mm256_set1_pd(TOL), half = _mm256_set1_pd(0.5);
+    V4 ax, ay, bx, by, cx, cy;
+    load4(screen, a, &ax, &ay); load4(screen, b, &bx, &by); load4(screen, c, &cx, &cy);
+    /* vertices sorted by y: the scalar kernel's three conditional swaps, lane by lane */
+    V4 swap = _mm256_cmp_pd(by, ay, _CMP_LT_OQ);
+    V4 lx = _mm256_blendv_pd(ax, bx, swap), ly = _mm256_blendv_pd(ay, by, swap);
+    V4 mx = _mm256_blendv_pd(bx, ax, swap), my = _mm256_blendv_pd(by, ay, swap);
+    swap = _mm256_cmp_pd(cy, my, _CMP_LT_OQ);
+    V4 nx = _mm256_blendv_pd(mx, cx, swap), ny = _mm256_blendv_pd(my, cy, swap);
+    V4 qx2 = _mm256_blendv_pd(cx, mx, swap), qy2 = _mm256_blendv_pd(cy, my, swap);
+    swap = _mm256_and_pd(swap, _mm256_cmp_pd(ny, ly, _CMP_LT_OQ));
+    V4 qx0 = _mm256_blendv_pd(lx, nx, swap), qy0 = _mm256_blendv_pd(ly, ny, swap);
+    V4 qx1 = _mm256_blendv_pd(nx, lx, swap), qy1 = _mm256_blendv_pd(ny, ly, swap);
+    /* rows: max(ceil(qy0 - TOL - 0.5), y0) .. min(floor(qy2 + TOL - 0.5), ylast), kept within
+     * y0 - 1 .. ylast + 1 for 32 bits; a nan last row stays nan (nothing drawn, as in numba) */
+    V4 r0 = _mm256_min_pd(_mm256_max_pd(_mm256_round_pd(_mm256_sub_pd(_mm256_sub_pd(qy0, tol), half),
+                                                        _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC),
+                                        _mm256_set1_pd((double)y0)),
+                          _mm256_set1_pd((double)ylast + 1.0));
+    V4 r1 = _mm256_max_pd(_mm256_set1_pd((double)y0 - 1.0),
+                          _mm256_min_pd(_mm256_set1_pd((double)ylast),
+                                        _mm256_round_pd(_mm256_sub_pd(_mm256_add_pd(qy2, tol), half),
+                                                        _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC)));
+    V4 area = _mm256_sub_pd(_mm256_mul_pd(_mm256_sub_pd(bx, ax), _mm256_sub_pd(cy, ay)),
+                            _mm256_mul_pd(_mm256_sub_pd(by, ay), _mm256_sub_pd(cx, ax)));
+    V4 flat = _mm256_and_pd(_mm256_cmp_pd(area, _mm256_set1_pd(1e-12), _CMP_LT_OQ),
+                            _mm256_cmp_pd(area, _mm256_set1_pd(-1e-12), _CMP_GT_OQ));
+    __m128i first = _mm256_cvttpd_epi32(r0);
+    __m128i lastrow = _mm256_cvttpd_epi32(r1);
+    /* a degenerate triangle draws nothing: last row before the first */
+    lastrow = _mm_blendv_epi8(lastrow, _mm_sub_epi32(first, _mm_set1_epi32(1)),
+                              _mm256_cvtpd_epi32(_mm256_and_pd(flat, _mm256_set1_pd(-1.0))));
+    _mm_storeu_si128((__m128i *)(ch->r0 + i), first);
+    _mm_storeu_si128((__m128i *)(ch->r1 + i), lastrow);
+    V4 inv = _mm256_div_pd(_mm256_set1_pd(1.0), area);
+    V4 ua, va, ub, vb, uc, vc;
+    load4(attr, a, &ua, &va); load4(attr, b, &ub, &vb); load4(attr, c, &uc, &vc);
+    const V4 vsx = _mm256_set1_pd(sx), vsy = _mm256_set1_pd(sy);
+    ua = _mm256_sub_pd(ua, vsx); ub = _mm256_sub_pd(ub, vsx); uc = _mm256_sub_pd(uc, vsx);
+    va = _mm256_sub_pd(va, vsy); vb = _mm256_sub_pd(vb, vsy); vc = _mm256_sub_pd(vc, vsy);
+    V4 bax = _mm256_sub_pd(bx, ax), bay = _mm256_sub_pd(by, ay);
+    V4 cax = _mm256_sub_pd(cx, ax), cay = _mm256_sub_pd(cy, ay);
+    V4 uba = _mm256_sub_pd(ub, ua), uca = _mm256_sub_pd(uc, ua);
+    V4 vba = _mm256_sub_pd(vb, va), vca = _mm256_sub_pd(vc, va);
+    V4 ux = _mm256_mul_pd(_mm256_sub_pd(_mm256_mul_pd(uba, cay), _mm256_mul_pd(uca, bay)), inv);
+    V4 uy = _mm256_mul_pd(_mm256_sub_pd(_mm256_mul_pd(uca, bax), _mm256_mul_pd(uba, cax)), inv);
+    V4 vx = _mm256_mul_pd(_mm256_sub_pd(_mm256_mul_pd(vba, cay), _mm256_mul_pd(vca, bay)), inv);
+    V4 vy = _mm256_mul_pd(_mm256_sub_pd(_mm256_mul_pd(vca, bax), _mm256_mul_pd(vba, cax)), inv);
+    V4 hax = _mm256_sub_pd(half, ax), hay = _mm256_sub_pd(half, ay);
+    _mm256_storeu_pd(ch->uo + i, _mm256_add_pd(_mm256_add_pd(ua, _mm256_mul_pd(ux, hax)), _mm256_mul_pd(uy, hay)));
+    _mm256_storeu_pd(ch->vo + i, _mm256_add_pd(_mm256_add_pd(va, _mm256_mul_pd(vx, hax)), _mm256_mul_pd(vy, hay)));
+    _mm256_storeu_pd(ch->ux + i, ux); _mm256_storeu_pd(ch->uy + i, uy);
+    _mm256_storeu_pd(ch->vx + i, vx); _mm256_storeu_pd(ch->vy + i, vy);
+    _mm256_storeu_pd(ch->qx0 + i, qx0); _mm256_storeu_pd(ch->qy0 + i, qy0);
+    _mm256_storeu_pd(ch->qx1 + i, qx1); _mm256_storeu_pd(ch->qy1 + i, qy1);
+    _mm256_storeu_pd(ch->qy2 + i, qy2);
+    _mm256_storeu_pd(ch->s02 + i, slope4(qx0, qy0, qx2, qy2));
+    _mm256_storeu_pd(ch->s01 + i, slope4(qx0, qy0, qx1, qy1));
+    _mm256_storeu_pd(ch->s12 + i, slope4(qx1, qy1, qx2, qy2));
+    _mm256_storeu_pd(ch->above1 + i, _mm256_sub_pd(qy1, tol));
+    _mm256_storeu_pd(ch->below1 + i, _mm256_add_pd(qy1, tol));
+    _mm256_storeu_pd(ch->last + i, _mm256_add_pd(r1, half));
+}
+
+/* The rows of triangle i of the chunk, four at a time. */
+AVX2 static void triangle_rows(const Chunk *ch, int i, int64_t row, int64_t w, V4 first_col, V4 last_col,
+                               double *pix, double *spill)
+{
+#define B(field) _mm256_broadcast_sd(ch->field + i)
     const V4 lane = _mm256_set_pd(3.5, 2.5, 1.5, 0.5), tol = _mm256_set1_pd(TOL);
     const V4 half = _mm256_set1_pd(0.5), one = _mm256_set1_pd(1.0);
-    for (int64_t base = r0; base <= r1; base += 4, row += 4 * w) {
+    const V4 qx0 = B(qx0), qy0 = B(qy0), qx1 = B(qx1), qy1 = B(qy1), qy2 = B(qy2);
+    const V4 ux = B(ux), vx = B(vx);
+    const int64_t r1 = ch->r1[i];
+    for (int64_t base = ch->r0[i]; base <= r1; base += 4, row += 4 * w) {
         /* the rows' centres: r + 0.5 exactly, as the scalar kernel's yc */
         V4 yc = _mm256_add_pd(_mm256_set1_pd((double)base), lane);
-        V4 ycl = _mm256_min_pd(_mm256_max_pd(yc, t->qy0), t->qy2);
+        V4 ycl = _mm256_min_pd(_mm256_max_pd(yc, qy0), qy2);
         /* the long edge 0-2 and the short edges 0-1 and 1-2 at the row, each from its lower vertex */
-        V4 xa = _mm256_add_pd(t->qx0, _mm256_mul_pd(_mm256_sub_pd(ycl, t->qy0), t->s02));
-        V4 xb = _mm256_add_pd(t->qx0, _mm256_mul_pd(_mm256_sub_pd(_mm256_min_pd(ycl, t->qy1), t->qy0), t->s01));
-        V4 xc = _mm256_add_pd(t->qx1, _mm256_mul_pd(_mm256_sub_pd(_mm256_max_pd(ycl, t->qy1), t->qy1), t->s12));
+        V4 xa = _mm256_add_pd(qx0, _mm256_mul_pd(_mm256_sub_pd(ycl, qy0), B(s02)));
+        V4 xb = _mm256_add_pd(qx0, _mm256_mul_pd(_mm256_sub_pd(_mm256_min_pd(ycl, qy1), qy0), B(s01)));
+        V4 xc = _mm256_add_pd(qx1, _mm256_mul_pd(_mm256_sub_pd(_mm256_max_pd(ycl, qy1), qy1), B(s12)));
         /* below vertex 1 the span lies between edges 0-2 and 0-1, above it between 0-2 and 1-2,
          * at it (within TOL) between all three edges and the vertex */
-        V4 below = _mm256_cmp_pd(yc, t->above1, _CMP_LT_OQ), above = _mm256_cmp_pd(yc, t->below1, _CMP_NLE_UQ);
+        V4 below = _mm256_cmp_pd(yc, B(above1), _CMP_LT_OQ), above = _mm256_cmp_pd(yc, B(below1), _CMP_NLE_UQ);
         V4 e1 = _mm256_blendv_pd(xb, xc, above), e2 = _mm256_blendv_pd(xc, xb, below);
-        V4 e3 = _mm256_blendv_pd(_mm256_blendv_pd(t->qx1, xc, above), xb, below);
+        V4 e3 = _mm256_blendv_pd(_mm256_blendv_pd(qx1, xc, above), xb, below);
         V4 xl = _mm256_min_pd(_mm256_min_pd(_mm256_min_pd(xa, e1), e2), e3);
         V4 xr = _mm256_max_pd(_mm256_max_pd(_mm256_max_pd(xa, e1), e2), e3);
         /* the span's first and last columns; a nan end gives an empty span, as in numba */
@@ -81,14 +177,14 @@ AVX2 static void triangle_rows(const Triangle *t, int64_t r0, int64_t r1, int64_
         V4 c1 = _mm256_min_pd(last_col, _mm256_round_pd(_mm256_sub_pd(_mm256_add_pd(xr, tol), half),
                                                         _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC));
         /* pixels in the span; none in the lanes past the triangle's last row */
-        V4 in_triangle = _mm256_cmp_pd(yc, t->last, _CMP_LE_OQ);
+        V4 in_triangle = _mm256_cmp_pd(yc, B(last), _CMP_LE_OQ);
         V4 count = _mm256_and_pd(in_triangle, _mm256_add_pd(_mm256_sub_pd(c1, c0), one));
         int32_t c0s[4], ns[4];
         _mm_storeu_si128((__m128i *)c0s, _mm256_cvttpd_epi32(c0));
         _mm_storeu_si128((__m128i *)ns, _mm256_cvttpd_epi32(count));
         V4 py = _mm256_sub_pd(yc, half);
-        V4 u = _mm256_add_pd(_mm256_add_pd(t->uo, _mm256_mul_pd(t->ux, c0)), _mm256_mul_pd(t->uy, py));
-        V4 v = _mm256_add_pd(_mm256_add_pd(t->vo, _mm256_mul_pd(t->vx, c0)), _mm256_mul_pd(t->vy, py));
+        V4 u = _mm256_add_pd(_mm256_add_pd(B(uo), _mm256_mul_pd(ux, c0)), _mm256_mul_pd(B(uy), py));
+        V4 v = _mm256_add_pd(_mm256_add_pd(B(vo), _mm256_mul_pd(vx, c0)), _mm256_mul_pd(B(vy), py));
         double *p[4] = {pix + row + c0s[0], pix + row + w + c0s[1],
                         pix + row + 2 * w + c0s[2], pix + row + 3 * w + c0s[3]};
 #pragma GCC unroll 8
@@ -99,14 +195,14 @@ AVX2 static void triangle_rows(const Triangle *t, int64_t r0, int64_t r1, int64_
             _mm_storeh_pi((__m64 *)(j < ns[1] ? p[1] + j : spill), rows01);
             _mm_storel_pi((__m64 *)(j < ns[2] ? p[2] + j : spill), rows23);
             _mm_storeh_pi((__m64 *)(j < ns[3] ? p[3] + j : spill), rows23);
-            u = _mm256_add_pd(u, t->ux);
-            v = _mm256_add_pd(v, t->vx);
+            u = _mm256_add_pd(u, ux);
+            v = _mm256_add_pd(v, vx);
         }
         if (ns[0] > HEAD || ns[1] > HEAD || ns[2] > HEAD || ns[3] > HEAD) {
             double us[4], vs[4];
             _mm256_storeu_pd(us, u);
             _mm256_storeu_pd(vs, v);
-            __m128d step = _mm256_castpd256_pd128(t->step);
+            __m128d step = _mm_set_pd(ch->vx[i], ch->ux[i]);
             for (int r = 0; r < 4; r++) {
                 __m128d uv = _mm_set_pd(vs[r], us[r]);
                 for (int64_t j = HEAD; j < ns[r]; j++) {
@@ -116,6 +212,7 @@ AVX2 static void triangle_rows(const Triangle *t, int64_t r0, int64_t r1, int64_
             }
         }
     }
+#undef B
 }
 
 AVX2 static void source_map(const double *screen, const void *tris, int tris_wide, const void *order,
@@ -126,52 +223,23 @@ AVX2 static void source_map(const double *screen, const void *tris, int tris_wid
     double *pix = (double *)flat;                  /* one (u, v) float pair per pixel */
     double *spill = (double *)(flat + n_flat - 2);
     const V4 first_col = _mm256_set1_pd((double)x0), last_col = _mm256_set1_pd((double)xlast);
-    Triangle t;
-    for (int64_t oi = 0; oi < n_order; oi++) {
-        int64_t k = index_at(order, order_wide, oi);
-        int64_t a = index_at(tris, tris_wide, 3 * k), b = index_at(tris, tris_wide, 3 * k + 1);
-        int64_t c = index_at(tris, tris_wide, 3 * k + 2);
-        /* vertices sorted by y without a branch: the scalar kernel's three conditional swaps */
-        __m128d pa = _mm_loadu_pd(screen + 2 * a), pb = _mm_loadu_pd(screen + 2 * b);
-        __m128d pc = _mm_loadu_pd(screen + 2 * c);
-        __m128d swap = _mm_cmplt_pd(high(pb), high(pa));
-        __m128d lo = _mm_blendv_pd(pa, pb, swap), mid = _mm_blendv_pd(pb, pa, swap);
-        swap = _mm_cmplt_pd(high(pc), high(mid));
-        __m128d m = _mm_blendv_pd(mid, pc, swap), hi = _mm_blendv_pd(pc, mid, swap);
-        swap = _mm_and_pd(swap, _mm_cmplt_pd(high(m), high(lo)));
-        __m128d q0 = _mm_blendv_pd(lo, m, swap), q1 = _mm_blendv_pd(m, lo, swap);
-        double qx0 = _mm_cvtsd_f64(q0), qy0 = _mm_cvtsd_f64(high(q0));
-        double qx1 = _mm_cvtsd_f64(q1), qy1 = _mm_cvtsd_f64(high(q1));
-        double qx2 = _mm_cvtsd_f64(hi), qy2 = _mm_cvtsd_f64(high(hi));
-        int64_t r0 = max_int(ceil_int(qy0 - TOL - 0.5), y0);
-        int64_t r1 = min_int(floor_int(qy2 + TOL - 0.5), ylast);
-        if (r0 > r1)
-            continue;
-        double ax = screen[2 * a], ay = screen[2 * a + 1], bx = screen[2 * b], by = screen[2 * b + 1];
-        double cx = screen[2 * c], cy = screen[2 * c + 1];
-        double area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
-        if (area < 1e-12 && area > -1e-12)
-            continue;
-        double inv = 1.0 / area;
-        double ua = attr[2 * a] - sx, ub = attr[2 * b] - sx, uc = attr[2 * c] - sx;
-        double va = attr[2 * a + 1] - sy, vb = attr[2 * b + 1] - sy, vc = attr[2 * c + 1] - sy;
-        double ux = ((ub - ua) * (cy - ay) - (uc - ua) * (by - ay)) * inv;
-        double uy = ((uc - ua) * (bx - ax) - (ub - ua) * (cx - ax)) * inv;
-        double vx = ((vb - va) * (cy - ay) - (vc - va) * (by - ay)) * inv;
-        double vy = ((vc - va) * (bx - ax) - (vb - va) * (cx - ax)) * inv;
-        double uo = ua + ux * (0.5 - ax) + uy * (0.5 - ay);
-        double vo = va + vx * (0.5 - ax) + vy * (0.5 - ay);
-        t.qx0 = _mm256_set1_pd(qx0); t.qy0 = _mm256_set1_pd(qy0);
-        t.qx1 = _mm256_set1_pd(qx1); t.qy1 = _mm256_set1_pd(qy1); t.qy2 = _mm256_set1_pd(qy2);
-        t.s02 = _mm256_set1_pd(slope(qx0, qy0, qx2, qy2));
-        t.s01 = _mm256_set1_pd(slope(qx0, qy0, qx1, qy1));
-        t.s12 = _mm256_set1_pd(slope(qx1, qy1, qx2, qy2));
-        t.above1 = _mm256_set1_pd(qy1 - TOL); t.below1 = _mm256_set1_pd(qy1 + TOL);
-        t.last = _mm256_set1_pd((double)r1 + 0.5);
-        t.uo = _mm256_set1_pd(uo); t.ux = _mm256_set1_pd(ux); t.uy = _mm256_set1_pd(uy);
-        t.vo = _mm256_set1_pd(vo); t.vx = _mm256_set1_pd(vx); t.vy = _mm256_set1_pd(vy);
-        t.step = _mm256_set_pd(vx, ux, vx, ux);
-        triangle_rows(&t, r0, r1, (r0 - y0) * w - x0, w, first_col, last_col, pix, spill);
+    Chunk ch;
+    for (int64_t start = 0; start < n_order; start += CHUNK) {
+        int n = n_order - start < CHUNK ? (int)(n_order - start) : CHUNK;
+        for (int i = 0; i < n; i += 4) {
+            int64_t a[4], b[4], c[4];
+            for (int l = 0; l < 4; l++) {
+                /* lanes past the last triangle repeat it (set up, never drawn) */
+                int64_t k = index_at(order, order_wide, start + (i + l < n ? i + l : n - 1));
+                a[l] = index_at(tris, tris_wide, 3 * k);
+                b[l] = index_at(tris, tris_wide, 3 * k + 1);
+                c[l] = index_at(tris, tris_wide, 3 * k + 2);
+            }
+            setup4(&ch, i, screen, attr, a, b, c, sx, sy, y0, ylast);
+        }
+        for (int i = 0; i < n; i++)
+            if (ch.r0[i] <= ch.r1[i])
+                triangle_rows(&ch, i, (ch.r0[i] - y0) * w - x0, w, first_col, last_col, pix, spill);
     }
 }
 
