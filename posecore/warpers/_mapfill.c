@@ -180,8 +180,9 @@ AVX2 static void triangle_rows(const Chunk *ch, int i, int64_t row, int64_t w, V
         V4 in_triangle = _mm256_cmp_pd(yc, B(last), _CMP_LE_OQ);
         V4 count = _mm256_and_pd(in_triangle, _mm256_add_pd(_mm256_sub_pd(c1, c0), one));
         int32_t c0s[4], ns[4];
+        __m128i n32 = _mm256_cvttpd_epi32(count);
         _mm_storeu_si128((__m128i *)c0s, _mm256_cvttpd_epi32(c0));
-        _mm_storeu_si128((__m128i *)ns, _mm256_cvttpd_epi32(count));
+        _mm_storeu_si128((__m128i *)ns, n32);
         V4 py = _mm256_sub_pd(yc, half);
         V4 u = _mm256_add_pd(_mm256_add_pd(B(uo), _mm256_mul_pd(ux, c0)), _mm256_mul_pd(B(uy), py));
         V4 v = _mm256_add_pd(_mm256_add_pd(B(vo), _mm256_mul_pd(vx, c0)), _mm256_mul_pd(B(vy), py));
@@ -198,7 +199,7 @@ AVX2 static void triangle_rows(const Chunk *ch, int i, int64_t row, int64_t w, V
             u = _mm256_add_pd(u, ux);
             v = _mm256_add_pd(v, vx);
         }
-        if (ns[0] > HEAD || ns[1] > HEAD || ns[2] > HEAD || ns[3] > HEAD) {
+        if (_mm_movemask_ps(_mm_castsi128_ps(_mm_cmpgt_epi32(n32, _mm_set1_epi32(HEAD))))) {
             double us[4], vs[4];
             _mm256_storeu_pd(us, u);
             _mm256_storeu_pd(vs, v);
