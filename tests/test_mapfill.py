@@ -45,7 +45,7 @@ def both_kernels(screen, triangles, order, attr, box, origin):
     out = []
     for kernel in (maps._source_map, maps._mapfill.fill):
         buf = np.full(maps.map_floats(h, w), maps.OUTSIDE, np.float32)
-        kernel(*args, buf)
+        assert kernel(*args, buf) is not False
         out.append(buf[:2 * h * w].view(np.uint32).reshape(h, w, 2))
     covered = int((out[0][..., 0] != np.float32(maps.OUTSIDE).view(np.uint32)).sum())
     return out[0], out[1], covered
@@ -149,3 +149,23 @@ def test_the_c_kernel_checks_its_buffer():
         maps._mapfill.fill(*common, np.full(maps.map_floats(8, 8), maps.OUTSIDE, np.float64))
     with pytest.raises(TypeError):
         maps._mapfill.fill(screen.astype(np.float32), *common[1:], maps.scratch_map(8, 8))
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -1e300, 2.0 ** 52])
+def test_the_c_kernel_declines_what_numba_converts_differently(bad):
+    """A screen coordinate that is not finite or not below 2**52: the C kernel leaves the map
+    untouched and says so, and fill_source_map gives the numba map."""
+    rng = np.random.default_rng(4)
+    screen = rng.uniform(0, 30, (60, 2))
+    screen[7, 1] = bad
+    triangles = np.arange(60).reshape(20, 3)
+    args = (screen, triangles, np.arange(20), screen * 0.5, (0, 0, 32, 32), (0, 0))
+    buf = maps.scratch_map(32, 32)
+    assert maps._mapfill.fill(screen, triangles, np.arange(20), screen, 0, 0, 32, 32, 0.5, 0.5, buf) is False
+    assert (buf == maps.OUTSIDE).all()
+    numba_buf = np.full(maps.map_floats(32, 32), maps.OUTSIDE, np.float32)
+    maps._source_map(screen, maps._indices(triangles), maps._indices(np.arange(20)), screen * 0.5,
+                     0, 0, 32, 32, 0.5, 0.5, numba_buf)
+    got = maps.source_map(*args)
+    assert np.array_equal(got.view(np.uint32), numba_buf[:-2].reshape(32, 32, 2).view(np.uint32))
+    assert (got[..., 0] != maps.OUTSIDE).sum() > 50

@@ -7,8 +7,10 @@
  * kernel stores.  A row's first HEAD pixels are stored without a branch, the stores past the
  * span's end into the spill pixel (the buffer's last), as in maps._span.
  *
- * fill(screen, tris, order, attr, x0, y0, h, w, sx, sy, flat) fills the map; has_avx2() says
- * whether this build and this CPU run the kernel (maps.py falls back to numba when not).
+ * fill(screen, tris, order, attr, x0, y0, h, w, sx, sy, flat) fills the map and returns True, or
+ * returns False without touching it when a screen coordinate is not finite or is 2^52 or more in
+ * magnitude (maps.py then runs numba); has_avx2() says whether this build and this CPU run the
+ * kernel (maps.py falls back to numba when not).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -244,6 +246,22 @@ AVX2 static void source_map(const double *screen, const void *tris, int tris_wid
     }
 }
 
+/* Whether every coordinate of `screen` is finite and below 2^52 in magnitude: the range in which
+ * the kernel's float-to-integer conversions agree with numba's (which turns a nan, an infinity
+ * or a magnitude of 2^63 and more into the smallest int64). */
+AVX2 static int in_range(const double *screen, int64_t n)
+{
+    const V4 limit = _mm256_set1_pd(4503599627370496.0), sign = _mm256_set1_pd(-0.0);
+    V4 ok = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+    int64_t i = 0;
+    for (; i + 4 <= n; i += 4)
+        ok = _mm256_and_pd(ok, _mm256_cmp_pd(_mm256_andnot_pd(sign, _mm256_loadu_pd(screen + i)), limit, _CMP_LT_OQ));
+    int all = _mm256_movemask_pd(ok) == 15;
+    for (; i < n; i++)
+        all &= (screen[i] < 4503599627370496.0 && screen[i] > -4503599627370496.0);
+    return all;
+}
+
 static int cpu_has_avx2(void)
 {
     __builtin_cpu_init();
@@ -305,15 +323,17 @@ static PyObject *fill(PyObject *self, PyObject *args)
     } else if (views[4].len / 4 != 2 * h * w + 2) {
         PyErr_SetString(PyExc_ValueError, "_mapfill.fill: the buffer is not 2 h w + 2 floats");
     } else {
+        int filled = 0;
 #if HAVE_KERNEL
         Py_BEGIN_ALLOW_THREADS
-        source_map(views[0].buf, views[1].buf, views[1].itemsize == 8, views[2].buf, views[2].itemsize == 8,
-                   views[2].len / views[2].itemsize, views[3].buf, x0, y0, h, w, sx, sy, views[4].buf,
-                   views[4].len / 4);
+        filled = in_range(views[0].buf, views[0].len / 8);
+        if (filled)
+            source_map(views[0].buf, views[1].buf, views[1].itemsize == 8, views[2].buf, views[2].itemsize == 8,
+                       views[2].len / views[2].itemsize, views[3].buf, x0, y0, h, w, sx, sy, views[4].buf,
+                       views[4].len / 4);
         Py_END_ALLOW_THREADS
 #endif
-        result = Py_None;
-        Py_INCREF(result);
+        result = PyBool_FromLong(filled);
     }
     for (int i = 0; i < got; i++)
         PyBuffer_Release(&views[i]);
@@ -327,7 +347,8 @@ static PyObject *has_avx2(PyObject *self, PyObject *unused)
 
 static PyMethodDef methods[] = {
     {"fill", fill, METH_VARARGS,
-     "fill(screen, tris, order, attr, x0, y0, h, w, sx, sy, flat): maps._source_map in C (AVX2)."},
+     "fill(screen, tris, order, attr, x0, y0, h, w, sx, sy, flat) -> bool: maps._source_map in C (AVX2);\n"
+     "False (the map untouched) when a screen coordinate is not finite or not below 2**52 in magnitude."},
     {"has_avx2", has_avx2, METH_NOARGS, "Whether this build and this CPU run fill."},
     {NULL, NULL, 0, NULL},
 };

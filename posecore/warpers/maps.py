@@ -16,8 +16,9 @@ without a branch, those past the span's end into the spill (:func:`_span`).
 
 Two builds of the kernel fill bitwise the same map: ``posecore.warpers._mapfill``, in C with
 AVX2 (four rows of a triangle at a time), where it is built and the CPU has AVX2
-(:data:`C_KERNEL`), and :func:`_source_map`, in numba, everywhere else (a source tree whose
-extension is not built, e.g. for another Python).
+(:data:`C_KERNEL`) and the screen coordinates are finite and below 2**52, and
+:func:`_source_map`, in numba, everywhere else (a source tree whose extension is not built,
+e.g. for another Python).
 """
 from __future__ import annotations
 
@@ -198,11 +199,13 @@ def fill_source_map(screen, triangles, order, attr, box, origin, buf: np.ndarray
     if buf.dtype != np.float32 or buf.shape != (map_floats(h, w),) or not buf.flags.c_contiguous:
         raise ValueError(f"fill_source_map needs a C-contiguous float32 buffer of {map_floats(h, w)} floats")
     if h and w and len(order):
+        args = (np.ascontiguousarray(screen, np.float64), _indices(triangles), _indices(order),
+                np.ascontiguousarray(attr, np.float64), x0, y0, h, w,
+                float(origin[0]) + 0.5, float(origin[1]) + 0.5, buf)
         in_c = C_KERNEL and min(x0, y0) >= -C_BOX_LIMIT and max(x1, y1) <= C_BOX_LIMIT
-        (_mapfill.fill if in_c else _source_map)(
-            np.ascontiguousarray(screen, np.float64), _indices(triangles), _indices(order),
-            np.ascontiguousarray(attr, np.float64), x0, y0, h, w,
-            float(origin[0]) + 0.5, float(origin[1]) + 0.5, buf)
+        # the C kernel declines (False) screen coordinates that are not finite or 2**52 and more
+        if not (in_c and _mapfill.fill(*args)):
+            _source_map(*args)
     return buf[:2 * h * w].reshape(h, w, 2)
 
 
