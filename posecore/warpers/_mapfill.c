@@ -1,9 +1,10 @@
 /* The source-map kernel of posecore.warpers.maps in C with AVX2: the same arithmetic, in the
  * same order, as the numba kernel maps._source_map, so that the two fill bitwise identical maps.
  *
- * The rows of a triangle are computed four at a time, one row per lane of a 4-double vector:
- * every lane performs exactly the scalar kernel's operations on its row (no reassociation, no
- * fused multiply-add: build with -ffp-contract=off), so each stored float is the one the numba
+ * Triangles are set up four at a time, one per lane of a 4-double vector, in chunks of CHUNK;
+ * then each triangle's rows are drawn four at a time, one row per lane.  Every lane performs
+ * exactly the scalar kernel's operations on its triangle or row (no reassociation, no fused
+ * multiply-add: build with -ffp-contract=off), so each stored float is the one the numba
  * kernel stores.  A row's first HEAD pixels are stored without a branch, the stores past the
  * span's end into the spill pixel (the buffer's last), as in maps._span.
  *
@@ -17,7 +18,7 @@
 #include <stdint.h>
 #include <string.h>
 
-#if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #define HAVE_KERNEL 1
 #include <immintrin.h>
 
