@@ -422,26 +422,67 @@ def test_a_line_end_keeps_its_direction_with_a_pattern_dot_stuck_to_the_line():
     assert 2.0 <= top[0].width <= 4.5, top
 
 
-def test_an_outline_the_ink_mask_missed_beside_the_hole_gives_ink_line_ends():
-    """An arm lay along the inside of a box's left outline: the ink mask's top-hat misses the
-    outline there (the unknown pixels beside it read as more ink), so the outline is a thin
-    class of the ink's colour.  Its line ends are still ink ends; its two edges are not two
-    class boundaries to continue."""
-    from posecore.fillers.continuation import continue_lines
-    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
+def test_the_ink_mask_finds_an_outline_the_hole_runs_along():
+    """An arm lay along the inside of a box's left outline: the known outline beside the hole
+    is ink (its top-hat is not read through the unknown pixels' stand-in values, which
+    continue the line into the hole as a dark band wider than the top-hat's square), and
+    nothing else is."""
+    from posecore.fillers.regions import ink_mask
     h, w = 120, 120
     rgba = outlined_box(h, w, (20, 130, 40, 130), [0.3, 0.7, 0.4]).astype(np.float64)
+    outline = np.abs(rgba[..., :3] - INK).max(axis=-1) < 0.02
     domain = np.zeros((h, w), bool)
     domain[10:100, 43:60] = True  # along the inside of the left outline
     domain[60:100, 30:60] = True  # and over it below
     known = ~domain
     rgba[domain] = 0.0
     ink = ink_mask(rgba, known)
+    assert ink[outline & known].all()
+    assert not ink[~outline].any()
+
+
+def test_a_dark_strip_the_hole_left_of_a_region_is_not_ink():
+    """A dark blue band (darker than the ink's limit, wider than an ink line) was covered by
+    the arm but for a 4 px strip beside the light backdrop: read from the known pixels alone
+    the strip is a thin dark stroke, yet it is not the outlines' colour, so it stays a region."""
+    from posecore.fillers.regions import ink_mask
+    h, w = 120, 120
+    rgba = outlined_box(h, w, (20, 130, 20, 130), [0.3, 0.7, 0.4]).astype(np.float64)
+    rgba[30:110, 60:90, :3] = [0.1, 0.15, 0.45]  # a dark band inside the box
+    domain = np.zeros((h, w), bool)
+    domain[40:100, 64:100] = True  # covers all of it but its left 4 px
+    known = ~domain
+    rgba[domain] = 0.0
+    ink = ink_mask(rgba, known)
+    assert not ink[40:100, 60:64].any()
+    assert ink[50:90, 20:23].all()  # the outline is ink
+
+
+def test_an_outline_the_ink_mask_missed_beside_a_dark_region_gives_ink_line_ends():
+    """A box's left outline runs between the backdrop and a dark lower half: the top-hat
+    misses it there (the dark half is not light enough beside it), so that stretch of the
+    outline is a thin class of the ink's colour.  Its line end is still an ink end, not the
+    boundary of a region."""
+    from posecore.fillers.continuation import continue_lines
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
+    h, w = 120, 120
+    rgba = outlined_box(h, w, (20, 130, 40, 130), [0.3, 0.7, 0.4], width=4).astype(np.float64)
+    rgba[60:126, 44:126, :3] = [0.25, 0.12, 0.3]  # the dark lower half
+    outline = np.abs(rgba[..., :3] - INK).max(axis=-1) < 0.02
+    domain = np.zeros((h, w), bool)
+    domain[40:60, 44:60] = True  # along the inside of the left outline
+    domain[70:100, 30:60] = True  # and over it below
+    known = ~domain
+    rgba[domain] = 0.0
+    ink = ink_mask(rgba, known)
+    assert not ink[100:126, 40:44].any()  # missed beside the dark half
     near = ndimage.distance_transform_edt(~domain) <= RING
     cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near & known)
     assert any(np.abs(c["colour"] - INK).max() < 0.02 for c in info)  # the outline is a class
     ends, _ = continue_lines(rgba, known, cls, info, ink, domain)
-    assert len(ends) >= 2 and all(e.width > 0 for e in ends), ends
+    left = [e for e in ends if outline[int(round(e.point[0])), int(round(e.point[1]))] or e.point[1] < 46]
+    below = [e for e in left if e.point[0] > 95]
+    assert len(below) == 1 and below[0].width > 0, ends
 
 
 def test_an_outline_whose_body_side_is_hidden_at_one_end_pairs_by_the_backdrop():

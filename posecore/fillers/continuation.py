@@ -64,9 +64,9 @@ def continue_lines(rgba, known, cls, info, ink, domain):
 
 
 def ink_classes(rgba, cls, info, ink):
-    """``(ink, cls)`` with every thin dark class taken for ink: an ink line beside the hole
-    that the ink mask missed (its top-hat reads the unknown pixels' stand-in values) is
-    segmented as a class of its own; as a region its two edges would be two boundaries
+    """``(ink, cls)`` with every thin dark class taken for ink: an ink line that the ink mask
+    missed (beside a dark region its top-hat is too shallow: a leg's outline over its
+    shadowed tone) is segmented as a class of its own; as a region its two edges would be two boundaries
     paired with the regions beside it.  A class is ink when it is opaque, its colour at
     most :data:`~.regions.INK_DARK` light and within :data:`INK_SAME` of the known ink's
     median colour, and no pixel of it farther than half of :data:`~.regions.INK_MAX`

@@ -7,7 +7,10 @@ for filtering only.
 * **Ink** (:func:`ink_mask`): thin dark strokes, found by a black top-hat on the
   picture's lightness over white (closing with a :data:`INK_MAX` x :data:`INK_MAX`
   square minus the picture): opaque known pixels more than :data:`INK_CONTRAST`
-  darker than their surroundings and at most :data:`INK_LIGHTNESS` light.
+  darker than their surroundings and at most :data:`INK_LIGHTNESS` light.  Beside the
+  hole the squares wholly of known pixels decide (:func:`known_closing`), so a line
+  there is as thin as drawn; a pixel only they find is ink when it has the colour of
+  the other ink and that ink is of one colour (:data:`INK_SAME`, :data:`INK_UNIFORM`).
 * **Colour edges** (:func:`edge_mask`): steps, not ramps: the largest (over
   premultiplied R, G, B, A) Gaussian gradient magnitude at sigma 1 minus the one at
   sigma 3 (a linear ramp measures 0, a step of height ``h`` about ``0.27 h``) above
@@ -37,6 +40,12 @@ INK_CONTRAST = 0.15
 INK_LIGHTNESS = 0.45
 #: an ink line's core (its darkest 40 %) is at most this light
 INK_DARK = 0.33
+#: a dark pixel that only the known pixels' closing finds is ink when its colour is within this
+#: (max over straight RGB) of the other ink's median colour
+INK_SAME = 0.1
+#: ... if the other ink is of one colour: 3/4 of its pixels within this of its median (drawn
+#: outlines; painted and grained art has dark shading as dark as its ink)
+INK_UNIFORM = 0.025
 #: step strength above which a pixel is a colour edge
 EDGE = 0.035
 #: regions smaller than this many pixels are not regions (texture specks, edge debris)
@@ -75,11 +84,46 @@ def lightness(rgba):
     return rgba[..., 0] * 0.2126 + rgba[..., 1] * 0.7152 + rgba[..., 2] * 0.0722 + (1.0 - a)
 
 
+def known_closing(lum, known, size):
+    """Grey closing of ``lum`` by a ``size`` x ``size`` square that the known pixels alone decide.
+
+    The closing is the least, over the squares holding a pixel, of each square's brightest
+    value.  A square reaching into the unknown pixels reads their stand-in values (the
+    nearest known pixel's, :func:`nearest_fill`): beside the hole a dark line is continued
+    into it and reads as wider than the square, so its closing stays dark.  Here only the
+    squares wholly of known pixels count; a pixel that no such square holds keeps the
+    closing over the stand-in values.
+
+    Returns
+    -------
+    (closed, stand_in, filled) : tuple of (H, W) ndarray
+        The closing the known pixels decide, the closing over the stand-in values, and
+        ``lum`` with the stand-in values.
+    """
+    ext = nearest_fill(lum, known)
+    top = ndimage.maximum_filter(ext, size=size)
+    whole = ndimage.minimum_filter(known.astype(np.uint8), size=size).astype(bool)
+    closed = ndimage.minimum_filter(np.where(whole, top, np.inf), size=size)
+    stand_in = ndimage.minimum_filter(top, size=size)
+    return np.where(np.isfinite(closed), closed, stand_in), stand_in, ext
+
+
 def ink_mask(rgba, known):
     """Thin dark strokes among the known pixels (see the module docstring)."""
-    lum = nearest_fill(lightness(rgba), known)
-    tophat = ndimage.grey_closing(lum, size=(INK_MAX, INK_MAX)) - lum
-    ink = known & (tophat > INK_CONTRAST) & (lum < INK_LIGHTNESS) & (rgba[..., 3] >= 0.5)
+    closed, stand_in, lum = known_closing(lightness(rgba), known, INK_MAX)
+    dark = known & (lum < INK_LIGHTNESS) & (rgba[..., 3] >= 0.5)
+    ink = dark & (stand_in - lum > INK_CONTRAST)
+    more = dark & (closed - lum > INK_CONTRAST) & ~ink
+    if more.any() and ink.any():
+        def colour(m):
+            px = rgba[m]
+            return px[:, :3] / np.maximum(px[:, 3:], 1e-6)
+        known_ink = colour(ink)
+        ink_colour = np.median(known_ink, axis=0)
+        if np.percentile(np.abs(known_ink - ink_colour).max(axis=-1), 75) <= INK_UNIFORM:
+            ys, xs = np.nonzero(more)
+            alike = (np.abs(colour(more) - ink_colour).max(axis=-1) <= INK_SAME) & (lum[ys, xs] <= INK_DARK)
+            ink[ys[alike], xs[alike]] = True
     lab, n = ndimage.label(ink, np.ones((3, 3), bool))
     if n:
         size = np.bincount(lab.ravel())
