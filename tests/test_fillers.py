@@ -620,6 +620,32 @@ def test_illustration_rebuilds_shading_that_darkens_towards_the_silhouette():
     assert np.all(out[hole & (xx > edge + 3), 3] == 0.0)
 
 
+def test_shading_darkens_fully_only_towards_a_silhouette_drawn_from_evidence():
+    """A body (known on the left) and the backdrop (known on the right) with the domain
+    between, labelled body up to x = 30: at a guessed silhouette (no drawn curve there) the
+    distance shading is rebuilt by lies part of the way to the known backdrop, so the shading
+    darkens less towards a guess that may lie far from the hidden edge; along a drawn curve
+    the silhouette is evidence and the distance is the pixel's own."""
+    from posecore.fillers.illustration import GUESSED, _edge_distances
+    h, w = 40, 60
+    cls = np.full((h, w), -1)
+    cls[:, :20] = 1
+    cls[:, 50:] = 0
+    domain = np.zeros((h, w), bool)
+    domain[:, 20:50] = True
+    known = ~domain
+    label = np.where(domain, np.where(np.arange(w) < 30, 1, 0)[None, :], -1)
+    info = [{"clear": True, "colour": np.zeros(3)}, {"clear": False, "colour": np.ones(3)}]
+    guessed = _edge_distances(domain, known, cls, info, label, np.zeros((h, w), bool))[0]
+    assert 0.0 < GUESSED < 1.0
+    assert np.allclose(guessed[:, 29], GUESSED * 1.0 + (1.0 - GUESSED) * 21.0)
+    drawn = np.zeros((h, w), bool)
+    drawn[:, 30] = True
+    along = _edge_distances(domain, known, cls, info, label, drawn)[0]
+    assert np.allclose(along[:, 29], 1.0)
+    assert np.allclose(_edge_distances(domain, known, cls, info, label)[0][:, 29], 1.0)
+
+
 def grained_body(h=128, w=128, seed=0):
     """An opaque painted region: light falling across it (x) and a fine colour grain (sigma 1.5)."""
     rng = np.random.default_rng(seed)

@@ -26,7 +26,8 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    that class's own known pixels only (pixels next to ink or other classes left out),
    inside that class's part of the domain; an untextured opaque class whose known pixels
    darken towards the backdrop (soft shading) is filled as colour over that darkening and
-   multiplied back by it at the distance to the new silhouette (:func:`edge_shading`).
+   multiplied back by it at the distance to the new silhouette, trusted less where it is
+   guessed, not drawn along continued lines (:func:`edge_shading`, :func:`_edge_distances`).
    A class whose ring is grained (the robust
    std of its fine detail above :data:`TEXTURE`, :func:`grain`) then gets its grain
    re-synthesised by PatchMatch (:func:`posecore.fillers.exemplar.synthesise`) from
@@ -169,8 +170,9 @@ def grain(detail, mask):
     return float((1.4826 * np.median(np.abs(d - np.median(d, axis=0)), axis=0)).max())
 
 
-def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
-    """Straight colour (H, W, 3) and alpha (H, W) on the domain, region by region."""
+def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn=None):
+    """Straight colour (H, W, 3) and alpha (H, W) on the domain, region by region (``drawn``:
+    the pixels of the drawn curves, the silhouette's evidence, :func:`_edge_distances`)."""
     rgb = straight(layer)
     alpha = layer[..., 3].astype(np.float64)
     out_rgb = np.zeros(rgb.shape)
@@ -187,7 +189,7 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
         same &= ~nk | (nc == cls)
     core = known & (cls >= 0) & same
     values = np.concatenate([rgb, alpha[..., None]], -1)
-    to_edge = _edge_distances(domain, known, cls, info, label)
+    to_edge = _edge_distances(domain, known, cls, info, label, drawn)
     lum = lightness(layer)
     for k in np.unique(label[domain]):
         if k < 0:
@@ -218,17 +220,39 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed):
     return out_rgb, out_a
 
 
-def _edge_distances(domain, known, cls, info, label):
-    """Distances to the backdrop (clear classes), px: on the labelled crop (the new silhouette
-    in the domain) and on the known pixels only; the distance to the domain.  None when no
-    class is clear or every class is."""
+#: the new silhouette is drawn from evidence within this many px of a drawn curve
+EVIDENCE = 2.5
+#: weight of the distance to the whole new silhouette (guessed parts too) against the distance
+#: to its evidence (the known backdrop and the silhouette along drawn curves)
+GUESSED = 0.7
+
+
+def _edge_distances(domain, known, cls, info, label, drawn=None):
+    """Distances to the backdrop (clear classes), px: to the new silhouette (on the labelled
+    crop) as far as it is trusted, and on the known pixels only; the distance to the domain.
+    None when no class is clear or every class is.
+
+    The silhouette in the domain is evidence where it runs along a drawn curve (continued
+    line ends, within :data:`EVIDENCE` px of ``drawn``); elsewhere it is the harmonic guess,
+    which may lie far inside or outside the hidden edge (13 px inside a torso's side under
+    a bent arm).  The distance to the silhouette is the mean, weighted :data:`GUESSED`, of
+    the distance to all of it and the distance to its evidence (the known backdrop and the
+    silhouette along drawn curves): 0 at an edge drawn from evidence, a share of the distance
+    to the evidence at a guessed one, so shading darkens less towards a guess.  ``drawn``
+    None: all of it is trusted.
+    """
     clear = np.array([c["clear"] for c in info])
     if clear.all() or not clear.any():
         return None
     full = np.where(domain, label, cls)
     backdrop = (full >= 0) & clear[np.maximum(full, 0)]
     known_backdrop = known & (cls >= 0) & clear[np.maximum(cls, 0)]
-    return (ndimage.distance_transform_edt(~backdrop), ndimage.distance_transform_edt(~known_backdrop),
+    to_edge = ndimage.distance_transform_edt(~backdrop)
+    if drawn is not None:
+        near_drawn = ndimage.distance_transform_edt(~drawn) <= EVIDENCE if drawn.any() else drawn
+        evidenced = known_backdrop | (backdrop & domain & near_drawn)
+        to_edge = GUESSED * to_edge + (1.0 - GUESSED) * ndimage.distance_transform_edt(~evidenced)
+    return (to_edge, ndimage.distance_transform_edt(~known_backdrop),
             ndimage.distance_transform_edt(~domain))
 
 
@@ -515,7 +539,7 @@ def fill_crop(layer, hole, avoid, seed=0):
     label, p = _label(domain, wall, known, cls, info, ink)
     label = _outline_band(label, cls, info, domain, near & known)
     cover, ink_rgb = outline(ends, label, cls, domain, cover, ink_rgb)
-    rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed)
+    rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed, wall)
     alpha = _silhouette(alpha, label, p, info, domain, cls)
     prem = rgb * alpha[..., None]
     cover = np.where(domain, cover, 0.0)
