@@ -6,7 +6,7 @@ import pytest
 from scipy import ndimage
 
 from posecore import plugins
-from posecore.fillers import exemplar, illustration
+from posecore.fillers import exemplar, illustration, patterns
 from posecore.fillers.auto import choose
 from posecore.fillers.diffusion import weighted_harmonic
 
@@ -626,7 +626,7 @@ def test_shading_darkens_fully_only_towards_a_silhouette_drawn_from_evidence():
     distance shading is rebuilt by lies part of the way to the known backdrop, so the shading
     darkens less towards a guess that may lie far from the hidden edge; along a drawn curve
     the silhouette is evidence and the distance is the pixel's own."""
-    from posecore.fillers.illustration import GUESSED, _edge_distances
+    from posecore.fillers.shading import GUESSED, edge_distances as _edge_distances
     h, w = 40, 60
     cls = np.full((h, w), -1)
     cls[:, :20] = 1
@@ -694,9 +694,9 @@ def test_painted_grain_is_not_a_wallpaper_of_dots(seed):
     near = (ndimage.distance_transform_edt(~hole) <= RING) & known
     ink = ink_mask(rgba, known)
     cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near)
-    assert all(len(illustration.dots(rgba, cls, info, k, near, ink)) >= illustration.PIECES
+    assert all(len(patterns.dots(rgba, cls, info, k, near, ink)) >= patterns.PIECES
                for k in range(len(info)))  # there are specks enough to be dots ...
-    assert not illustration.patterned(cls, info, near, rgba, ink).any()  # ... but not alike
+    assert not patterns.patterned(cls, info, near, rgba, ink).any()  # ... but not alike
 
 
 def test_illustration_keeps_flat_regions_flat():

@@ -27,7 +27,7 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    inside that class's part of the domain; an untextured opaque class whose known pixels
    darken towards the backdrop (soft shading) is filled as colour over that darkening and
    multiplied back by it at the distance to the new silhouette, trusted less where it is
-   guessed, not drawn along continued lines (:func:`edge_shading`, :func:`_edge_distances`).
+   guessed, not drawn along continued lines (:func:`.shading.edge_shading`, :func:`.shading.edge_distances`).
    A class whose ring is grained (the robust
    std of its fine detail above :data:`TEXTURE`, :func:`grain`) then gets its grain
    re-synthesised by PatchMatch (:func:`posecore.fillers.exemplar.synthesise`) from
@@ -39,7 +39,7 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    (the coverage rule of :mod:`.coverage` on the summed indicators).  A thick outline
    drawn as a dark region of its own is continued along the new silhouette
    (:func:`_outline_band`), and a patterned opaque backdrop (wallpaper) is one region
-   re-synthesised by patches of itself (:func:`patterned`).  Parts of the hole far apart
+   re-synthesised by patches of itself (:func:`.patterns.patterned`).  Parts of the hole far apart
    are filled each on its own crop (:func:`separate`); a crop above :data:`SCALE_ABOVE`
    pixels (a limb of a poster-sized picture) on a coarser grid (:func:`fill_scaled`).
 5. **Ink over**: the drawn curves are composited over the filled regions.
@@ -55,7 +55,9 @@ from .base import FillerBase
 from .continuation import continue_lines, outline
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
+from .patterns import dots, patterned
 from .regions import RING, classes, edge_mask, ink_mask, lightness
+from .shading import edge_distances, edge_shading
 from .strokes import draw
 
 MIN_MARGIN = 24
@@ -65,10 +67,6 @@ MAX_MARGIN = 64
 #: exceeds this: painted grain lies everywhere, while the few antialiased edge pixels of flat or
 #: shaded art do not move a median
 TEXTURE = 0.028
-#: a class on the ring in at least this many pieces of median size within PIECE px is a
-#: piece of a pattern (see :func:`patterned`)
-PIECES = 5
-PIECE = (50, 400)
 #: pattern sources lie farther than this from every other region, px
 INK_AWAY = 5
 #: an opaque piece wholly inside the crop, over a clear backdrop, smaller than this share of
@@ -172,7 +170,7 @@ def grain(detail, mask):
 
 def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn=None):
     """Straight colour (H, W, 3) and alpha (H, W) on the domain, region by region (``drawn``:
-    the pixels of the drawn curves, the silhouette's evidence, :func:`_edge_distances`)."""
+    the pixels of the drawn curves, the silhouette's evidence, :func:`.shading.edge_distances`)."""
     rgb = straight(layer)
     alpha = layer[..., 3].astype(np.float64)
     out_rgb = np.zeros(rgb.shape)
@@ -189,7 +187,7 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn
         same &= ~nk | (nc == cls)
     core = known & (cls >= 0) & same
     values = np.concatenate([rgb, alpha[..., None]], -1)
-    to_edge = _edge_distances(domain, known, cls, info, label, drawn)
+    to_edge = edge_distances(domain, known, cls, info, label, drawn)
     lum = lightness(layer)
     for k in np.unique(label[domain]):
         if k < 0:
@@ -220,190 +218,9 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn
     return out_rgb, out_a
 
 
-#: the new silhouette is drawn from evidence within this many px of a drawn curve
-EVIDENCE = 2.5
-#: weight of the distance to the whole new silhouette (guessed parts too) against the distance
-#: to its evidence (the known backdrop and the silhouette along drawn curves)
-GUESSED = 0.7
-
-
-def _edge_distances(domain, known, cls, info, label, drawn=None):
-    """Distances to the backdrop (clear classes), px: to the new silhouette (on the labelled
-    crop) as far as it is trusted, and on the known pixels only; the distance to the domain.
-    None when no class is clear or every class is.
-
-    The silhouette in the domain is evidence where it runs along a drawn curve (continued
-    line ends, within :data:`EVIDENCE` px of ``drawn``); elsewhere it is the harmonic guess,
-    which may lie far inside or outside the hidden edge (13 px inside a torso's side under
-    a bent arm).  The distance to the silhouette is the mean, weighted :data:`GUESSED`, of
-    the distance to all of it and the distance to its evidence (the known backdrop and the
-    silhouette along drawn curves): 0 at an edge drawn from evidence, a share of the distance
-    to the evidence at a guessed one, so shading darkens less towards a guess.  ``drawn``
-    None: all of it is trusted.
-    """
-    clear = np.array([c["clear"] for c in info])
-    if clear.all() or not clear.any():
-        return None
-    full = np.where(domain, label, cls)
-    backdrop = (full >= 0) & clear[np.maximum(full, 0)]
-    known_backdrop = known & (cls >= 0) & clear[np.maximum(cls, 0)]
-    to_edge = ndimage.distance_transform_edt(~backdrop)
-    if drawn is not None:
-        near_drawn = ndimage.distance_transform_edt(~drawn) <= EVIDENCE if drawn.any() else drawn
-        evidenced = known_backdrop | (backdrop & domain & near_drawn)
-        to_edge = GUESSED * to_edge + (1.0 - GUESSED) * ndimage.distance_transform_edt(~evidenced)
-    return (to_edge, ndimage.distance_transform_edt(~known_backdrop),
-            ndimage.distance_transform_edt(~domain))
-
-
-#: shading towards the silhouette is measured up to this distance from it, px
-SHADE_REACH = 24
-#: and rebuilt when the lightness next to the edge is at most this share of the interior's
-SHADE_DARKER = 0.92
-#: a distance (1 px bin) counts with at least this many known pixels
-SHADE_SAMPLES = 6
-#: a profile rising by more than this between neighbouring distances is not a falloff
-SHADE_STEP = 0.06
-
-
-def edge_shading(lum, src, to_edge, to_known_edge, to_domain):
-    """Multiplicative shading by the distance to the silhouette, or None.
-
-    Soft shading darkens a body towards its edge; a silhouette drawn anew in the domain has
-    no known pixels beside it, so a harmonic fill of the colour stays as light as the ring.
-    The profile is measured on the region's known pixels ``src`` whose distance to the known
-    backdrop is reliable (shorter than their distance to the domain, where a hidden edge may lie
-    nearer): the median lightness per 1 px of distance up to :data:`SHADE_REACH` (at least
-    :data:`SHADE_SAMPLES` pixels a distance), made non-decreasing inwards and 1 at
-    :data:`SHADE_REACH`.  It is used when it has no step (:data:`SHADE_STEP`) and the pixels
-    next to the edge are at most :data:`SHADE_DARKER` of the interior.
-
-    Returns
-    -------
-    (known, new) : tuple of (H, W) ndarray, or None
-        The factor at each known pixel's distance to the edge (the reliable one, else at least
-        its distance to the domain) and at each pixel's distance to the labelled silhouette
-        ``to_edge``: the region is filled as colour / ``known`` and multiplied by ``new``, so the
-        darkening is rebuilt along the new edge.
-    """
-    fit = src & (to_known_edge < to_domain)
-    d = np.minimum(to_known_edge[fit], SHADE_REACH + 1).astype(np.int64)
-    if d.size < 4 * SHADE_SAMPLES:
-        return None
-    v = lum[fit]
-    far = v[d > SHADE_REACH]
-    if far.size < SHADE_SAMPLES:
-        return None
-    top = float(np.median(far))
-    prof = np.ones(SHADE_REACH + 2)
-    for b in range(1, SHADE_REACH + 1):
-        sel = d == b
-        if sel.sum() >= SHADE_SAMPLES:
-            prof[b] = float(np.median(v[sel])) / max(top, 1e-6)
-        else:
-            prof[b] = np.nan
-    # bins without samples take the next bin inwards; then non-decreasing inwards, at most 1
-    for b in range(SHADE_REACH, 0, -1):
-        if not np.isfinite(prof[b]):
-            prof[b] = prof[b + 1]
-    prof = np.minimum.accumulate(prof[::-1])[::-1]
-    prof[0] = prof[1]
-    # continuous with the interior: the deepest measured distance is the region's own light
-    prof[:SHADE_REACH + 1] = np.minimum(prof[:SHADE_REACH + 1] / max(prof[SHADE_REACH], 1e-6), 1.0)
-    prof[SHADE_REACH + 1] = 1.0
-    if np.abs(np.diff(prof[1:SHADE_REACH + 1])).max() > SHADE_STEP:
-        return None  # a step: samples of differently lit parts, not a falloff towards the edge
-    if prof[1:4].mean() > SHADE_DARKER:
-        return None
-    def factor(dist):
-        return np.clip(np.interp(np.clip(dist, 0, SHADE_REACH + 1), np.arange(SHADE_REACH + 2), prof), 0.2, 1.0)
-    # a known pixel whose distance to the known backdrop is not reliable lies at least as far
-    # from the hidden edge as from the domain
-    known_dist = np.where(to_known_edge < to_domain, to_known_edge, np.maximum(to_edge, to_domain))
-    return factor(known_dist), factor(to_edge)
-
-
-def patterned(cls, info, near, rgba=None, ink=None):
-    """The classes that are pieces of a patterned backdrop (an opaque layer: no class is
-    clear; on a figure over a clear backdrop none is), as a bool array per class.
-
-    A class is one when on the ring ``near`` it falls into at least :data:`PIECES` connected
-    pieces of median size within :data:`PIECE` pixels (stripes, checks, large dots of a
-    wallpaper; the specks of painted texture are smaller), or when it holds at least
-    :data:`PIECES` dots (:func:`dots`) touching the ring, alike in size (the upper quartile of
-    their sizes at most :data:`DOT_ALIKE` times the lower: a printed pattern's dots are one
-    shape, the specks of painted texture are not): small dots that segmentation could not keep
-    as regions (taken as ink, or merged into the class around them, or into a class of their
-    own colour elsewhere) are the pattern's too.
-    """
-    out = np.zeros(len(info), bool)
-    if any(c["clear"] for c in info):  # a backdrop the figure stands on, not a painted body
-        return out
-    rgb = None if rgba is None else straight(rgba)
-    for k, c in enumerate(info):
-        lab, n = ndimage.label(near & (cls == k))
-        if n >= PIECES:
-            size = np.bincount(lab.ravel())[1:]
-            out[k] = PIECE[0] <= float(np.median(size)) < PIECE[1]
-        ring_k = near & (cls == k)
-        # (around PIECES dots there are at least half their pixels' worth of the class's own)
-        if not out[k] and rgba is not None and ring_k.sum() >= PIECES * DOT[0] // 2:
-            # dots inside the class touching the ring lie within a dot's extent of its ring pixels
-            win = bbox(ring_k, int(np.sqrt(DOT[1])) + 1)
-            size = dots(rgba[win], cls[win], info, k, near[win], None if ink is None else ink[win],
-                        rgb=rgb[win])
-            if size.size >= PIECES:
-                q1, q3 = np.percentile(size, [25, 75])
-                out[k] = q3 <= DOT_ALIKE * q1
-    return out
-
-
-#: a dot of a pattern holds DOT[0] up to DOT[1] pixels, and this share of the pixels around it
-#: are its backdrop's
-DOT = (16, 400)
-DOT_AROUND = 0.75
-#: the dots of a pattern are alike: upper quartile of their sizes over the lower at most this
-DOT_ALIKE = 1.5
-
-
-def dots(rgba, cls, info, k, near, ink=None, labels=False, rgb=None):
-    """Dots inside class ``k`` that touch the ring ``near``: connected pieces of known pixels unlike
-    it (ink, another class, or its own pixels whose straight colour is more than :data:`.SAME`
-    from its colour) of :data:`DOT` pixels, with at least :data:`DOT_AROUND` of the known
-    pixels around each of class ``k``; none when fewer than :data:`PIECES` pieces are of that
-    size and touch the ring.
-
-    Returns the dots' sizes in pixels (``labels=False``) or the bool mask of their pixels.
-    ``rgb`` is ``straight(rgba)`` when the caller has it.
-    """
-    from .regions import SAME
-    none = np.zeros(cls.shape, bool) if labels else np.zeros(0, np.int64)
-    known = cls >= 0 if ink is None else (cls >= 0) | ink
-    own = known & (cls == k)
-    colour = np.asarray(info[k]["colour"], float)
-    rgb = straight(rgba) if rgb is None else rgb
-    off = own & (np.abs(rgb - colour).max(axis=-1) > SAME)
-    unlike = known & ((cls != k) | off)
-    lab, n = ndimage.label(unlike)
-    size = np.bincount(lab.ravel(), minlength=n + 1)
-    touch = np.zeros(n + 1, bool)
-    touch[np.unique(lab[near & unlike])] = True
-    ok = (size >= DOT[0]) & (size < DOT[1]) & touch
-    ok[0] = False
-    if ok.sum() < PIECES:
-        return none
-    lab = np.where(ok[lab], lab, 0)  # only the candidates' surroundings are looked at
-    around = ndimage.binary_dilation(lab > 0) & ~unlike & known
-    beside = ndimage.grey_dilation(lab, size=(3, 3))
-    total = np.bincount(beside[around], minlength=n + 1)
-    mine = np.bincount(beside[around & own & ~off], minlength=n + 1)
-    ok &= mine >= DOT_AROUND * np.maximum(total, 1)
-    return ok[lab] & (lab > 0) if labels else size[ok]
-
-
 def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a):
     """Re-synthesise, by patches of the pattern itself, the domain pixels whose class is a
-    piece of a pattern (:func:`patterned`): the pattern's classes and their dots are one
+    piece of a pattern (:func:`.patterns.patterned`): the pattern's classes and their dots are one
     region there."""
     pat = patterned(cls, info, near, layer, ink)
     if not pat.any():

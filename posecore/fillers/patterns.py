@@ -1,0 +1,97 @@
+"""Patterned backdrops (wallpaper): the classes of a crop that are pieces of a pattern, and its dots.
+
+A wallpaper cut by segmentation falls into many pieces of one class (stripes, checks, large
+dots), or into small dots that could not be kept as regions (taken as ink, merged into the class
+around them or into a body of their colour).  :mod:`.illustration` re-synthesises such a
+backdrop by patches of itself, dots included.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from .coverage import bbox, straight
+from .regions import SAME
+
+
+#: a class on the ring in at least this many pieces of median size within PIECE px is a
+#: piece of a pattern (see :func:`patterned`)
+PIECES = 5
+PIECE = (50, 400)
+
+
+def patterned(cls, info, near, rgba=None, ink=None):
+    """The classes that are pieces of a patterned backdrop (an opaque layer: no class is
+    clear; on a figure over a clear backdrop none is), as a bool array per class.
+
+    A class is one when on the ring ``near`` it falls into at least :data:`PIECES` connected
+    pieces of median size within :data:`PIECE` pixels (stripes, checks, large dots of a
+    wallpaper; the specks of painted texture are smaller), or when it holds at least
+    :data:`PIECES` dots (:func:`dots`) touching the ring, alike in size (the upper quartile of
+    their sizes at most :data:`DOT_ALIKE` times the lower: a printed pattern's dots are one
+    shape, the specks of painted texture are not): small dots that segmentation could not keep
+    as regions (taken as ink, or merged into the class around them, or into a class of their
+    own colour elsewhere) are the pattern's too.
+    """
+    out = np.zeros(len(info), bool)
+    if any(c["clear"] for c in info):  # a backdrop the figure stands on, not a painted body
+        return out
+    rgb = None if rgba is None else straight(rgba)
+    for k, c in enumerate(info):
+        lab, n = ndimage.label(near & (cls == k))
+        if n >= PIECES:
+            size = np.bincount(lab.ravel())[1:]
+            out[k] = PIECE[0] <= float(np.median(size)) < PIECE[1]
+        ring_k = near & (cls == k)
+        # (around PIECES dots there are at least half their pixels' worth of the class's own)
+        if not out[k] and rgba is not None and ring_k.sum() >= PIECES * DOT[0] // 2:
+            # dots inside the class touching the ring lie within a dot's extent of its ring pixels
+            win = bbox(ring_k, int(np.sqrt(DOT[1])) + 1)
+            size = dots(rgba[win], cls[win], info, k, near[win], None if ink is None else ink[win],
+                        rgb=rgb[win])
+            if size.size >= PIECES:
+                q1, q3 = np.percentile(size, [25, 75])
+                out[k] = q3 <= DOT_ALIKE * q1
+    return out
+
+
+#: a dot of a pattern holds DOT[0] up to DOT[1] pixels, and this share of the pixels around it
+#: are its backdrop's
+DOT = (16, 400)
+DOT_AROUND = 0.75
+#: the dots of a pattern are alike: upper quartile of their sizes over the lower at most this
+DOT_ALIKE = 1.5
+
+
+def dots(rgba, cls, info, k, near, ink=None, labels=False, rgb=None):
+    """Dots inside class ``k`` that touch the ring ``near``: connected pieces of known pixels unlike
+    it (ink, another class, or its own pixels whose straight colour is more than :data:`.SAME`
+    from its colour) of :data:`DOT` pixels, with at least :data:`DOT_AROUND` of the known
+    pixels around each of class ``k``; none when fewer than :data:`PIECES` pieces are of that
+    size and touch the ring.
+
+    Returns the dots' sizes in pixels (``labels=False``) or the bool mask of their pixels.
+    ``rgb`` is ``straight(rgba)`` when the caller has it.
+    """
+    none = np.zeros(cls.shape, bool) if labels else np.zeros(0, np.int64)
+    known = cls >= 0 if ink is None else (cls >= 0) | ink
+    own = known & (cls == k)
+    colour = np.asarray(info[k]["colour"], float)
+    rgb = straight(rgba) if rgb is None else rgb
+    off = own & (np.abs(rgb - colour).max(axis=-1) > SAME)
+    unlike = known & ((cls != k) | off)
+    lab, n = ndimage.label(unlike)
+    size = np.bincount(lab.ravel(), minlength=n + 1)
+    touch = np.zeros(n + 1, bool)
+    touch[np.unique(lab[near & unlike])] = True
+    ok = (size >= DOT[0]) & (size < DOT[1]) & touch
+    ok[0] = False
+    if ok.sum() < PIECES:
+        return none
+    lab = np.where(ok[lab], lab, 0)  # only the candidates' surroundings are looked at
+    around = ndimage.binary_dilation(lab > 0) & ~unlike & known
+    beside = ndimage.grey_dilation(lab, size=(3, 3))
+    total = np.bincount(beside[around], minlength=n + 1)
+    mine = np.bincount(beside[around & own & ~off], minlength=n + 1)
+    ok &= mine >= DOT_AROUND * np.maximum(total, 1)
+    return ok[lab] & (lab > 0) if labels else size[ok]
