@@ -43,3 +43,14 @@ def require(reason: str):
     if os.environ.get("CI"):
         pytest.fail(f"CI=true and {reason}", pytrace=False)
     pytest.skip(reason)
+
+
+def sample_rigs() -> list:
+    """The rigs of both samples' pose specs (hard-edged line art: the worst case for sampling errors)."""
+    import posecore
+    out = []
+    for name in ("kid_01", "man_01"):
+        doc = posecore.read_document(SAMPLES / f"{name}.png")
+        spec = posecore.load_spec(SAMPLES / f"{name}.pose.json")
+        out += list(posecore.apply_spec(doc, spec).rigs)
+    return out

@@ -11,11 +11,10 @@ import sys
 import numpy as np
 import pytest
 
-import posecore
 from posecore.warpers import maps
 from posecore.warpers.mesh import posed_box
 
-from helpers import SAMPLES
+from helpers import sample_rigs
 
 
 def _require_c_kernel():
@@ -60,12 +59,7 @@ def assert_same(screen, triangles, order, attr, box, origin):
 
 @pytest.fixture(scope="module")
 def rigs():
-    out = []
-    for name in ("kid_01", "man_01"):
-        doc = posecore.read_document(SAMPLES / f"{name}.png")
-        spec = posecore.load_spec(SAMPLES / f"{name}.pose.json")
-        out += list(posecore.apply_spec(doc, spec).rigs)
-    return out
+    return sample_rigs()
 
 
 def turned(bones, deg, about):

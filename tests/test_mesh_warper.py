@@ -9,25 +9,18 @@ import math
 import numpy as np
 import pytest
 
-import posecore
 from posecore.data import Patch
 from posecore.pipeline import is_folded
 from posecore.warpers import maps
 from posecore.warpers.mesh import MeshWarper, warp_reference
 from posecore.warpers.raster import rasterize
 
-from helpers import SAMPLES
+from helpers import sample_rigs
 
 
 @pytest.fixture(scope="module")
 def rigs():
-    """The rigs of both samples (hard-edged line art: the worst case for sampling errors)."""
-    out = []
-    for name in ("kid_01", "man_01"):
-        doc = posecore.read_document(SAMPLES / f"{name}.png")
-        spec = posecore.load_spec(SAMPLES / f"{name}.pose.json")
-        out += list(posecore.apply_spec(doc, spec).rigs)
-    return out
+    return sample_rigs()
 
 
 def turned(bones, deg, about=1):
