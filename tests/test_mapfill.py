@@ -51,11 +51,12 @@ def both_kernels(screen, triangles, order, attr, box, origin):
     return out[0], out[1], covered
 
 
-def assert_same(screen, triangles, order, attr, box, origin):
+def assert_same(screen, triangles, order, attr, box, origin, give_map=False):
+    """That both kernels fill the same map; how many pixels it covers (or the map, as uint32)."""
     numba_map, c_map, covered = both_kernels(screen, triangles, order, attr, box, origin)
     differ = int((numba_map != c_map).any(axis=2).sum())
     assert differ == 0, f"{differ} of {covered} covered pixels differ"
-    return covered
+    return c_map if give_map else covered
 
 
 @pytest.fixture(scope="module")
@@ -104,6 +105,40 @@ def test_spans_of_every_length_and_clipped_boxes(index_dtype):
     order = rng.permutation(n).astype(index_dtype)
     for box in ((0, 0, 40, 40), (3, 5, 37, 33), (10, 10, 11, 40), (-6, 2, 50, 3)):
         assert assert_same(screen, triangles, order, attr, box, (2, -3)) > 0
+
+
+def test_the_later_triangle_wins_where_consecutive_triangles_share_rows():
+    """A chain of small triangles, each the last one moved 1 to 3 px right and 0 to 2 rows
+    down (with other rest positions): consecutive triangles in draw order cover pixels of the
+    same rows, the later one's span starting further right.  A kernel that drew the rows of
+    two triangles in one group of lanes and stored them pixel by pixel across the lanes would
+    let the earlier triangle win there; every pixel must hold the last covering triangle's
+    value, as in numba."""
+    rng = np.random.default_rng(5)
+    n = 300
+    corner = np.zeros((n, 2))
+    for k in range(1, n):
+        corner[k] = corner[k - 1] + [rng.integers(1, 4) + rng.uniform(-0.3, 0.3), rng.integers(0, 3)]
+        if corner[k, 0] > 50 or corner[k, 1] > 60:     # start the chain again further left / up
+            corner[k] = [rng.uniform(0, 2), rng.uniform(0, 60)]
+    height = rng.uniform(1.2, 6.0, n)
+    width = rng.uniform(4.0, 7.0, n)
+    tri = np.stack([corner, corner + np.stack([width, 0.3 * height], 1), corner + np.stack([0.5 + 0 * height, height], 1)], 1)
+    screen = (tri + 2.5).reshape(-1, 2)
+    attr = rng.uniform(0, 100, screen.shape)
+    triangles = np.arange(3 * n).reshape(n, 3)
+    box = (0, 0, 64, 72)
+    c_map = assert_same(screen, triangles, np.arange(n), attr, box, (0, 0), give_map=True)
+    outside = np.float32(maps.OUTSIDE).view(np.uint32)
+    claimed = np.zeros(c_map.shape[:2], bool)
+    overlapped = 0
+    for k in range(n - 1, -1, -1):    # the last triangle first: it wins where it covers
+        alone = both_kernels(screen[3 * k:3 * k + 3], triangles[:1], np.arange(1), attr[3 * k:3 * k + 3], box, (0, 0))[1]
+        mine = alone[..., 0] != outside
+        assert (c_map[mine & ~claimed] == alone[mine & ~claimed]).all(), f"triangle {k} lost to an earlier one"
+        overlapped += int((mine & claimed).sum())
+        claimed |= mine
+    assert claimed.sum() > 1500 and overlapped > 500
 
 
 def test_vertices_on_pixel_centres_and_degenerate_triangles():
