@@ -375,6 +375,29 @@ def test_illustration_closes_an_outline_whose_whole_side_was_covered():
     assert np.all(out[30:90, side + 4:78] == 0.0)
 
 
+def test_a_u_turn_reaches_a_side_the_hole_covers_only_beyond_the_ends():
+    """The hole starts a few px past where the side's two outlines enter it (the arm's edge
+    ran at a slant): a side drawn close to the ends would lie outside the hole, one pushed
+    on lies inside it.  The U turn is the farthest that fits, not none at all."""
+    from posecore.fillers import strokes
+    from posecore.fillers.regions import End
+    domain = np.zeros((80, 80), bool)
+    domain[8:13, 20:60] = True   # where the top outline enters ...
+    domain[58:63, 20:60] = True  # ... and the bottom one
+    domain[5:66, 32:60] = True   # the covered side lies only this far on
+    away = ndimage.distance_transform_edt(~domain)
+
+    def end(row):
+        return End(np.array([row, 20.0]), np.array([0.0, 1.0]), 0.0, np.zeros(3), 0, 1)
+    pts = strokes.curve(end(10.0), end(60.0), away)
+    assert pts is not None
+    side = pts[(pts[:, 0] > 25) & (pts[:, 0] < 45)]
+    assert side.size and np.ptp(side[:, 1]) < 0.5, side  # one straight side ...
+    assert 50 <= side[:, 1].mean() <= 60, side[:, 1].mean()  # ... as far on as the hole allows
+    y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+    assert (away[y, x] <= strokes.SLACK).mean() >= 0.98
+
+
 def test_a_line_end_knows_the_region_beside_it_when_the_hole_runs_along_the_line():
     """An arm lay along the inside of a box's right outline: where the outline enters the hole,
     the body beside it is unknown for 20 px back along the line; the end still finds the body

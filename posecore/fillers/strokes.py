@@ -125,7 +125,10 @@ def _u_turn(a, b, away, n):
     The side is pushed as far along the ends' common direction as the hole allows
     (every sample within :data:`SLACK` of it, the corners rounded as little as
     needed, :data:`FILLETS`): what the hole covered of the region between the two
-    lines is taken to be region, its covered side kept straight.
+    lines is taken to be region, its covered side kept straight.  The pushes are tried
+    outwards from the ends; those that do not fit before the first that does are
+    skipped (the hole may begin a few px past where the lines enter it), and the
+    search stops at the first that does not fit after it.
     """
     chord = (b.point - a.point) / max(float(np.linalg.norm(b.point - a.point)), 1e-9)
     # the covered side runs square to the end that meets the chord squarest (a straight edge;
@@ -149,7 +152,9 @@ def _u_turn(a, b, away, n):
     best = None
     for s in np.arange(2.0, h + w, 1.0):
         if fit(s) is None:
-            break
+            if best is not None:
+                break
+            continue
         best = s
     if best is None:
         return None
