@@ -398,6 +398,31 @@ def test_a_u_turn_reaches_a_side_the_hole_covers_only_beyond_the_ends():
     assert (away[y, x] <= strokes.SLACK).mean() >= 0.98
 
 
+def test_a_u_turn_side_without_ink_leaves_the_holes_rim_to_the_ground():
+    """A covered side that is a boundary without ink (soft shading: body against ground)
+    is pushed to the hole's far end but leaves the ground the hole's last two pixels (the
+    footprint's antialiased rim lies over the ground beyond the body); a side of ink is
+    pushed to where its outer edge still lies on the hole's pixels."""
+    from posecore.fillers import strokes
+    from posecore.fillers.regions import End
+    domain = np.zeros((80, 80), bool)
+    domain[5:66, 20:60] = True
+    last = 59  # the hole's last column
+    away = ndimage.distance_transform_edt(~domain)
+
+    def side(width):
+        ends = [End(np.array([row, 20.0]), np.array([0.0, 1.0]), width, np.zeros(3), 0, 1)
+                for row in (10.0, 60.0)]
+        pts = strokes.curve(ends[0], ends[1], away)
+        assert pts is not None
+        return pts[(pts[:, 0] > 25) & (pts[:, 0] < 45), 1]
+    bare, inked = side(0.0), side(3.0)
+    assert np.ptp(bare) < 0.5 and np.ptp(inked) < 0.5
+    # the boundary runs between pixel centres: two whole hole pixels beyond it, not three
+    assert last - 2.5 <= bare.mean() <= last - 1.5, bare.mean()
+    assert last - 2.5 <= inked.mean() + 1.5 <= last + 0.5, inked.mean()  # the ink's outer edge
+
+
 def test_a_line_end_knows_the_region_beside_it_when_the_hole_runs_along_the_line():
     """An arm lay along the inside of a box's right outline: where the outline enters the hole,
     the body beside it is unknown for 20 px back along the line; the end still finds the body

@@ -19,7 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from .regions import INK_DARK, INK_MAX, lightness, line_ends, region_groups
-from .strokes import pair_ends, ray
+from .strokes import EDGE_INSET, pair_ends, ray
 
 #: most line ends considered (the longest-lived strokes first)
 MAX_ENDS = 48
@@ -58,8 +58,8 @@ def continue_lines(rgba, known, cls, info, ink, domain):
                 pairs.append((i, None, pts))
     clear_px = known & (rgba[..., 3] < 0.5)
     if clear_px.any():
-        rim = ndimage.distance_transform_edt(~clear_px) <= RIM
-        pairs = [pr for pr in pairs if pr[1] is None or not along_rim(pr[2], ends[pr[0]], rim, domain)]
+        to_clear = ndimage.distance_transform_edt(~clear_px)
+        pairs = [pr for pr in pairs if pr[1] is None or not along_rim(pr[2], ends[pr[0]], to_clear, domain)]
     return ends, pairs
 
 
@@ -89,13 +89,15 @@ def ink_classes(rgba, cls, info, ink):
     return ink, cls
 
 
-def along_rim(pts, end, rim, domain):
+def along_rim(pts, end, to_clear, domain):
     """Whether a pair's curve joining boundaries without ink runs along the clear rim of the domain.
 
     A part cut from its body (a bar's end) leaves a footprint whose outline over the
     backdrop is the part's own: the body's two edges that reach the cut run on along it,
     and joining them (a U turn pushed to the footprint's far end) draws the cut part back.
-    Such a curve lies within :data:`RIM` px of clear known pixels (``rim``) for
+    Such a curve lies within :data:`RIM` px of clear known pixels (``to_clear``, the
+    distance to them, read between pixel centres at each sample), and a U turn's side
+    without ink :data:`~.strokes.EDGE_INSET` farther, for
     :data:`RIM_SHARE` of its samples in the domain; the caller drops it, and the
     silhouette there is the harmonic one.  (A lone edge's straight run, :func:`.strokes.ray`, is
     kept: a torso's side under a hanging arm may run along the footprint's edge too.)
@@ -108,7 +110,8 @@ def along_rim(pts, end, rim, domain):
     inside = domain[y, x]
     if inside.sum() < 4:
         return False
-    return float(rim[y, x][inside].mean()) >= RIM_SHARE
+    near = ndimage.map_coordinates(to_clear, pts[inside].T, order=1, mode="nearest")
+    return float((near <= RIM + EDGE_INSET).mean()) >= RIM_SHARE
 
 
 def outline(ends, label, cls, domain, cover, ink_rgb):

@@ -32,8 +32,8 @@ each pair is joined by a curve:
   :data:`U_TURN` degrees: the two outlines of a side the arm covered whole) are
   joined by a *U turn*: two corners and a straight side square to the end that
   meets the chord squarest, pushed as far as the hole allows (less :data:`SLACK`
-  and half the width), its corners rounded by the least of :data:`FILLETS` that
-  keeps it inside.
+  and half the width, or :data:`EDGE_INSET` more without ink), its corners rounded
+  by the least of :data:`FILLETS` that keeps it inside.
 * **Drawing**: an ink curve gets its end's width and colour (the mean of the two
   ends), antialiased on the distance to the curve; every curve also draws a *wall*
   (the pixels within ``max(width / 2, 0.75)`` px of it, which is 8-connected) that
@@ -95,6 +95,11 @@ def _polyline(points, n):
     return np.concatenate([p + u * (q - p) for p, q in zip(points[:-1], points[1:])])
 
 
+#: a U turn's side without ink lies this much (px) farther in than one of ink would: the
+#: hole's last pixels are the footprint's antialiased rim over the ground beyond the body
+#: (an ink side's half width keeps its outer edge in already)
+EDGE_INSET = 1.0
+
 #: radii (px) tried for the rounded corners of a U turn, smallest first
 FILLETS = (0.0, 4.0, 8.0, 12.0, 18.0, 26.0)
 
@@ -128,7 +133,9 @@ def _u_turn(a, b, away, n):
     lines is taken to be region, its covered side kept straight.  The pushes are tried
     outwards from the ends; those that do not fit before the first that does are
     skipped (the hole may begin a few px past where the lines enter it), and the
-    search stops at the first that does not fit after it.
+    search stops at the first that does not fit after it.  The side is then drawn back
+    by :data:`SLACK` and half the ink width, and for a boundary without ink by
+    :data:`EDGE_INSET` more.
     """
     chord = (b.point - a.point) / max(float(np.linalg.norm(b.point - a.point)), 1e-9)
     # the covered side runs square to the end that meets the chord squarest (a straight edge;
@@ -158,7 +165,8 @@ def _u_turn(a, b, away, n):
         best = s
     if best is None:
         return None
-    far = max(best - SLACK - 0.25 * (a.width + b.width), 2.0)
+    inset = EDGE_INSET if a.width + b.width == 0 else 0.0
+    far = max(best - SLACK - inset - 0.25 * (a.width + b.width), 2.0)
     return fit(far)
 
 
