@@ -423,6 +423,29 @@ def test_a_u_turn_side_without_ink_leaves_the_holes_rim_to_the_ground():
     assert last - 2.5 <= inked.mean() + 1.5 <= last + 0.5, inked.mean()  # the ink's outer edge
 
 
+def test_a_u_turn_without_ink_rounds_its_corners_as_far_as_the_hole_allows():
+    """A shaded body's silhouette under the arm (a boundary without ink) has round corners:
+    where the hole has room, its U turn's corners are round, not square; an outlined
+    side's corners stay as square as fits (see the outlined box test above)."""
+    from posecore.fillers import strokes
+    from posecore.fillers.regions import End
+    domain = np.zeros((80, 80), bool)
+    domain[5:66, 20:60] = True
+    away = ndimage.distance_transform_edt(~domain)
+
+    def u_turn(width):
+        ends = [End(np.array([row, 20.0]), np.array([0.0, 1.0]), width, np.zeros(3), 0, 1)
+                for row in (10.0, 60.0)]
+        pts = strokes.curve(ends[0], ends[1], away)
+        assert pts is not None
+        y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+        assert (away[y, x] <= strokes.SLACK).all()  # in the hole
+        side = pts[(pts[:, 0] > 30) & (pts[:, 0] < 40), 1].mean()
+        return min(np.linalg.norm(pts - corner, axis=1).min() for corner in ([10.0, side], [60.0, side]))
+    assert u_turn(0.0) > 4.0  # the sharp corners cut off by a round
+    assert u_turn(3.0) < 1.0
+
+
 def test_a_line_end_knows_the_region_beside_it_when_the_hole_runs_along_the_line():
     """An arm lay along the inside of a box's right outline: where the outline enters the hole,
     the body beside it is unknown for 20 px back along the line; the end still finds the body

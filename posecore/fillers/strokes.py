@@ -33,7 +33,8 @@ each pair is joined by a curve:
   joined by a *U turn*: two corners and a straight side square to the end that
   meets the chord squarest, pushed as far as the hole allows (less :data:`SLACK`
   and half the width, or :data:`EDGE_INSET` more without ink), its corners rounded
-  by the least of :data:`FILLETS` that keeps it inside.
+  by the least of :data:`FILLETS` that keeps it inside, or for a boundary without ink
+  (a shaded body's silhouette, whose corners are round) by the largest.
 * **Drawing**: an ink curve gets its end's width and colour (the mean of the two
   ends), antialiased on the distance to the curve; every curve also draws a *wall*
   (the pixels within ``max(width / 2, 0.75)`` px of it, which is 8-connected) that
@@ -100,7 +101,7 @@ def _polyline(points, n):
 #: (an ink side's half width keeps its outer edge in already)
 EDGE_INSET = 1.0
 
-#: radii (px) tried for the rounded corners of a U turn, smallest first
+#: radii (px) tried for the rounded corners of a U turn (of ink the least, without ink the largest that fits)
 FILLETS = (0.0, 4.0, 8.0, 12.0, 18.0, 26.0)
 
 
@@ -129,7 +130,7 @@ def _u_turn(a, b, away, n):
 
     The side is pushed as far along the ends' common direction as the hole allows
     (every sample within :data:`SLACK` of it, the corners rounded as little as
-    needed, :data:`FILLETS`): what the hole covered of the region between the two
+    needed, :data:`FILLETS`, or without ink as much as fits): what the hole covered of the region between the two
     lines is taken to be region, its covered side kept straight.  The pushes are tried
     outwards from the ends; those that do not fit before the first that does are
     skipped (the hole may begin a few px past where the lines enter it), and the
@@ -147,7 +148,7 @@ def _u_turn(a, b, away, n):
     def fit(s):
         pa = a.point + (base - np.dot(a.point, d) + s) * d
         pb = b.point + (base - np.dot(b.point, d) + s) * d
-        for r in FILLETS:
+        for r in (FILLETS[::-1] if a.width + b.width == 0 else FILLETS):  # see the module docstring
             pts = _rounded(np.array([a.point, pa, pb, b.point]), r, n)
             y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
             if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any():
