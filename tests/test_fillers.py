@@ -375,6 +375,77 @@ def test_illustration_closes_an_outline_whose_whole_side_was_covered():
     assert np.all(out[30:90, side + 4:78] == 0.0)
 
 
+def test_a_u_turn_reaches_a_side_the_hole_covers_only_beyond_the_ends():
+    """The hole starts a few px past where the side's two outlines enter it (the arm's edge
+    ran at a slant): a side drawn close to the ends would lie outside the hole, one pushed
+    on lies inside it.  The U turn is the farthest that fits, not none at all."""
+    from posecore.fillers import strokes
+    from posecore.fillers.regions import End
+    domain = np.zeros((80, 80), bool)
+    domain[8:13, 20:60] = True   # where the top outline enters ...
+    domain[58:63, 20:60] = True  # ... and the bottom one
+    domain[5:66, 32:60] = True   # the covered side lies only this far on
+    away = ndimage.distance_transform_edt(~domain)
+
+    def end(row):
+        return End(np.array([row, 20.0]), np.array([0.0, 1.0]), 0.0, np.zeros(3), 0, 1)
+    pts = strokes.curve(end(10.0), end(60.0), away)
+    assert pts is not None
+    side = pts[(pts[:, 0] > 25) & (pts[:, 0] < 45)]
+    assert side.size and np.ptp(side[:, 1]) < 0.5, side  # one straight side ...
+    assert 50 <= side[:, 1].mean() <= 60, side[:, 1].mean()  # ... as far on as the hole allows
+    y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+    assert (away[y, x] <= strokes.SLACK).mean() >= 0.98
+
+
+def test_a_u_turn_side_without_ink_leaves_the_holes_rim_to_the_ground():
+    """A covered side that is a boundary without ink (soft shading: body against ground)
+    is pushed to the hole's far end but leaves the ground the hole's last two pixels (the
+    footprint's antialiased rim lies over the ground beyond the body); a side of ink is
+    pushed to where its outer edge still lies on the hole's pixels."""
+    from posecore.fillers import strokes
+    from posecore.fillers.regions import End
+    domain = np.zeros((80, 80), bool)
+    domain[5:66, 20:60] = True
+    last = 59  # the hole's last column
+    away = ndimage.distance_transform_edt(~domain)
+
+    def side(width):
+        ends = [End(np.array([row, 20.0]), np.array([0.0, 1.0]), width, np.zeros(3), 0, 1)
+                for row in (10.0, 60.0)]
+        pts = strokes.curve(ends[0], ends[1], away)
+        assert pts is not None
+        return pts[(pts[:, 0] > 25) & (pts[:, 0] < 45), 1]
+    bare, inked = side(0.0), side(3.0)
+    assert np.ptp(bare) < 0.5 and np.ptp(inked) < 0.5
+    # the boundary runs between pixel centres: two whole hole pixels beyond it, not three
+    assert last - 2.5 <= bare.mean() <= last - 1.5, bare.mean()
+    assert last - 2.5 <= inked.mean() + 1.5 <= last + 0.5, inked.mean()  # the ink's outer edge
+
+
+def test_a_u_turn_without_ink_rounds_its_corners_as_far_as_the_hole_allows():
+    """A shaded body's silhouette under the arm (a boundary without ink) has round corners:
+    where the hole has room, its U turn's corners are round, not square; an outlined
+    side's corners stay as square as fits (see the outlined box test above)."""
+    from posecore.fillers import strokes
+    from posecore.fillers.regions import End
+    domain = np.zeros((80, 80), bool)
+    domain[5:66, 20:60] = True
+    away = ndimage.distance_transform_edt(~domain)
+
+    def u_turn(width):
+        ends = [End(np.array([row, 20.0]), np.array([0.0, 1.0]), width, np.zeros(3), 0, 1)
+                for row in (10.0, 60.0)]
+        pts = strokes.curve(ends[0], ends[1], away)
+        assert pts is not None
+        y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+        assert (away[y, x] <= strokes.SLACK).all()  # in the hole
+        side = pts[(pts[:, 0] > 30) & (pts[:, 0] < 40), 1].mean()
+        return min(np.linalg.norm(pts - corner, axis=1).min() for corner in ([10.0, side], [60.0, side]))
+    assert u_turn(0.0) > 4.0  # the sharp corners cut off by a round
+    assert u_turn(3.0) < 1.0
+
+
 def test_a_line_end_knows_the_region_beside_it_when_the_hole_runs_along_the_line():
     """An arm lay along the inside of a box's right outline: where the outline enters the hole,
     the body beside it is unknown for 20 px back along the line; the end still finds the body

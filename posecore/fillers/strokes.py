@@ -32,8 +32,9 @@ each pair is joined by a curve:
   :data:`U_TURN` degrees: the two outlines of a side the arm covered whole) are
   joined by a *U turn*: two corners and a straight side square to the end that
   meets the chord squarest, pushed as far as the hole allows (less :data:`SLACK`
-  and half the width), its corners rounded by the least of :data:`FILLETS` that
-  keeps it inside.
+  and half the width, or :data:`EDGE_INSET` more without ink), its corners rounded
+  by the least of :data:`FILLETS` that keeps it inside, or for a boundary without ink
+  (a shaded body's silhouette, whose corners are round) by the largest.
 * **Drawing**: an ink curve gets its end's width and colour (the mean of the two
   ends), antialiased on the distance to the curve; every curve also draws a *wall*
   (the pixels within ``max(width / 2, 0.75)`` px of it, which is 8-connected) that
@@ -95,7 +96,12 @@ def _polyline(points, n):
     return np.concatenate([p + u * (q - p) for p, q in zip(points[:-1], points[1:])])
 
 
-#: radii (px) tried for the rounded corners of a U turn, smallest first
+#: a U turn's side without ink lies this much (px) farther in than one of ink would: the
+#: hole's last pixels are the footprint's antialiased rim over the ground beyond the body
+#: (an ink side's half width keeps its outer edge in already)
+EDGE_INSET = 1.0
+
+#: radii (px) tried for the rounded corners of a U turn (of ink the least, without ink the largest that fits)
 FILLETS = (0.0, 4.0, 8.0, 12.0, 18.0, 26.0)
 
 
@@ -124,8 +130,13 @@ def _u_turn(a, b, away, n):
 
     The side is pushed as far along the ends' common direction as the hole allows
     (every sample within :data:`SLACK` of it, the corners rounded as little as
-    needed, :data:`FILLETS`): what the hole covered of the region between the two
-    lines is taken to be region, its covered side kept straight.
+    needed, :data:`FILLETS`, or without ink as much as fits): what the hole covered of the region between the two
+    lines is taken to be region, its covered side kept straight.  The pushes are tried
+    outwards from the ends; those that do not fit before the first that does are
+    skipped (the hole may begin a few px past where the lines enter it), and the
+    search stops at the first that does not fit after it.  The side is then drawn back
+    by :data:`SLACK` and half the ink width, and for a boundary without ink by
+    :data:`EDGE_INSET` more.
     """
     chord = (b.point - a.point) / max(float(np.linalg.norm(b.point - a.point)), 1e-9)
     # the covered side runs square to the end that meets the chord squarest (a straight edge;
@@ -137,7 +148,7 @@ def _u_turn(a, b, away, n):
     def fit(s):
         pa = a.point + (base - np.dot(a.point, d) + s) * d
         pb = b.point + (base - np.dot(b.point, d) + s) * d
-        for r in FILLETS:
+        for r in (FILLETS[::-1] if a.width + b.width == 0 else FILLETS):  # see the module docstring
             pts = _rounded(np.array([a.point, pa, pb, b.point]), r, n)
             y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
             if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any():
@@ -149,11 +160,14 @@ def _u_turn(a, b, away, n):
     best = None
     for s in np.arange(2.0, h + w, 1.0):
         if fit(s) is None:
-            break
+            if best is not None:
+                break
+            continue
         best = s
     if best is None:
         return None
-    far = max(best - SLACK - 0.25 * (a.width + b.width), 2.0)
+    inset = EDGE_INSET if a.width + b.width == 0 else 0.0
+    far = max(best - SLACK - inset - 0.25 * (a.width + b.width), 2.0)
     return fit(far)
 
 
