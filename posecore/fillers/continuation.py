@@ -18,7 +18,7 @@ from dataclasses import replace
 import numpy as np
 from scipy import ndimage
 
-from .regions import INK_DARK, INK_MAX, lightness, line_ends, region_groups
+from .regions import INK_DARK, INK_MAX, INK_SAME, lightness, line_ends, region_groups, straight_colours
 from .strokes import EDGE_INSET, pair_ends, ray
 
 #: most line ends considered (the longest-lived strokes first)
@@ -27,8 +27,6 @@ MAX_ENDS = 48
 RIM = 1.5
 #: ... for at least this share of its samples in the domain only repeats the domain's outline
 RIM_SHARE = 0.6
-#: a thin dark class within this (max over RGB) of the known ink's median colour is ink
-INK_SAME = 0.1
 
 
 def continue_lines(rgba, known, cls, info, ink, domain):
@@ -68,13 +66,12 @@ def ink_classes(rgba, cls, info, ink):
     missed (beside a dark region its top-hat is too shallow: a leg's outline over its
     shadowed tone) is segmented as a class of its own; as a region its two edges would be two boundaries
     paired with the regions beside it.  A class is ink when it is opaque, its colour at
-    most :data:`~.regions.INK_DARK` light and within :data:`INK_SAME` of the known ink's
+    most :data:`~.regions.INK_DARK` light and within :data:`~.regions.INK_SAME` of the known ink's
     median colour, and no pixel of it farther than half of :data:`~.regions.INK_MAX`
     from its edge.  (For the line ends only: the class stays a region to label and fill.)"""
     if not ink.any():
         return ink, cls
-    a = rgba[..., 3][ink]
-    ink_colour = np.median(rgba[..., :3][ink] / np.maximum(a, 1e-6)[:, None], axis=0)
+    ink_colour = np.median(straight_colours(rgba, ink), axis=0)
     ink = ink.copy()
     cls = cls.copy()
     for k, c in enumerate(info):

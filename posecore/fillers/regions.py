@@ -108,6 +108,12 @@ def known_closing(lum, known, size):
     return np.where(np.isfinite(closed), closed, stand_in), stand_in, ext
 
 
+def straight_colours(rgba, mask):
+    """(N, 3) straight RGB of the pixels of ``mask`` (premultiplied ``rgba``), row-major."""
+    px = rgba[mask]
+    return px[:, :3] / np.maximum(px[:, 3:], 1e-6)
+
+
 def ink_mask(rgba, known):
     """Thin dark strokes among the known pixels (see the module docstring)."""
     closed, stand_in, lum = known_closing(lightness(rgba), known, INK_MAX)
@@ -115,14 +121,12 @@ def ink_mask(rgba, known):
     ink = dark & (stand_in - lum > INK_CONTRAST)
     more = dark & (closed - lum > INK_CONTRAST) & ~ink
     if more.any() and ink.any():
-        def colour(m):
-            px = rgba[m]
-            return px[:, :3] / np.maximum(px[:, 3:], 1e-6)
-        known_ink = colour(ink)
+        known_ink = straight_colours(rgba, ink)
         ink_colour = np.median(known_ink, axis=0)
         if np.percentile(np.abs(known_ink - ink_colour).max(axis=-1), 75) <= INK_UNIFORM:
             ys, xs = np.nonzero(more)
-            alike = (np.abs(colour(more) - ink_colour).max(axis=-1) <= INK_SAME) & (lum[ys, xs] <= INK_DARK)
+            alike = ((np.abs(straight_colours(rgba, more) - ink_colour).max(axis=-1) <= INK_SAME)
+                     & (lum[ys, xs] <= INK_DARK))
             ink[ys[alike], xs[alike]] = True
     lab, n = ndimage.label(ink, np.ones((3, 3), bool))
     if n:
@@ -296,7 +300,7 @@ def _ray_run(rel):
 
 def _branches(pts, entry):
     """The line branches of a stroke's pixels ``pts`` at ``entry`` (at most two):
-    ``[(pixels, elongation)]``.
+    ``[(pixels, axis, elongation)]`` (:func:`_axis` of each branch's pixels).
 
     The branch whose ray runs farthest (:func:`_ray_run`) is taken with the pixels in a
     band around its ray (as wide as the stroke measured within 3 px of the ray), then the
@@ -324,7 +328,7 @@ def _branches(pts, entry):
         axis, elong = _axis(rest[band], entry)
         if np.dot(axis, ray) > -0.7:  # the band's axis points back along its ray
             break
-        out.append((rest[band], elong))
+        out.append((rest[band], axis, elong))
         rest = rest[~band]
     return out
 
@@ -349,16 +353,14 @@ def _ends_of(strokes, group_of, rgba, cls, dist, ink):
         pts = pts_all[near]
         if len(pts) < 6:
             continue
-        axis, elong = _axis(pts, entry)
-        branches = [(pts, elong)]
+        branches = [(pts, *_axis(pts, entry))]
         if ink is not None:
             # an ink line with a blob stuck to it near the hole (a pattern's dot): the line's
             # own branch gives the end; a junction (two branches) keeps the old test
             found = _branches(pts, entry)
             if len(found) == 1 and len(found[0][0]) < ALL_SHARE * len(pts):
                 branches = found
-        for pts, elong in branches:
-            axis, _ = _axis(pts, entry)
+        for pts, axis, elong in branches:
             proj = (pts - entry) @ axis
             length = max(float(np.ptp(proj)), 1.0)
             if elong < 4.0 or length < 0.6 * REACH:
