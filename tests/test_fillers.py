@@ -398,23 +398,29 @@ def test_a_u_turn_reaches_a_side_the_hole_covers_only_beyond_the_ends():
     assert (away[y, x] <= strokes.SLACK).mean() >= 0.98
 
 
+def u_turn_across_a_box(width):
+    """The curve joining two parallel line ends of ``width`` (0: boundaries without ink) that
+    enter a 61 x 40 px hole from its left side, 50 px apart, and the distance to the hole."""
+    from posecore.fillers import strokes
+    from posecore.fillers.regions import End
+    domain = np.zeros((80, 80), bool)
+    domain[5:66, 20:60] = True
+    away = ndimage.distance_transform_edt(~domain)
+    ends = [End(np.array([row, 20.0]), np.array([0.0, 1.0]), width, np.zeros(3), 0, 1) for row in (10.0, 60.0)]
+    pts = strokes.curve(ends[0], ends[1], away)
+    assert pts is not None
+    return pts, away
+
+
 def test_a_u_turn_side_without_ink_leaves_the_holes_rim_to_the_ground():
     """A covered side that is a boundary without ink (soft shading: body against ground)
     is pushed to the hole's far end but leaves the ground the hole's last two pixels (the
     footprint's antialiased rim lies over the ground beyond the body); a side of ink is
     pushed to where its outer edge still lies on the hole's pixels."""
-    from posecore.fillers import strokes
-    from posecore.fillers.regions import End
-    domain = np.zeros((80, 80), bool)
-    domain[5:66, 20:60] = True
     last = 59  # the hole's last column
-    away = ndimage.distance_transform_edt(~domain)
 
     def side(width):
-        ends = [End(np.array([row, 20.0]), np.array([0.0, 1.0]), width, np.zeros(3), 0, 1)
-                for row in (10.0, 60.0)]
-        pts = strokes.curve(ends[0], ends[1], away)
-        assert pts is not None
+        pts, _ = u_turn_across_a_box(width)
         return pts[(pts[:, 0] > 25) & (pts[:, 0] < 45), 1]
     bare, inked = side(0.0), side(3.0)
     assert np.ptp(bare) < 0.5 and np.ptp(inked) < 0.5
@@ -428,16 +434,9 @@ def test_a_u_turn_without_ink_rounds_its_corners_as_far_as_the_hole_allows():
     where the hole has room, its U turn's corners are round, not square; an outlined
     side's corners stay as square as fits (see the outlined box test above)."""
     from posecore.fillers import strokes
-    from posecore.fillers.regions import End
-    domain = np.zeros((80, 80), bool)
-    domain[5:66, 20:60] = True
-    away = ndimage.distance_transform_edt(~domain)
 
     def u_turn(width):
-        ends = [End(np.array([row, 20.0]), np.array([0.0, 1.0]), width, np.zeros(3), 0, 1)
-                for row in (10.0, 60.0)]
-        pts = strokes.curve(ends[0], ends[1], away)
-        assert pts is not None
+        pts, away = u_turn_across_a_box(width)
         y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
         assert (away[y, x] <= strokes.SLACK).all()  # in the hole
         side = pts[(pts[:, 0] > 30) & (pts[:, 0] < 40), 1].mean()
@@ -493,21 +492,27 @@ def test_a_line_end_keeps_its_direction_with_a_pattern_dot_stuck_to_the_line():
     assert 2.0 <= top[0].width <= 4.5, top
 
 
+def ink_beside_a_hole(rgba, *boxes):
+    """Clear the pixels of ``boxes`` (row and column slices) of ``rgba`` in place, as a vacated
+    area: ``(domain, known, ink)``, ``ink`` the ink mask of the known pixels."""
+    from posecore.fillers.regions import ink_mask
+    domain = np.zeros(rgba.shape[:2], bool)
+    for box in boxes:
+        domain[box] = True
+    known = ~domain
+    rgba[domain] = 0.0
+    return domain, known, ink_mask(rgba, known)
+
+
 def test_the_ink_mask_finds_an_outline_the_hole_runs_along():
     """An arm lay along the inside of a box's left outline: the known outline beside the hole
     is ink (its top-hat is not read through the unknown pixels' stand-in values, which
     continue the line into the hole as a dark band wider than the top-hat's square), and
     nothing else is."""
-    from posecore.fillers.regions import ink_mask
-    h, w = 120, 120
-    rgba = outlined_box(h, w, (20, 130, 40, 130), [0.3, 0.7, 0.4]).astype(np.float64)
+    rgba = outlined_box(120, 120, (20, 130, 40, 130), [0.3, 0.7, 0.4]).astype(np.float64)
     outline = np.abs(rgba[..., :3] - INK).max(axis=-1) < 0.02
-    domain = np.zeros((h, w), bool)
-    domain[10:100, 43:60] = True  # along the inside of the left outline
-    domain[60:100, 30:60] = True  # and over it below
-    known = ~domain
-    rgba[domain] = 0.0
-    ink = ink_mask(rgba, known)
+    # along the inside of the left outline, and over it below
+    domain, known, ink = ink_beside_a_hole(rgba, (slice(10, 100), slice(43, 60)), (slice(60, 100), slice(30, 60)))
     assert ink[outline & known].all()
     assert not ink[~outline].any()
 
@@ -516,15 +521,10 @@ def test_a_dark_strip_the_hole_left_of_a_region_is_not_ink():
     """A dark blue band (darker than the ink's limit, wider than an ink line) was covered by
     the arm but for a 4 px strip beside the light backdrop: read from the known pixels alone
     the strip is a thin dark stroke, yet it is not the outlines' colour, so it stays a region."""
-    from posecore.fillers.regions import ink_mask
-    h, w = 120, 120
-    rgba = outlined_box(h, w, (20, 130, 20, 130), [0.3, 0.7, 0.4]).astype(np.float64)
+    rgba = outlined_box(120, 120, (20, 130, 20, 130), [0.3, 0.7, 0.4]).astype(np.float64)
     rgba[30:110, 60:90, :3] = [0.1, 0.15, 0.45]  # a dark band inside the box
-    domain = np.zeros((h, w), bool)
-    domain[40:100, 64:100] = True  # covers all of it but its left 4 px
-    known = ~domain
-    rgba[domain] = 0.0
-    ink = ink_mask(rgba, known)
+    # a hole over all of the band but its left 4 px
+    domain, known, ink = ink_beside_a_hole(rgba, (slice(40, 100), slice(64, 100)))
     assert not ink[40:100, 60:64].any()
     assert ink[50:90, 20:23].all()  # the outline is ink
 
@@ -535,17 +535,12 @@ def test_an_outline_the_ink_mask_missed_beside_a_dark_region_gives_ink_line_ends
     outline is a thin class of the ink's colour.  Its line end is still an ink end, not the
     boundary of a region."""
     from posecore.fillers.continuation import continue_lines
-    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
-    h, w = 120, 120
-    rgba = outlined_box(h, w, (20, 130, 40, 130), [0.3, 0.7, 0.4], width=4).astype(np.float64)
+    from posecore.fillers.regions import RING, classes, edge_mask
+    rgba = outlined_box(120, 120, (20, 130, 40, 130), [0.3, 0.7, 0.4], width=4).astype(np.float64)
     rgba[60:126, 44:126, :3] = [0.25, 0.12, 0.3]  # the dark lower half
     outline = np.abs(rgba[..., :3] - INK).max(axis=-1) < 0.02
-    domain = np.zeros((h, w), bool)
-    domain[40:60, 44:60] = True  # along the inside of the left outline
-    domain[70:100, 30:60] = True  # and over it below
-    known = ~domain
-    rgba[domain] = 0.0
-    ink = ink_mask(rgba, known)
+    # along the inside of the left outline, and over it below
+    domain, known, ink = ink_beside_a_hole(rgba, (slice(40, 60), slice(44, 60)), (slice(70, 100), slice(30, 60)))
     assert not ink[100:126, 40:44].any()  # missed beside the dark half
     near = ndimage.distance_transform_edt(~domain) <= RING
     cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near & known)
