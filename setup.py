@@ -3,9 +3,10 @@
 The adapters live in ``plugins/krita`` and ``plugins/gimp`` (one copy, edited there); building
 copies them to ``posecore/data/krita`` and ``posecore/data/gimp`` in the build tree, where
 ``posecore install krita|gimp`` finds them in an installed wheel (``posecore.install_*``).
-It also builds ``posecore.warpers._mapfill``, the source-map kernel in C (AVX2), an optional
-extension: where it does not build (no compiler, not x86-64) or the CPU lacks AVX2,
-``posecore.warpers.maps`` runs the same kernel in numba.  Everything else is in ``pyproject.toml``.
+It also builds ``posecore.warpers._mapfill``, the source-map kernel and the bilinear sampler in
+C (AVX2; the sampler also FMA), an optional extension: where it does not build (no compiler, not
+x86-64) or the CPU lacks AVX2, ``posecore.warpers.maps`` runs the same kernel in numba and
+samples with ``cv2.remap``.  Everything else is in ``pyproject.toml``.
 """
 import shutil
 from pathlib import Path
@@ -34,7 +35,8 @@ class BuildWithAdapters(build_py):
 
 class BuildKernel(build_ext):
     """GCC/Clang flags that keep the C kernel's floats bitwise those of the numba kernel: no
-    fused multiply-add contraction, no fast-math; -O2 (faster than -O3 for this kernel)."""
+    fused multiply-add contraction, no fast-math; -O2 (faster than -O3 for this kernel).  The
+    sampler's fused multiply-adds (OpenCV's) are intrinsics, which -ffp-contract=off keeps."""
 
     def build_extensions(self):
         if self.compiler.compiler_type == "unix":

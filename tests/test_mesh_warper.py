@@ -1,4 +1,4 @@
-"""The ``mesh`` warper's fast path (source map + cv2.remap) against the first implementation.
+"""The ``mesh`` warper's fast path (source map + bilinear sampler) against the first implementation.
 
 :func:`posecore.warpers.mesh.warp_reference` is the first mesh warper (per-pixel barycentrics,
 numba bilinear sampler).  The fast path must give the same pixels within 1/255, cover every
@@ -133,8 +133,24 @@ def test_the_numba_sampler_takes_what_opencv_cannot_address(rigs, monkeypatch):
     points = rig.weights.deform(rig.pose_cage(turned(rig.bones, 30.0), "natural"))
     fast, _ = both(rig, points, rig.selection.shape)
     monkeypatch.setattr(maps, "CV_LIMIT", 8)
+    monkeypatch.setattr(maps, "C_SAMPLER", False)   # where the C sampler does not run
     big, _ = both(rig, points, rig.selection.shape)
     assert np.abs(big.pixels - fast.pixels).max() <= 1e-5
+
+
+@pytest.mark.skipif(not maps.C_SAMPLER, reason="the C sampler is not built or this CPU lacks AVX2 and FMA")
+def test_the_c_sampler_warps_the_pixels_opencv_does(rigs, monkeypatch):
+    """The warper's output does not depend on which of its samplers runs: bit for bit."""
+    for rig in rigs:
+        for deg in (0.0, 35.0, 175.0):
+            points = rig.weights.deform(rig.pose_cage(turned(rig.bones, deg), "natural"))
+            args = (rig.part, rig.weights.points, points, rig.weights.triangles, rig.draw_order, rig.selection.shape)
+            c = MeshWarper().warp(*args)
+            monkeypatch.setattr(maps, "C_SAMPLER", False)
+            cv = MeshWarper().warp(*args)
+            monkeypatch.setattr(maps, "C_SAMPLER", True)
+            assert (c.x, c.y) == (cv.x, cv.y)
+            assert np.array_equal(c.pixels.view(np.uint32), cv.pixels.view(np.uint32))
 
 
 def test_an_empty_box_and_a_degenerate_mesh():

@@ -12,6 +12,11 @@
  * returns False without touching it when a screen coordinate is not finite or is 2^52 or more in
  * magnitude (maps.py then runs numba); has_avx2() says whether this build and this CPU run the
  * kernel (maps.py falls back to numba when not).
+ *
+ * The module also holds the sampler of maps.sample_map: sample(src, map, out), bilinear samples
+ * of a 4-channel float32 image at such a map, bitwise those of OpenCV 5's cv2.remap (see "The
+ * sampler" below), on one thread; has_fma() says whether this build and this CPU run it (AVX2
+ * and FMA).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -263,6 +268,158 @@ AVX2 static int in_range(const double *screen, int64_t n)
     return all;
 }
 
+/* ---- The sampler: bilinear samples of a 4-channel float32 image at a source map ----
+ *
+ * sample(src, map, out) computes, pixel by pixel, what OpenCV 5's cv2.remap(src, map, None,
+ * INTER_LINEAR, BORDER_CONSTANT, 0) computes for a float32 image of 4 channels and an
+ * interleaved float32 map (established by experiment, held by tests/test_sampler.py):
+ *   ix = floor(x), iy = floor(y) (integers), fx = x - ix, fy = y - iy (float32, exact; -0.0 - 0 is -0.0);
+ *   a pixel with ix outside -1 .. W - 1 or iy outside -1 .. H - 1 is 0 (no tap inside);
+ *   otherwise each tap outside the image counts 0 and, channel by channel, in fused
+ *   multiply-adds: top = fma(fx, p01 - p00, p00), bottom = fma(fx, p11 - p10, p10),
+ *   out = fma(fy, bottom - top, top).
+ * The FMAs are intrinsics: -ffp-contract=off keeps them and contracts nothing else.  A
+ * coordinate that is not finite samples 0 (OpenCV gives 0 or nan there, depending on the
+ * pixels around it).
+ *
+ * Eight pixels at a time: their coordinates, their class (every tap inside, some, none) and
+ * their taps' offsets in 8-lane vectors; the taps of two pixels in one 8-lane vector (four
+ * channels each), so that one FMA blends two pixels.  A group whose pixels each have all
+ * their taps inside or none (the part's inside, its silhouette, the empty corners) takes that
+ * path, its empty pixels masked to 0; a group with a pixel whose taps straddle the image's
+ * border goes pixel by pixel.  Offsets are 32-bit: the caller keeps the image below 2^31
+ * floats.  No temporaries through memory: on Zen 3 a scalar load of a vector just stored
+ * waits for the store.
+ */
+#define SAMPLE __attribute__((target("avx2,fma")))
+
+SAMPLE static inline __m128 lerp4(__m128 p00, __m128 p01, __m128 p10, __m128 p11, __m128 fx, __m128 fy)
+{
+    __m128 top = _mm_fmadd_ps(fx, _mm_sub_ps(p01, p00), p00);
+    __m128 bottom = _mm_fmadd_ps(fx, _mm_sub_ps(p11, p10), p10);
+    return _mm_fmadd_ps(fy, _mm_sub_ps(bottom, top), top);
+}
+
+SAMPLE static inline __m256 lerp8(__m256 p00, __m256 p01, __m256 p10, __m256 p11, __m256 fx, __m256 fy)
+{
+    __m256 top = _mm256_fmadd_ps(fx, _mm256_sub_ps(p01, p00), p00);
+    __m256 bottom = _mm256_fmadd_ps(fx, _mm256_sub_ps(p11, p10), p10);
+    return _mm256_fmadd_ps(fy, _mm256_sub_ps(bottom, top), top);
+}
+
+/* two 4-float pixels: p in the low half, q in the high one */
+SAMPLE static inline __m256 pair(const float *p, const float *q)
+{
+    return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(p)), _mm_loadu_ps(q), 1);
+}
+
+/* The pixels of a group with taps straddling the image's border, one by one: each tap
+ * outside counts 0. */
+SAMPLE __attribute__((noinline)) static void straddling(const float *src, int64_t w, int64_t h, __m256 fx, __m256 fy,
+                                                        __m256i ixv, __m256i iyv, int any, float *o)
+{
+    int32_t ix[8], iy[8];
+    float fxs[8], fys[8];
+    _mm256_storeu_si256((__m256i *)ix, ixv);
+    _mm256_storeu_si256((__m256i *)iy, iyv);
+    _mm256_storeu_ps(fxs, fx);
+    _mm256_storeu_ps(fys, fy);
+    const __m128 zero = _mm_setzero_ps();
+    for (int k = 0; k < 8; k++) {
+        __m128 r = zero;
+        if (any >> k & 1) {
+#define TAP(r, c) ((r) >= 0 && (r) < h && (c) >= 0 && (c) < w ? _mm_loadu_ps(src + ((int64_t)(r) * w + (c)) * 4) : zero)
+            r = lerp4(TAP(iy[k], ix[k]), TAP(iy[k], ix[k] + 1), TAP(iy[k] + 1, ix[k]), TAP(iy[k] + 1, ix[k] + 1),
+                      _mm_set1_ps(fxs[k]), _mm_set1_ps(fys[k]));
+#undef TAP
+        }
+        _mm_storeu_ps(o + 4 * k, r);
+    }
+}
+
+/* n8 groups of eight pixels: coordinates (x, y) at map, samples (4 floats) to out. */
+SAMPLE static void sample_groups(const float *src, int64_t w, int64_t h, const float *map, float *out, int64_t n8)
+{
+    const __m256 zero = _mm256_setzero_ps(), minus1 = _mm256_set1_ps(-1.0f);
+    /* w - 1, h - 1, w, h exact in float32: the caller keeps them below 2^24 */
+    const __m256 wlast = _mm256_set1_ps((float)(w - 1)), hlast = _mm256_set1_ps((float)(h - 1));
+    const __m256 wend = _mm256_set1_ps((float)w), hend = _mm256_set1_ps((float)h);
+    const int64_t row = 4 * w;
+    const __m256i rowv = _mm256_set1_epi32((int32_t)row);
+    /* lanes k and k + 1, four times each: the fractions (and the mask) of the pair k, k + 1 */
+    const __m256i s01 = _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1), s23 = _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3);
+    const __m256i s45 = _mm256_setr_epi32(4, 4, 4, 4, 5, 5, 5, 5), s67 = _mm256_setr_epi32(6, 6, 6, 6, 7, 7, 7, 7);
+    for (int64_t g = 0; g < n8; g++, map += 16, out += 32) {
+        __m256 a = _mm256_loadu_ps(map), b = _mm256_loadu_ps(map + 8);
+        /* x0 x1 x4 x5 | x2 x3 x6 x7, then in pixel order (likewise y) */
+        __m256 x = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(a, b, 0x88)), 0xD8));
+        __m256 y = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(a, b, 0xDD)), 0xD8));
+        /* every tap inside: 0 <= x < w - 1 and 0 <= y < h - 1 (a nan: no) */
+        __m256 all = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GE_OQ), _mm256_cmp_ps(x, wlast, _CMP_LT_OQ)),
+                                   _mm256_and_ps(_mm256_cmp_ps(y, zero, _CMP_GE_OQ), _mm256_cmp_ps(y, hlast, _CMP_LT_OQ)));
+        int inside = _mm256_movemask_ps(all);
+        int masked = 0;
+        if (inside != 0xFF) {
+            /* some tap inside: -1 <= x < w and -1 <= y < h, floor(x) in -1 .. w - 1 */
+            __m256 some = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(x, minus1, _CMP_GE_OQ), _mm256_cmp_ps(x, wend, _CMP_LT_OQ)),
+                                        _mm256_and_ps(_mm256_cmp_ps(y, minus1, _CMP_GE_OQ), _mm256_cmp_ps(y, hend, _CMP_LT_OQ)));
+            int any = _mm256_movemask_ps(some);
+            if (!any) {
+                _mm256_storeu_ps(out, zero); _mm256_storeu_ps(out + 8, zero);
+                _mm256_storeu_ps(out + 16, zero); _mm256_storeu_ps(out + 24, zero);
+                continue;
+            }
+            if (any != inside) {
+                __m256i ix = _mm256_cvttps_epi32(_mm256_floor_ps(x)), iy = _mm256_cvttps_epi32(_mm256_floor_ps(y));
+                straddling(src, w, h, _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy)),
+                           ix, iy, any, out);
+                continue;
+            }
+            masked = 1;   /* pixels with every tap inside or none */
+        }
+        /* the fractions against the integers, as OpenCV: x = -0.0 gives fx = -0.0 */
+        __m256i ix = _mm256_cvttps_epi32(_mm256_floor_ps(x)), iy = _mm256_cvttps_epi32(_mm256_floor_ps(y));
+        __m256 fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(ix)), fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(iy));
+        __m256i off = _mm256_add_epi32(_mm256_mullo_epi32(iy, rowv), _mm256_slli_epi32(ix, 2));
+        if (masked)   /* the empty pixels read pixel 0 (some pixel is inside: w, h >= 2) */
+            off = _mm256_and_si256(off, _mm256_castps_si256(all));
+        __m128i lo = _mm256_castsi256_si128(off), hi = _mm256_extracti128_si256(off, 1);
+        int64_t q0 = _mm_cvtsi128_si64(lo), q1 = _mm_extract_epi64(lo, 1);
+        int64_t q2 = _mm_cvtsi128_si64(hi), q3 = _mm_extract_epi64(hi, 1);
+#define PAIR(q, sel, k) { \
+            const float *p = src + (int32_t)(q), *r = src + ((q) >> 32); \
+            __m256 v = lerp8(pair(p, r), pair(p + 4, r + 4), pair(p + row, r + row), pair(p + row + 4, r + row + 4), \
+                             _mm256_permutevar8x32_ps(fx, sel), _mm256_permutevar8x32_ps(fy, sel)); \
+            if (masked) \
+                v = _mm256_and_ps(v, _mm256_permutevar8x32_ps(all, sel)); \
+            _mm256_storeu_ps(out + 8 * (k), v); }
+        PAIR(q0, s01, 0) PAIR(q1, s23, 1) PAIR(q2, s45, 2) PAIR(q3, s67, 3)
+#undef PAIR
+    }
+}
+
+/* n pixels: coordinates (x, y) at map, samples (4 floats) to out */
+SAMPLE static void sample_map(const float *src, int64_t h, int64_t w, const float *map, float *out, int64_t n)
+{
+    int64_t n8 = n / 8;
+    sample_groups(src, w, h, map, out, n8);
+    if (8 * n8 < n) {
+        /* the last pixels, padded with ones no tap of which is inside */
+        float m[16], o[32];
+        for (int k = 0; k < 16; k++)
+            m[k] = -16.0f;
+        memcpy(m, map + 16 * n8, (size_t)(n - 8 * n8) * 2 * sizeof(float));
+        sample_groups(src, w, h, m, o, 1);
+        memcpy(out + 32 * n8, o, (size_t)(n - 8 * n8) * 4 * sizeof(float));
+    }
+}
+
+static int cpu_has_fma(void)
+{
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+
 static int cpu_has_avx2(void)
 {
     __builtin_cpu_init();
@@ -271,10 +428,12 @@ static int cpu_has_avx2(void)
 #else
 #define HAVE_KERNEL 0
 static int cpu_has_avx2(void) { return 0; }
+static int cpu_has_fma(void) { return 0; }
 #endif
 
 /* a C-contiguous buffer of `kind` ("d", "f" or "i" for int32/int64); 0 with an exception if not */
-static int get_buffer(PyObject *obj, Py_buffer *view, char kind, int writable, const char *name)
+static int get_buffer(PyObject *obj, Py_buffer *view, char kind, int writable, const char *name,
+                      const char *fn)
 {
     if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0)) < 0)
         return 0;
@@ -289,7 +448,7 @@ static int get_buffer(PyObject *obj, Py_buffer *view, char kind, int writable, c
     else
         ok = (strchr("ilqn", *f) != NULL && (view->itemsize == 4 || view->itemsize == 8));
     if (!ok || f[1] != '\0') {
-        PyErr_Format(PyExc_TypeError, "_mapfill.fill: %s has the wrong dtype", name);
+        PyErr_Format(PyExc_TypeError, "_mapfill.%s: %s has the wrong dtype", fn, name);
         PyBuffer_Release(view);
         return 0;
     }
@@ -313,7 +472,7 @@ static PyObject *fill(PyObject *self, PyObject *args)
     Py_buffer views[5];
     int got = 0;
     for (; got < 5; got++)
-        if (!get_buffer(objs[got], &views[got], kinds[got], got == 4, names[got]))
+        if (!get_buffer(objs[got], &views[got], kinds[got], got == 4, names[got], "fill"))
             break;
     PyObject *result = NULL;
     /* the map's columns and rows in 32-bit lanes; its float index in 64 bits */
@@ -341,6 +500,61 @@ static PyObject *fill(PyObject *self, PyObject *args)
     return result;
 }
 
+/* whether the memory of two buffers overlaps */
+static int overlap(const Py_buffer *a, const Py_buffer *b)
+{
+    const char *p = a->buf, *q = b->buf;
+    return p < q + b->len && q < p + a->len;
+}
+
+static PyObject *sample(PyObject *self, PyObject *args)
+{
+    PyObject *objs[3];
+    if (!PyArg_ParseTuple(args, "OOO", &objs[0], &objs[1], &objs[2]))
+        return NULL;
+    if (!HAVE_KERNEL || !cpu_has_fma()) {
+        PyErr_SetString(PyExc_RuntimeError, "_mapfill.sample needs an x86-64 CPU with AVX2 and FMA");
+        return NULL;
+    }
+    static const char *names[3] = {"src", "the map", "out"};
+    Py_buffer views[3];
+    int got = 0;
+    for (; got < 3; got++)
+        if (!get_buffer(objs[got], &views[got], 'f', got == 2, names[got], "sample"))
+            break;
+    PyObject *result = NULL;
+    /* the image's columns and rows exact in float32, its floats' offsets in 32 bits */
+    const long long limit = 1 << 24, floats = 1LL << 31;
+    if (got < 3) {
+    } else if (views[0].ndim != 3 || views[0].shape[2] != 4 || views[1].ndim != 3 || views[1].shape[2] != 2 ||
+               views[2].ndim != 3 || views[2].shape[0] != views[1].shape[0] || views[2].shape[1] != views[1].shape[1] ||
+               views[2].shape[2] != 4) {
+        PyErr_SetString(PyExc_ValueError, "_mapfill.sample needs src (H, W, 4), a map (h, w, 2) and out (h, w, 4)");
+    } else if (overlap(&views[2], &views[0]) || overlap(&views[2], &views[1])) {
+        PyErr_SetString(PyExc_ValueError, "_mapfill.sample: out overlaps src or the map");
+    } else {
+        int done = 0;
+        const Py_ssize_t sh = views[0].shape[0], sw = views[0].shape[1];
+        if (sh > 0 && sw > 0 && sh < limit && sw < limit && 4LL * sh * sw < floats) {
+#if HAVE_KERNEL
+            Py_BEGIN_ALLOW_THREADS
+            sample_map(views[0].buf, sh, sw, views[1].buf, views[2].buf, views[1].shape[0] * views[1].shape[1]);
+            Py_END_ALLOW_THREADS
+#endif
+            done = 1;
+        }
+        result = PyBool_FromLong(done);
+    }
+    for (int i = 0; i < got; i++)
+        PyBuffer_Release(&views[i]);
+    return result;
+}
+
+static PyObject *has_fma(PyObject *self, PyObject *unused)
+{
+    return PyBool_FromLong(HAVE_KERNEL && cpu_has_fma());
+}
+
 static PyObject *has_avx2(PyObject *self, PyObject *unused)
 {
     return PyBool_FromLong(HAVE_KERNEL && cpu_has_avx2());
@@ -350,7 +564,12 @@ static PyMethodDef methods[] = {
     {"fill", fill, METH_VARARGS,
      "fill(screen, tris, order, attr, x0, y0, h, w, sx, sy, flat) -> bool: maps._source_map in C (AVX2);\n"
      "False (the map untouched) when a screen coordinate is not finite or not below 2**52 in magnitude."},
+    {"sample", sample, METH_VARARGS,
+     "sample(src, map, out) -> bool: out (h, w, 4) = cv2.remap(src (H, W, 4), map (h, w, 2), None, INTER_LINEAR,\n"
+     "BORDER_CONSTANT, 0), bitwise where the map is finite (0 where not); all float32, C-contiguous.\n"
+     "False (out untouched) when src is empty, has 2**24 rows or columns or more, or 2**31 floats or more."},
     {"has_avx2", has_avx2, METH_NOARGS, "Whether this build and this CPU run fill."},
+    {"has_fma", has_fma, METH_NOARGS, "Whether this build and this CPU run sample (AVX2 and FMA)."},
     {NULL, NULL, 0, NULL},
 };
 

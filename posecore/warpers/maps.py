@@ -1,4 +1,5 @@
-"""The posed mesh as a per-pixel source map: for every output pixel, where to sample the part.
+"""The posed mesh as a per-pixel source map: for every output pixel, where to sample the part;
+and the bilinear sampler that samples the part there (:func:`sample_map`).
 
 One pass over the triangles in draw order fills, row span by row span, the rest position of
 each covered pixel centre (an affine function of the pixel inside a triangle) as array
@@ -19,6 +20,12 @@ AVX2 (four rows of a triangle at a time), where it is built and the CPU has AVX2
 (:data:`C_KERNEL`) and the screen coordinates are finite and below 2**52, and
 :func:`_source_map`, in numba, everywhere else (a source tree whose extension is not built,
 e.g. for another Python).
+
+Sampling: :func:`sample_map` interpolates bilinearly exactly as OpenCV 5's ``cv2.remap``
+(float32, constant border 0) does.  Where the extension runs and the CPU has AVX2 and FMA
+(:data:`C_SAMPLER`), ``_mapfill.sample`` computes it for 4-channel parts, bitwise OpenCV's and
+faster (on one thread); other channel counts take ``cv2.remap``, images past OpenCV's 16-bit
+addressing (:data:`CV_LIMIT`) without the extension the numba sampler.
 """
 from __future__ import annotations
 
@@ -43,6 +50,8 @@ TOL = 1e-6
 HEAD = 4
 #: whether the C kernel fills the maps (built, and the CPU has AVX2)
 C_KERNEL = _mapfill is not None and _mapfill.has_avx2()
+#: whether the C sampler samples them (built, and the CPU has AVX2 and FMA)
+C_SAMPLER = _mapfill is not None and hasattr(_mapfill, "has_fma") and _mapfill.has_fma()
 #: the C kernel keeps columns and rows in 32-bit lanes: boxes reaching further take numba
 C_BOX_LIMIT = 2 ** 30
 
@@ -245,18 +254,38 @@ CV_LIMIT = 32000
 def sample_map(src: np.ndarray, where: np.ndarray) -> np.ndarray:
     """Bilinear samples of premultiplied ``src`` at the array coordinates ``where`` (h, w, 2).
 
-    Taps outside ``src`` count as transparent.  Returns float32 (h, w, C).  The kernel is
-    OpenCV's ``remap`` (bilinear, constant border 0): from OpenCV 5 it interpolates float
-    images with the exact fractional offsets (OpenCV 4 rounded them to 1/32 pixel).
+    Taps outside ``src`` count as transparent.  Returns float32 (h, w, C).
+
+    The kernel computes what OpenCV's ``remap`` (bilinear, constant border 0) computes: from
+    OpenCV 5 it interpolates float images with the exact fractional offsets (OpenCV 4 rounded
+    them to 1/32 pixel), each channel as ``top = p00 + fx (p01 - p00)``, likewise ``bottom``,
+    then ``top + fy (bottom - top)``, each step a fused multiply-add.  Where the C extension
+    runs (:data:`C_SAMPLER`) and ``src`` has 4 channels, ``_mapfill.sample`` computes it, bitwise
+    OpenCV's where the map is finite (tests/test_sampler.py), and faster than OpenCV on one
+    thread (the taps of two pixels per AVX2 vector).  A coordinate that is not finite samples 0
+    there; OpenCV gives 0 or nan, depending on the pixels around it (no map of
+    :func:`source_map` holds one: its pixels hold finite rest positions or :data:`OUTSIDE`).
+
+    The C sampler runs on the calling thread, where OpenCV spreads a remap over its threads
+    (``cv2.setNumThreads``): on a frame of several megapixels and a machine with idle cores
+    OpenCV's remap alone can be the faster of the two, and the thread's other work (the
+    map, compositing) waits for it either way.  Other channel counts take OpenCV (up to
+    :data:`CV_LIMIT` pixels a side), images larger still the numba sampler.
     """
     h, w = where.shape[:2]
     src = np.ascontiguousarray(src, np.float32)
     if not (h and w and src.shape[0] and src.shape[1]):
         return np.zeros((h, w, src.shape[2]), np.float32)
+    if C_SAMPLER and src.shape[2] == 4:
+        out = np.empty((h, w, 4), np.float32)
+        # False: an image past the kernel's limits (2**24 a side, 2**31 floats)
+        if _mapfill.sample(src, np.ascontiguousarray(where, np.float32), out):
+            return out
     if max(h, w, src.shape[0], src.shape[1]) > CV_LIMIT:
         from .raster import sample_bilinear
         hit = where[..., 0] != OUTSIDE
         return sample_bilinear(src, (0, 0), where.astype(np.float64) + 0.5, hit)
     import cv2
-    out = cv2.remap(src, where, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    out = cv2.remap(src, np.ascontiguousarray(where, np.float32), None, cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_CONSTANT, borderValue=0)
     return out.reshape(h, w, src.shape[2])

@@ -3,9 +3,10 @@
 The posed mesh is rasterised once per frame into a per-pixel source map: for every output
 pixel inside it, the rest position, interpolated barycentrically from the triangle's rest
 vertices (:func:`~posecore.warpers.maps.source_map`).  The part is then sampled there
-bilinearly, in premultiplied alpha, by OpenCV's ``remap``
-(:func:`~posecore.warpers.maps.sample_map`).  Every output pixel inside the posed part
-therefore gets a colour: no holes.  The silhouette is the part's own (antialiased) alpha
+bilinearly, in premultiplied alpha (:func:`~posecore.warpers.maps.sample_map`): by the C
+sampler of ``posecore.warpers._mapfill`` (AVX2, one thread), whose samples are bitwise those
+of OpenCV's ``remap``, or by ``remap`` itself where the extension does not run.  Every output
+pixel inside the posed part therefore gets a colour: no holes.  The silhouette is the part's own (antialiased) alpha
 carried through the bilinear sample.
 
 Where the posed part folds over itself, the triangle drawn last wins; the pipeline draws
