@@ -263,14 +263,18 @@ def sample_map(src: np.ndarray, where: np.ndarray) -> np.ndarray:
     runs (:data:`C_SAMPLER`) and ``src`` has 4 channels, ``_mapfill.sample`` computes it, bitwise
     OpenCV's where the map is finite (tests/test_sampler.py), and faster than OpenCV on one
     thread (the taps of two pixels per AVX2 vector).  A coordinate that is not finite samples 0
-    there; OpenCV gives 0 or nan, depending on the pixels around it (no map of
-    :func:`source_map` holds one: its pixels hold finite rest positions or :data:`OUTSIDE`).
+    there, transparent; OpenCV gives 0 or nan, depending on the pixels around it (a map of
+    :func:`source_map` holds finite rest positions or :data:`OUTSIDE`, unless a nearly
+    degenerate triangle's positions overflow float32).
 
     The C sampler runs on the calling thread, where OpenCV spreads a remap over its threads
-    (``cv2.setNumThreads``): on a frame of several megapixels and a machine with idle cores
-    OpenCV's remap alone can be the faster of the two, and the thread's other work (the
-    map, compositing) waits for it either way.  Other channel counts take OpenCV (up to
-    :data:`CV_LIMIT` pixels a side), images larger still the numba sampler.
+    (``cv2.setNumThreads``, all cores by default): on a big frame and a machine with idle
+    cores OpenCV's remap can be the faster one.  Measured on the 2-core benchmark machine, a
+    4.3-megapixel frame (``drag-4mp``'s): cv2.remap 19.0 ms on its 2 default threads, 18.5 ms
+    on 1, the C sampler 17.1 ms; a fresh frame that size is bound by memory (about 8 ms of it is
+    the first touch of the new output's pages), which more threads barely share.  Other channel
+    counts take OpenCV (up to :data:`CV_LIMIT` pixels a side), images larger still the numba
+    sampler.
     """
     h, w = where.shape[:2]
     src = np.ascontiguousarray(src, np.float32)
