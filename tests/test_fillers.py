@@ -837,3 +837,20 @@ def test_illustration_does_not_grow_a_left_over_sliver_of_outline_into_the_hole(
     assert np.all(out[36:60, 30:56, 3] == 0.0), out[36:60, 30:56, 3].max()
     dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.9)
     assert all(dark[y, 59:64].sum() >= 2 for y in range(36, 60))
+
+
+def test_a_free_pixel_joins_the_region_on_its_side_of_an_ink_line():
+    """Specks too small to be regions join the nearest region, but never one across ink: the
+    pixels right of an outline (a pattern's dot cut by a body's outline) are the region right of
+    it, though the region left of it lies nearer across the line."""
+    from posecore.fillers import regions
+    h, w = 20, 60
+    lab = np.zeros((h, w), np.int64)
+    lab[:, :40] = 1
+    lab[:, 48:] = 2
+    ink = np.zeros((h, w), bool)
+    ink[:, 40:42] = True
+    out = regions._join(lab, ~ink, ink)
+    assert np.all(out[:, 42:48] == 2), out[5, 36:50]
+    assert np.all(out[:, :40] == 1) and np.all(out[ink] == 0)
+

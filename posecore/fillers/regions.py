@@ -17,8 +17,9 @@ for filtering only.
   :data:`EDGE`.
 * **Regions** are the 4-connected components of the remaining known pixels; tiny ones
   (< :data:`MIN_REGION` px) are dropped and every non-ink known pixel joins its nearest
-  region.  **Classes** merge the regions that touch the hole's ring and look alike
-  (same side of alpha 0.5 and, for opaque ones, median colours within :data:`SAME`),
+  region, never one across ink (:func:`_join`).  **Classes** merge the regions that touch
+  the hole's ring and look alike (same side of alpha 0.5 and, for opaque ones, median
+  colours within :data:`SAME`),
   so the two halves of a torso cut by an arm are one class.
 * **Line ends** (:func:`line_ends`): where an ink stroke or a class boundary meets the
   hole: entry point, direction into the hole (principal axis of the stroke's pixels
@@ -146,6 +147,65 @@ def edge_mask(rgba, known):
     return known & (step > EDGE)
 
 
+#: a free pixel whose nearest region lies across ink is joined through free pixels up to this
+#: many px (farther, or with no region in its piece of free pixels, it keeps the nearest)
+JOIN_STEPS = 2 * RING
+
+
+def _join(lab, free, ink, near=None):
+    """``lab`` (regions > 0) with every ``free`` pixel given a region: the nearest one, unless
+    that lies across ``ink`` (in another 4-connected piece of free pixels, with ink on the
+    straight way to it: a pattern's dot cut by a body's outline is the pattern's), then the
+    region reached first through free pixels (only for the pixels of ``near``, the ring, when
+    given: the classes there are the ones lines and labels read)."""
+    have = lab > 0
+    if have.all() or not have.any():
+        return np.where(free, lab, 0)
+    idx = ndimage.distance_transform_edt(~have, return_distances=False, return_indices=True)
+    out = np.where(free, lab[idx[0], idx[1]], 0)
+    cand = free & ~have if near is None else free & ~have & near
+    if not cand.any():
+        return out
+    piece, _ = ndimage.label(free)
+    todo = cand & (piece[idx[0], idx[1]] != piece)
+    ys, xs = np.nonzero(todo)
+    if ys.size:
+        ty, tx = idx[0][ys, xs], idx[1][ys, xs]
+        across = np.zeros(ys.size, bool)
+        for t in np.linspace(0.0, 1.0, 9)[1:-1]:
+            across |= ink[np.round(ys + t * (ty - ys)).astype(int), np.round(xs + t * (tx - xs)).astype(int)]
+        todo[ys[~across], xs[~across]] = False
+    if not todo.any():
+        return out
+    # breadth-first through free pixels, on the box the steps can reach
+    ys, xs = np.nonzero(todo)
+    h, w = lab.shape
+    box = (slice(max(ys.min() - JOIN_STEPS, 0), min(ys.max() + JOIN_STEPS + 1, h)),
+           slice(max(xs.min() - JOIN_STEPS, 0), min(xs.max() + JOIN_STEPS + 1, w)))
+    t = todo[box]
+    done = np.pad(free[box] & ~t, 1)
+    cur = np.pad(np.where(done[1:-1, 1:-1], out[box], 0), 1)
+    t = np.pad(t, 1)
+    for _ in range(JOIN_STEPS):
+        got = np.zeros(cur.shape, lab.dtype)
+        for dy, dx in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+            nb = np.roll(cur, (dy, dx), axis=(0, 1))  # the pad keeps the roll from wrapping
+            ok = np.roll(done, (dy, dx), axis=(0, 1))
+            got = np.where(t & ok & (got == 0), nb, got)
+        new = got > 0
+        if not new.any():
+            break
+        cur[new] = got[new]
+        done |= new
+        t &= ~new
+        if not t.any():
+            break
+    sub = out[box]
+    d = done[1:-1, 1:-1] & todo[box]
+    sub[d] = cur[1:-1, 1:-1][d]
+    return out
+
+
 def classes(rgba, known, ink, edges, near):
     """Class per known pixel (-1: ink, or a region not touching the ring ``near``).
 
@@ -166,7 +226,7 @@ def classes(rgba, known, ink, edges, near):
     if not lab.any():
         lab, n = ndimage.label(free)
     # every free pixel joins its nearest region (edges and specks included), never across ink
-    lab = np.where(free, nearest_fill(lab, lab > 0), 0)
+    lab = _join(lab, free, ink)
     ring = free & near
     ids = np.unique(lab[ring])
     ids = ids[ids > 0]
