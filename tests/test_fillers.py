@@ -854,3 +854,32 @@ def test_a_free_pixel_joins_the_region_on_its_side_of_an_ink_line():
     assert np.all(out[:, 42:48] == 2), out[5, 36:50]
     assert np.all(out[:, :40] == 1) and np.all(out[ink] == 0)
 
+
+def test_a_line_end_pointing_a_little_away_still_turns_the_corner_its_ray_meets():
+    """An ink line rising at 27 degrees and a vertical one meet at a corner the hole covers; the
+    hole runs far down the vertical line, so the rising end points a little away from the
+    other end (a leg's outline meeting a torso's rounded bottom corner), yet their rays meet
+    ahead of both: the corner is drawn, every ink pixel of the hole within 1 px of the truth's."""
+    h, w = 160, 140
+    yy, xx = np.mgrid[:h, :w] + 0.0
+    corner = np.array([70.0, 80.0])
+    a0 = corner + np.array([40.0, -80.0])
+    b0 = corner + np.array([90.0, 0.0])
+
+    def to_segment(p, q):
+        d = q - p
+        t = np.clip(((yy - p[0]) * d[0] + (xx - p[1]) * d[1]) / (d @ d), 0, 1)
+        return np.hypot(yy - p[0] - t * d[0], xx - p[1] - t * d[1])
+    dist = np.minimum(to_segment(a0, corner), to_segment(corner, b0))
+    cover = np.clip(2.0 - dist, 0.0, 1.0)[..., None]
+    truth = premul(np.array([0.95, 0.9, 0.8]) * (1 - cover) + INK * cover, np.ones((h, w)))
+    hole = np.zeros((h, w), bool)
+    hole[62:131, 60:100] = True
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    dark = hole & (out[..., :3].sum(-1) < 1.0)
+    assert dark.sum() > 100
+    assert dist[dark].max() <= 2.0 + 1.0, dist[dark].max()  # the ink lies on the truth's line ...
+    on_line = hole & (dist <= 0.5) & (ndimage.distance_transform_edt(hole) > 3)
+    assert dark[on_line].mean() > 0.95, dark[on_line].mean()  # ... and covers it, corner included

@@ -21,7 +21,8 @@ each pair is joined by a curve:
 * **Cost** of a pair: the distance between the entry points times
   ``(2.1 - cos a - cos b)``, ``a`` and ``b`` the angles between each end's direction
   and the chord towards the other end, so straight continuations are cheapest; a pair
-  whose ends point away from each other is not a pair.
+  whose ends point away from each other is not a pair, unless their rays still meet ahead
+  of both (a corner).
 * **Shape**: where the two directions' rays meet ahead of both ends and the line
   turns by more than :data:`CORNER` degrees, two straight segments through that
   point (a corner, as on a rounded-rectangle torso cut by an arm); otherwise a cubic
@@ -171,6 +172,20 @@ def _u_turn(a, b, away, n):
     return fit(far)
 
 
+def _corner(a, b):
+    """Where the rays of ends ``a`` and ``b`` meet ahead of both, within twice their distance,
+    if the line turns there by more than :data:`CORNER` degrees; else None."""
+    chord = b.point - a.point
+    dist = float(np.linalg.norm(chord))
+    m = np.column_stack([a.direction, -b.direction])
+    turn = np.degrees(np.arccos(np.clip(np.dot(a.direction, -b.direction), -1.0, 1.0)))
+    if turn > CORNER and abs(np.linalg.det(m)) > 1e-6:
+        s, t = np.linalg.solve(m, chord)
+        if s > 0 and t > 0 and s < 2 * dist and t < 2 * dist:
+            return a.point + s * a.direction
+    return None
+
+
 def curve(a, b, away=None):
     """Sample points (N, 2) of the curve joining ends ``a`` and ``b`` (None: cannot join).
 
@@ -182,12 +197,9 @@ def curve(a, b, away=None):
     n = max(int(dist * DENSITY * 1.5), 8)
     if away is not None and np.dot(a.direction, b.direction) > np.cos(np.radians(U_TURN)):
         return _u_turn(a, b, away, n)
-    m = np.column_stack([a.direction, -b.direction])
-    turn = np.degrees(np.arccos(np.clip(np.dot(a.direction, -b.direction), -1.0, 1.0)))
-    if turn > CORNER and abs(np.linalg.det(m)) > 1e-6:
-        s, t = np.linalg.solve(m, chord)
-        if s > 0 and t > 0 and s < 2 * dist and t < 2 * dist:
-            return _polyline(np.array([p, p + s * a.direction, q]), n)
+    corner = _corner(a, b)
+    if corner is not None:
+        return _polyline(np.array([p, corner, q]), n)
     c1 = p + a.direction * dist / 3.0
     c2 = q + b.direction * dist / 3.0
     u = np.linspace(0.0, 1.0, n)[:, None]
@@ -214,7 +226,10 @@ def pair_ends(ends, domain, clear=(), ink=None):
             u = chord / d
             ca, cb = float(np.dot(a.direction, u)), float(np.dot(b.direction, -u))
             parallel = np.dot(a.direction, b.direction) > np.cos(np.radians(U_TURN))
-            if (ca < 0.0 or cb < 0.0) and not (parallel and min(ca, cb) > -0.3):
+            # (an end may point a little away from the other when their rays still meet ahead of
+            # both: a leg's outline meeting the rounded corner of a torso's bottom)
+            if ((ca < 0.0 or cb < 0.0) and not (parallel and min(ca, cb) > -0.3)
+                    and _corner(a, b) is None):
                 continue
             cand.append((d * (2.1 - ca - cb), i, j, common))
     cand.sort(key=lambda c: c[0])
