@@ -855,6 +855,60 @@ def test_a_free_pixel_joins_the_region_on_its_side_of_an_ink_line():
     assert np.all(out[:, :40] == 1) and np.all(out[ink] == 0)
 
 
+def torso_and_leg_on_a_wallpaper():
+    """An outlined torso (rows 30-100, its right side at columns 69-71) over a wallpaper of dots,
+    an outlined leg below it ending left of the torso's side, and a hole along the side down past
+    the leg's top (the arm hung there)."""
+    h, w = 150, 110
+    truth = dotted(h, w, 16.0, (0.3, 0.6, 0.3), (0.93, 0.69, 0.66)).astype(np.float64)
+    yy, xx = np.mgrid[:h, :w]
+    for (y0, y1, x0, x1), body in (((97, h + 10, 36, 62), (0.6, 0.3, 0.3)),
+                                   ((30, 100, -10, 72), (0.5, 0.8, 0.5))):
+        truth[(yy >= y0) & (yy < y1) & (xx >= x0) & (xx < x1), :3] = INK
+        truth[(yy >= y0 + 3) & (yy < y1 - 3) & (xx >= x0 + 3) & (xx < x1 - 3), :3] = body
+    hole = np.zeros((h, w), bool)
+    hole[22:112, 52:75] = True
+    return truth.astype(np.float32), hole
+
+
+def test_a_patterned_backdrop_alone_does_not_make_two_outlines_one():
+    """The torso's top outline and the leg's outline bound only the wallpaper in common: they are
+    not joined (that drew a line up the torso from the leg's side); the torso's side is closed by
+    a U turn of its top and bottom outlines, within 2 px of where it was."""
+    truth, hole = torso_and_leg_on_a_wallpaper()
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.5)
+    assert not dark[40:90, 52:66].any()  # nothing drawn across the torso
+    np.testing.assert_allclose(out[40:90, 52:66, :3], np.broadcast_to([0.5, 0.8, 0.5], (50, 14, 3)),
+                               atol=1e-4)
+    for y in range(40, 90, 10):
+        side = np.flatnonzero(dark[y, 52:75]).mean() + 52
+        assert abs(side - 70.0) <= 2.0, (y, side)
+
+
+@pytest.mark.parametrize("kind", ["checks", "stripes"])
+def test_illustration_copies_a_periodic_wallpaper_along_its_repeats(kind):
+    """A printed wallpaper repeats exactly: the hole gets it back copied along its period
+    (checks of 10 px, diagonal stripes), nearly every pixel within 24/255 and as sharp as the
+    truth, where patches re-synthesise it only roughly."""
+    h, w = 128, 128
+    yy, xx = np.mgrid[:h, :w]
+    if kind == "checks":
+        m = ((yy // 10 + xx // 10) % 2).astype(np.float64)
+    else:
+        m = np.clip(np.abs(((xx + yy) / 14.0) % 1.0 - 0.5) * 14.0 - 3.0, 0.0, 1.0)
+    c0, c1 = np.array([0.9, 0.8, 0.6]), np.array([0.3, 0.4, 0.6])
+    truth = premul(c0 * (1 - m[..., None]) + c1 * m[..., None], np.ones((h, w)))
+    hole = disc(h, w, 64, 64, 24)
+    layer = truth.copy()
+    layer[hole] = 0.0
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    err = np.abs(out - truth).max(axis=-1)[hole]
+    assert np.mean(err <= 24 / 255) > 0.98, np.mean(err <= 24 / 255)
+
+
 def test_a_line_end_pointing_a_little_away_still_turns_the_corner_its_ray_meets():
     """An ink line rising at 27 degrees and a vertical one meet at a corner the hole covers; the
     hole runs far down the vertical line, so the rising end points a little away from the

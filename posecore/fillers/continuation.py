@@ -29,8 +29,9 @@ RIM = 1.5
 RIM_SHARE = 0.6
 
 
-def continue_lines(rgba, known, cls, info, ink, domain):
-    """The line ends entering ``domain`` and the curves that continue them.
+def continue_lines(rgba, known, cls, info, ink, domain, backdrop=()):
+    """The line ends entering ``domain`` and the curves that continue them (``backdrop``: the
+    classes of a patterned backdrop, :func:`.patterns.patterned`, paired as clear ones are).
 
     Returns ``(ends, pairs)``: the :class:`~.regions.End` list (at most
     :data:`MAX_ENDS`) and the ``(i, j, points)`` pairs of :func:`.strokes.pair_ends`
@@ -39,11 +40,16 @@ def continue_lines(rgba, known, cls, info, ink, domain):
     """
     ink, cls = ink_classes(rgba, cls, info, ink)
     ends = line_ends(rgba, cls, ink, domain)[:MAX_ENDS]
-    clear = {k for k, c in enumerate(info) if c["clear"]}
+    # a patterned backdrop (wallpaper) is a backdrop too: it alone does not make two outlines
+    # one, and its own boundaries are not lines of a body to run on
+    clear = {k for k, c in enumerate(info) if c["clear"]} | {int(k) for k in backdrop}
     group = region_groups(cls, info)
     by_group = [replace(e, left=int(group[e.left]) if e.left >= 0 else -1,
                         right=int(group[e.right]) if e.right >= 0 else -1) if e.width > 0 else e
                 for e in ends]  # an ink line bounds a whole region, whatever its shading
+    # (and so are the classes grouped with a patterned one: its dots, by group or on their own)
+    if len(backdrop):
+        clear |= {int(k) for k in np.flatnonzero(np.isin(group, group[np.asarray(backdrop, int)]))}
     pairs = pair_ends(by_group, domain, clear, ink)
     paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
     for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight

@@ -39,8 +39,10 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    (the coverage rule of :mod:`.coverage` on the summed indicators).  A thick outline
    drawn as a dark region of its own is continued along the new silhouette
    (:func:`_outline_band`), and a patterned opaque backdrop (wallpaper) is one region
-   re-synthesised by patches of itself (:func:`.patterns.patterned`).  Parts of the hole far apart
-   are filled each on its own crop (:func:`separate`); a crop above :data:`SCALE_ABOVE`
+   re-synthesised by patches of itself (:func:`.patterns.patterned`), or copied along its
+   period where it repeats exactly (a printed wallpaper, :func:`.patterns.repeats`); a patterned
+   backdrop is paired as a clear one is (it alone does not make two outlines one).  Parts of
+   the hole far apart are filled each on its own crop (:func:`separate`); a crop above :data:`SCALE_ABOVE`
    pixels (a limb of a poster-sized picture) on a coarser grid (:func:`fill_scaled`).
 5. **Ink over**: the drawn curves are composited over the filled regions.
 
@@ -55,7 +57,7 @@ from .base import FillerBase
 from .continuation import continue_lines, outline
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
-from .patterns import dots, patterned
+from .patterns import dots, patterned, periodic, repeats
 from .regions import RING, classes, edge_mask, ink_mask, lightness
 from .shading import edge_distances, edge_shading
 from .strokes import draw
@@ -168,7 +170,7 @@ def grain(detail, mask):
     return float((1.4826 * np.median(np.abs(d - np.median(d, axis=0)), axis=0)).max())
 
 
-def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn=None):
+def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn=None, pat=None):
     """Straight colour (H, W, 3) and alpha (H, W) on the domain, region by region (``drawn``:
     the pixels of the drawn curves, the silhouette's evidence, :func:`.shading.edge_distances`)."""
     rgb = straight(layer)
@@ -214,15 +216,17 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn
         if textured:
             _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=True)
     out_a[domain & (out_a < 1 / 255)] = 0.0
-    _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a)
+    _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a, pat)
     return out_rgb, out_a
 
 
-def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a):
+def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a, pat=None):
     """Re-synthesise, by patches of the pattern itself, the domain pixels whose class is a
     piece of a pattern (:func:`.patterns.patterned`): the pattern's classes and their dots are one
-    region there."""
-    pat = patterned(cls, info, near, layer, ink)
+    region there.  A pattern that repeats exactly (:func:`.patterns.repeats`) is copied along
+    its repeats instead (:func:`.patterns.periodic`)."""
+    if pat is None:
+        pat = patterned(cls, info, near, layer, ink)
     if not pat.any():
         return
     part = domain & (label >= 0) & pat[np.maximum(label, 0)]
@@ -231,11 +235,17 @@ def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out
     inside = np.zeros(cls.shape, bool)
     for k in np.flatnonzero(pat):
         inside |= dots(layer, cls, info, k, np.ones(cls.shape, bool), ink, labels=True)
-    other = (cls >= 0) & ~pat[np.maximum(cls, 0)] & ~inside
     known = ~domain & ((cls >= 0) | ink)
+    # (a region that does not reach the ring, a head beside the hole, is another region too)
+    other = ((cls >= 0) & ~pat[np.maximum(cls, 0)] | ~domain & (cls < 0) & ~ink) & ~inside
     src = known & ~(domain | other) & ~ndimage.binary_dilation(other, iterations=INK_AWAY)
     src &= (cls < 0) | pat[np.maximum(cls, 0)] | inside
     if part.sum() < 16 or src.sum() < 64:
+        return
+    shifts = repeats(straight(layer), src)
+    copied = periodic(straight(layer), src, part, shifts) if shifts else None
+    if copied is not None:
+        out_rgb[part] = np.clip(copied[part], 0, 1)
         return
     _resynthesise(layer, src, part, out_rgb, out_a, seed)
 
@@ -350,13 +360,14 @@ def fill_crop(layer, hole, avoid, seed=0):
     if not info:
         out[hole] = 0.0
         return out
-    ends, pairs = continue_lines(rgba, known, cls, info, ink, domain)
+    pat = patterned(cls, info, near & known, rgba, ink)
+    ends, pairs = continue_lines(rgba, known, cls, info, ink, domain, np.flatnonzero(pat))
     cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
     wall &= domain
     label, p = _label(domain, wall, known, cls, info, ink)
     label = _outline_band(label, cls, info, domain, near & known)
     cover, ink_rgb = outline(ends, label, cls, domain, cover, ink_rgb)
-    rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed, wall)
+    rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed, wall, pat)
     alpha = _silhouette(alpha, label, p, info, domain, cls)
     prem = rgb * alpha[..., None]
     cover = np.where(domain, cover, 0.0)

@@ -3,7 +3,8 @@
 A wallpaper cut by segmentation falls into many pieces of one class (stripes, checks, large
 dots), or into small dots that could not be kept as regions (taken as ink, merged into the class
 around them or into a body of their colour).  :mod:`.illustration` re-synthesises such a
-backdrop by patches of itself, dots included.
+backdrop by patches of itself, dots included, or copies it along its period where it repeats
+exactly (:func:`repeats`, :func:`periodic`).
 """
 from __future__ import annotations
 
@@ -95,3 +96,102 @@ def dots(rgba, cls, info, k, near, ink=None, labels=False, rgb=None):
     mine = np.bincount(beside[around & own & ~off], minlength=n + 1)
     ok &= mine >= DOT_AROUND * np.maximum(total, 1)
     return ok[lab] & (lab > 0) if labels else size[ok]
+
+
+#: a pattern's repeats are searched among the shifts up to this many px along each axis
+PERIOD_MAX = 48
+#: shorter shifts (px) than this are not repeats (copying from next door smears, not repeats)
+PERIOD_MIN = 4
+#: a shift repeats the pattern when its source pixels differ from their shifted selves by at most
+#: this share of what unrelated pixels differ by (mean squared, twice the pattern's variance)
+REPEAT = 0.06
+#: ... over at least this many pairs of source pixels
+OVERLAP = 256
+#: the pattern is copied along the best repeat of each of this many sectors of direction (a
+#: stripe's repeats along itself are all exact: the ones across it reach where those do not)
+SECTORS = 16
+
+
+def repeats(rgb, src):
+    """Integer shifts ``(dy, dx)`` under which the pattern's source pixels ``src`` repeat, best first.
+
+    For every shift up to :data:`PERIOD_MAX` px, the mean squared difference (over R, G, B) of
+    the source pixels and the source pixels that shift away (by FFT correlation); a shift
+    repeats the pattern when that is at most :data:`REPEAT` of twice the pattern's variance and
+    it is a local minimum (a printed wallpaper's stripes, checks and dots repeat exactly, the
+    grain of a painted one does not).  The best of each of :data:`SECTORS` directions, the
+    closest repeats first (a period that is not a whole number of px repeats best over a few
+    periods).
+    """
+    from scipy import fft
+    h, w = src.shape
+    m = src.astype(np.float64)
+    if m.sum() < OVERLAP:
+        return []
+    # zero padding by PERIOD_MAX keeps the shifts searched from wrapping round
+    shape = (fft.next_fast_len(h + PERIOD_MAX + 1, real=True),
+             fft.next_fast_len(w + PERIOD_MAX + 1, real=True))
+    fm = fft.rfft2(m, shape)
+    # sum_x a(x) b(x + s) for every s is irfft2(conj(A) B); the sums of squared differences of
+    # the source pixels and their shifted selves, over R, G, B, summed before the one inverse
+    acc = np.zeros_like(fm)
+    var = 0.0
+    for c in range(3):
+        v = np.where(src, rgb[..., c], 0.0)
+        fv, fv2 = fft.rfft2(v, shape), fft.rfft2(v * v, shape)
+        acc += np.conj(fv2) * fm + np.conj(fm) * fv2 - 2.0 * np.conj(fv) * fv
+        var += float(np.var(rgb[..., c][src]))
+    if var <= 1e-6:
+        return []
+    n = fft.irfft2(np.conj(fm) * fm, shape)
+    ssd = fft.irfft2(acc, shape)
+    ok = n >= OVERLAP
+    msd = np.where(ok, np.maximum(ssd, 0.0) / np.maximum(n, 1.0), np.inf)
+    dy = np.fft.fftfreq(shape[0], 1.0 / shape[0]).astype(int)
+    dx = np.fft.fftfreq(shape[1], 1.0 / shape[1]).astype(int)
+    DY, DX = np.meshgrid(dy, dx, indexing="ij")
+    near = (np.abs(DY) <= PERIOD_MAX) & (np.abs(DX) <= PERIOD_MAX) & (np.hypot(DY, DX) >= PERIOD_MIN)
+    low = msd == ndimage.minimum_filter(msd, size=3, mode="wrap")
+    good = near & low & (msd <= REPEAT * 2.0 * var)
+    ys, xs = np.nonzero(good)
+    sy, sx, v = DY[ys, xs], DX[ys, xs], msd[ys, xs]
+    sector = ((np.arctan2(sy, sx) + np.pi) / (2 * np.pi) * SECTORS).astype(int) % SECTORS
+    best = []
+    for k in range(SECTORS):
+        i = np.flatnonzero(sector == k)
+        if i.size:
+            j = i[np.argmin(v[i])]
+            best.append((float(v[j]), int(sy[j]), int(sx[j])))
+    return [(a, b) for _, a, b in sorted(best)]
+
+
+def periodic(rgb, src, part, shifts):
+    """Straight colour (H, W, 3) on ``part`` copied from ``src`` along the pattern's repeats
+    ``shifts`` (:func:`repeats`): each pixel from the best shift that lands on a source pixel,
+    or on a pixel filled so already (a few rounds); None when some pixel of ``part`` gets none."""
+    h, w = src.shape
+    out = np.zeros(rgb.shape)
+    have = src.copy()
+    val = np.where(src[..., None], rgb, 0.0)
+    todo = part & ~src
+    for _ in range(8):
+        if not todo.any():
+            break
+        got = np.zeros(src.shape, bool)
+        for sy, sx in shifts:
+            ys, xs = np.nonzero(todo & ~got)
+            ty, tx = ys + sy, xs + sx
+            inb = (ty >= 0) & (ty < h) & (tx >= 0) & (tx < w)
+            ys, xs, ty, tx = ys[inb], xs[inb], ty[inb], tx[inb]
+            use = have[ty, tx]
+            ys, xs, ty, tx = ys[use], xs[use], ty[use], tx[use]
+            val[ys, xs] = val[ty, tx]
+            got[ys, xs] = True
+        if not got.any():
+            break
+        have |= got
+        todo &= ~got
+    if todo.any():
+        return None
+    out[part] = val[part]
+    return out
