@@ -45,6 +45,23 @@ def require(reason: str):
     pytest.skip(reason)
 
 
+def require_mapfill(what: str, feature: str) -> None:
+    """Skip unless ``posecore.warpers._mapfill`` runs ``what`` here: it must be built on x86-64
+    Linux (fail there when it is not), and the CPU must have ``feature`` ("avx2" or "fma")."""
+    import platform
+    import sys
+
+    import pytest
+
+    from posecore.warpers import maps
+    if maps._mapfill is None:
+        if sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64"):
+            pytest.fail("posecore.warpers._mapfill is not built: pip install -e . (or setup.py build_ext --inplace)")
+        pytest.skip(f"the C {what} is built on x86-64 only")
+    if not getattr(maps._mapfill, f"has_{feature}")():
+        pytest.skip(f"this CPU has no {feature.upper()}: the C {what} does not run")
+
+
 def sample_rigs() -> list:
     """The rigs of both samples' pose specs (hard-edged line art: the worst case for sampling errors)."""
     import posecore

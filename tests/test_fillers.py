@@ -30,6 +30,16 @@ def premul(rgb, a):
     return out
 
 
+def restored_in_hole(truth, hole, junk=0.0, name="illustration"):
+    """``truth`` with ``hole`` overwritten by ``junk`` (never to be read), filled by ``name``:
+    the share of the hole's pixels within 24/255 of the truth on every channel, and the fill."""
+    layer = truth.copy()
+    layer[hole] = junk
+    out = filler(name).fill(layer, hole, hole.copy())
+    share = float(np.mean(np.abs(out - truth).max(axis=-1)[hole] <= 24 / 255))
+    return share, out
+
+
 def noisy_body(h=96, w=96, seed=0):
     """An opaque, textured layer (blocky random colours)."""
     rng = np.random.default_rng(seed)
@@ -326,11 +336,8 @@ def test_illustration_continues_an_outline_straight_across_a_hole():
     truth = outlined_box(h, w, (-10, h + 10, 60, w + 10), [0.9, 0.5, 0.2])
     hole = np.zeros((h, w), bool)
     hole[36:60, 30:100] = True  # a band across the edge, taller than the line is wide
-    layer = truth.copy()
-    layer[hole] = (1.0, 0.0, 1.0, 1.0)  # junk: never read
-    out = filler("illustration").fill(layer, hole, hole.copy())
-    err = np.abs(out - truth).max(axis=-1)[hole]
-    assert np.mean(err <= 24 / 255) > 0.97, np.mean(err <= 24 / 255)
+    share, out = restored_in_hole(truth, hole, junk=(1.0, 0.0, 1.0, 1.0))
+    assert share > 0.97, share
     # the line crosses: every row of the hole has ink within a pixel of x in [60, 63)
     dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.9)
     assert all(dark[y, 59:64].sum() >= 2 for y in range(36, 60))
@@ -345,11 +352,8 @@ def test_illustration_turns_the_corner_of_an_outlined_box():
     h, w = 120, 120
     truth = outlined_box(h, w, (30, h + 10, -10, 80), [0.3, 0.7, 0.4])
     hole = disc(h, w, 32, 80, 16)
-    layer = truth.copy()
-    layer[hole] = (1.0, 0.0, 1.0, 1.0)
-    out = filler("illustration").fill(layer, hole, hole.copy())
-    err = np.abs(out - truth).max(axis=-1)[hole]
-    assert np.mean(err <= 24 / 255) > 0.9, np.mean(err <= 24 / 255)
+    share, _ = restored_in_hole(truth, hole, junk=(1.0, 0.0, 1.0, 1.0))
+    assert share > 0.9, share
 
 
 def test_illustration_closes_an_outline_whose_whole_side_was_covered():
@@ -624,11 +628,8 @@ def test_illustration_continues_a_cel_shadow_edge():
     rgb = np.where(lit[..., None], [0.9, 0.7, 0.5], [0.6, 0.45, 0.3])
     truth = premul(rgb, np.ones((h, w)))
     hole = disc(h, w, 40, 50, 15)
-    layer = truth.copy()
-    layer[hole] = 0.0
-    out = filler("illustration").fill(layer, hole, hole.copy())
-    err = np.abs(out - truth).max(axis=-1)[hole]
-    assert np.mean(err <= 24 / 255) > 0.93, np.mean(err <= 24 / 255)
+    share, _ = restored_in_hole(truth, hole)
+    assert share > 0.93, share
 
 
 def test_illustration_resynthesises_a_patterned_backdrop():
@@ -796,12 +797,9 @@ def test_illustration_fills_a_poster_sized_hole_on_a_coarser_grid():
     yy, xx = np.mgrid[:h, :w]
     hole = (yy - 320) ** 2 + (xx - 320) ** 2 < 200 ** 2
     assert illustration.crop_box(hole)[0].stop ** 2 > illustration.SCALE_ABOVE
-    layer = truth.copy()
-    layer[hole] = (1.0, 0.0, 1.0, 1.0)  # junk: never read
-    out = filler("illustration").fill(layer, hole, hole.copy())
+    share, out = restored_in_hole(truth, hole, junk=(1.0, 0.0, 1.0, 1.0))
     assert np.all(out[hole, 3] > 1 - 1 / 255)
-    err = np.abs(out - truth).max(axis=-1)[hole]
-    assert np.mean(err <= 24 / 255) > 0.95, np.mean(err <= 24 / 255)
+    assert share > 0.95, share
     dark = out[..., :3].sum(-1) < 0.6
     assert all(dark[y, 316:332].sum() >= 4 for y in range(130, 510))
 
@@ -902,11 +900,8 @@ def test_illustration_copies_a_periodic_wallpaper_along_its_repeats(kind):
     c0, c1 = np.array([0.9, 0.8, 0.6]), np.array([0.3, 0.4, 0.6])
     truth = premul(c0 * (1 - m[..., None]) + c1 * m[..., None], np.ones((h, w)))
     hole = disc(h, w, 64, 64, 24)
-    layer = truth.copy()
-    layer[hole] = 0.0
-    out = filler("illustration").fill(layer, hole, hole.copy())
-    err = np.abs(out - truth).max(axis=-1)[hole]
-    assert np.mean(err <= 24 / 255) > 0.98, np.mean(err <= 24 / 255)
+    share, _ = restored_in_hole(truth, hole)
+    assert share > 0.98, share
 
 
 def test_a_line_end_pointing_a_little_away_still_turns_the_corner_its_ray_meets():

@@ -5,8 +5,6 @@ the samples' rigs in many poses and on random meshes whose spans are shorter and
 the C kernel's branch-free head.
 """
 import math
-import platform
-import sys
 
 import numpy as np
 import pytest
@@ -14,16 +12,7 @@ import pytest
 from posecore.warpers import maps
 from posecore.warpers.mesh import posed_box
 
-from helpers import sample_rigs
-
-
-def _require_c_kernel():
-    if maps._mapfill is None:
-        if sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64"):
-            pytest.fail("posecore.warpers._mapfill is not built: pip install -e . (or setup.py build_ext --inplace)")
-        pytest.skip("the C kernel is built on x86-64 only")
-    if not maps._mapfill.has_avx2():
-        pytest.skip("this CPU has no AVX2: the numba kernel runs")
+from helpers import require_mapfill, sample_rigs
 
 
 pytestmark = pytest.mark.usefixtures("c_kernel")
@@ -31,7 +20,7 @@ pytestmark = pytest.mark.usefixtures("c_kernel")
 
 @pytest.fixture(scope="module")
 def c_kernel():
-    _require_c_kernel()
+    require_mapfill("kernel", "avx2")
 
 
 def both_kernels(screen, triangles, order, attr, box, origin):

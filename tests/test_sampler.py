@@ -12,25 +12,20 @@ pixels just outside, :data:`~posecore.warpers.maps.OUTSIDE`, integer and half-in
 coordinates, negative fractions and huge magnitudes.  A coordinate that is not finite samples 0
 in C; OpenCV gives 0 or nan there, depending on the pixels around it.
 """
-import platform
-import sys
 
 import numpy as np
 import pytest
 
 from posecore.warpers import maps
 
+from helpers import require_mapfill
+
 cv2 = pytest.importorskip("cv2")
 
 
 @pytest.fixture(scope="module", autouse=True)
 def c_sampler():
-    if maps._mapfill is None:
-        if sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64"):
-            pytest.fail("posecore.warpers._mapfill is not built: pip install -e . (or setup.py build_ext --inplace)")
-        pytest.skip("the C sampler is built on x86-64 only")
-    if not maps._mapfill.has_fma():
-        pytest.skip("this CPU has no AVX2 and FMA: OpenCV samples")
+    require_mapfill("sampler", "fma")
     assert maps.C_SAMPLER
 
 
