@@ -932,3 +932,46 @@ def test_a_line_end_pointing_a_little_away_still_turns_the_corner_its_ray_meets(
     assert dist[dark].max() <= 2.0 + 1.0, dist[dark].max()  # the ink lies on the truth's line ...
     on_line = hole & (dist <= 0.5) & (ndimage.distance_transform_edt(hole) > 3)
     assert dark[on_line].mean() > 0.95, dark[on_line].mean()  # ... and covers it, corner included
+
+
+def scattered_dots(h, w, period, dot, back, seed=0):
+    """:func:`dotted`'s dots, each moved at random by up to a third of ``period``: a painting's
+    grain of alike specks, which repeats under no shift."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[:h, :w] + 0.5
+    m = np.zeros((h, w))
+    for cy in np.arange(period / 2, h, period):
+        for cx in np.arange(period / 2, w, period):
+            jy, jx = rng.uniform(-period / 3, period / 3, 2)
+            d = np.hypot(xx - cx - jx, yy - cy - jy) - 0.3 * period
+            m = np.maximum(m, np.clip(0.5 - d, 0, 1))
+    return premul(np.asarray(back) * (1 - m[..., None]) + np.asarray(dot) * m[..., None], np.ones((h, w)))
+
+
+@pytest.mark.parametrize("printed", [True, False], ids=["printed", "scattered"])
+def test_only_a_pattern_that_repeats_is_paired_as_a_backdrop(monkeypatch, printed):
+    """Alike specks make a pattern either way, but only a printed wallpaper (a lattice of dots,
+    repeating exactly) is a backdrop for pairing line ends; scattered specks may be the grain
+    of a painted body (a tunic), whose outlines pair as a body's do."""
+    make = dotted if printed else scattered_dots
+    truth = make(128, 128, 11.0, (0.15, 0.3, 0.4), (0.93, 0.69, 0.6))
+    hole = disc(128, 128, 64, 64, 22)
+    seen = {}
+    real = illustration.continue_lines
+
+    def spy(*args):
+        seen["pattern"] = args[6:]
+        return real(*args)
+    monkeypatch.setattr(illustration, "continue_lines", spy)
+    real_pat = illustration.patterned
+
+    def spy_pat(*args, **kwargs):
+        out = real_pat(*args, **kwargs)
+        seen["patterned"] = bool(out.any())
+        return out
+    monkeypatch.setattr(illustration, "patterned", spy_pat)
+    layer = truth.copy()
+    layer[hole] = 0.0
+    filler("illustration").fill(layer, hole, hole.copy())
+    assert seen["patterned"]
+    assert (len(seen["pattern"][0]) > 0) == printed, seen

@@ -31,7 +31,7 @@ RIM_SHARE = 0.6
 
 def continue_lines(rgba, known, cls, info, ink, domain, backdrop=()):
     """The line ends entering ``domain`` and the curves that continue them (``backdrop``: the
-    classes of a patterned backdrop, :func:`.patterns.patterned`, paired as clear ones are).
+    classes of a printed wallpaper, :func:`.illustration.printed_pattern`, paired as clear ones are).
 
     Returns ``(ends, pairs)``: the :class:`~.regions.End` list (at most
     :data:`MAX_ENDS`) and the ``(i, j, points)`` pairs of :func:`.strokes.pair_ends`

@@ -40,8 +40,9 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    drawn as a dark region of its own is continued along the new silhouette
    (:func:`_outline_band`), and a patterned opaque backdrop (wallpaper) is one region
    re-synthesised by patches of itself (:func:`.patterns.patterned`), or copied along its
-   period where it repeats exactly (a printed wallpaper, :func:`.patterns.repeats`); a patterned
-   backdrop is paired as a clear one is (it alone does not make two outlines one).  Parts of
+   period where it repeats exactly (a printed wallpaper, :func:`.patterns.repeats`); such a
+   printed backdrop is paired as a clear one is (it alone does not make two outlines one), not
+   the grain of a painting that segmentation took for a pattern (:func:`printed_pattern`).  Parts of
    the hole far apart are filled each on its own crop (:func:`separate`); a crop above :data:`SCALE_ABOVE`
    pixels (a limb of a poster-sized picture) on a coarser grid (:func:`fill_scaled`).
 5. **Ink over**: the drawn curves are composited over the filled regions.
@@ -170,9 +171,10 @@ def grain(detail, mask):
     return float((1.4826 * np.median(np.abs(d - np.median(d, axis=0)), axis=0)).max())
 
 
-def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn=None, pat=None):
+def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn, pattern):
     """Straight colour (H, W, 3) and alpha (H, W) on the domain, region by region (``drawn``:
-    the pixels of the drawn curves, the silhouette's evidence, :func:`.shading.edge_distances`)."""
+    the pixels of the drawn curves, the silhouette's evidence, :func:`.shading.edge_distances`;
+    ``pattern``: the pattern's classes, source pixels and repeats, :func:`printed_pattern`)."""
     rgb = straight(layer)
     alpha = layer[..., 3].astype(np.float64)
     out_rgb = np.zeros(rgb.shape)
@@ -216,22 +218,14 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn
         if textured:
             _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=True)
     out_a[domain & (out_a < 1 / 255)] = 0.0
-    _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a, pat)
+    _fill_pattern(layer, domain, seed, out_rgb, out_a, label, *pattern)
     return out_rgb, out_a
 
 
-def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out_a, pat=None):
-    """Re-synthesise, by patches of the pattern itself, the domain pixels whose class is a
-    piece of a pattern (:func:`.patterns.patterned`): the pattern's classes and their dots are one
-    region there.  A pattern that repeats exactly (:func:`.patterns.repeats`) is copied along
-    its repeats instead (:func:`.patterns.periodic`)."""
-    if pat is None:
-        pat = patterned(cls, info, near, layer, ink)
-    if not pat.any():
-        return
-    part = domain & (label >= 0) & pat[np.maximum(label, 0)]
-    # sources: the pattern's pixels, its dots and the ink drawn in it (dark stripes), away from
-    # every other region by more than an outline's width
+def pattern_source(layer, domain, ink, cls, info, pat):
+    """The pixels a pattern (:func:`.patterns.patterned`, classes ``pat``) is re-made from: its
+    known pixels, its dots and the ink drawn in it (dark stripes), away from every other region
+    by more than an outline's width."""
     inside = np.zeros(cls.shape, bool)
     for k in np.flatnonzero(pat):
         inside |= dots(layer, cls, info, k, np.ones(cls.shape, bool), ink, labels=True)
@@ -239,10 +233,30 @@ def _fill_pattern(layer, domain, ink, cls, info, label, near, seed, out_rgb, out
     # (a region that does not reach the ring, a head beside the hole, is another region too)
     other = ((cls >= 0) & ~pat[np.maximum(cls, 0)] | ~domain & (cls < 0) & ~ink) & ~inside
     src = known & ~(domain | other) & ~ndimage.binary_dilation(other, iterations=INK_AWAY)
-    src &= (cls < 0) | pat[np.maximum(cls, 0)] | inside
+    return src & ((cls < 0) | pat[np.maximum(cls, 0)] | inside)
+
+
+def printed_pattern(layer, domain, ink, cls, info, pat):
+    """The pattern's source pixels (:func:`pattern_source`) and the shifts under which they
+    repeat exactly (:func:`.patterns.repeats`; none for the grain of a painting, which
+    segmentation can take for a pattern too, or when the pattern shows too few pixels)."""
+    if not pat.any():
+        return None, []
+    src = pattern_source(layer, domain, ink, cls, info, pat)
+    return src, (repeats(straight(layer), src) if src.sum() >= 64 else [])
+
+
+def _fill_pattern(layer, domain, seed, out_rgb, out_a, label, pat, src, shifts):
+    """Re-synthesise, by patches of the pattern itself, the domain pixels whose class is a
+    piece of a pattern (:func:`.patterns.patterned`, classes ``pat``): the pattern's classes and
+    their dots are one region there, made from ``src`` (:func:`pattern_source`).  A pattern
+    that repeats exactly (``shifts``, :func:`printed_pattern`) is copied along its repeats
+    instead (:func:`.patterns.periodic`)."""
+    if not pat.any():
+        return
+    part = domain & (label >= 0) & pat[np.maximum(label, 0)]
     if part.sum() < 16 or src.sum() < 64:
         return
-    shifts = repeats(straight(layer), src)
     copied = periodic(straight(layer), src, part, shifts) if shifts else None
     if copied is not None:
         out_rgb[part] = np.clip(copied[part], 0, 1)
@@ -361,13 +375,17 @@ def fill_crop(layer, hole, avoid, seed=0):
         out[hole] = 0.0
         return out
     pat = patterned(cls, info, near & known, rgba, ink)
-    ends, pairs = continue_lines(rgba, known, cls, info, ink, domain, np.flatnonzero(pat))
+    src, shifts = printed_pattern(rgba, domain, ink, cls, info, pat)
+    # a printed wallpaper is a backdrop: it alone does not make two outlines one; a painting's
+    # grain taken for a pattern may be a body's (a tunic), whose outlines pair as a body's do
+    ends, pairs = continue_lines(rgba, known, cls, info, ink, domain, np.flatnonzero(pat) if shifts else ())
     cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
     wall &= domain
     label, p = _label(domain, wall, known, cls, info, ink)
     label = _outline_band(label, cls, info, domain, near & known)
     cover, ink_rgb = outline(ends, label, cls, domain, cover, ink_rgb)
-    rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed, wall, pat)
+    rgb, alpha = _fill_regions(rgba, domain, known, ink, cls, info, label, near & known, seed, wall,
+                                (pat, src, shifts))
     alpha = _silhouette(alpha, label, p, info, domain, cls)
     prem = rgb * alpha[..., None]
     cover = np.where(domain, cover, 0.0)
