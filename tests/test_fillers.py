@@ -666,6 +666,66 @@ def test_illustration_resynthesises_a_wallpaper_of_small_dots(dot, body):
     assert out[hole, 0].std() > 0.7 * truth[hole, 0].std()
 
 
+@pytest.mark.parametrize("dot,back", [((0.3, 0.6, 0.3), (0.93, 0.69, 0.66)),
+                                      ((0.49, 0.57, 0.24), (0.59, 0.59, 0.47))],
+                         ids=["contrasting", "faint"])
+def test_illustration_copies_a_wallpaper_of_large_dots_of_their_own_colour(dot, back):
+    """Dots large enough to be regions (a class of their own, the backdrop around them one piece):
+    the ring cuts them into parts of any size, yet measured whole they are alike, so they are a
+    pattern and so is the ground they lie in; the hole gets them back copied along their period."""
+    truth = dotted(128, 128, 16.0, dot, back)
+    hole = disc(128, 128, 64, 64, 24)
+    share, _ = restored_in_hole(truth, hole)
+    assert share > 0.95, share
+
+
+def test_the_ground_of_a_patterns_dots_and_the_dots_of_its_ground_are_the_pattern_too():
+    """Dots of a class of their own in a ground class, a plain body beside them: when either
+    the dots or the ground are a pattern, so is the other; the body is not."""
+    h, w = 96, 96
+    yy, xx = np.mgrid[:h, :w] + 0.5
+    dot = np.hypot(xx % 16 - 8, yy % 16 - 8) < 5
+    cls = np.where(dot, 1, 0)
+    cls[:, :30] = 2
+    colours = [np.array([0.93, 0.69, 0.6]), np.array([0.3, 0.6, 0.3]), np.array([0.4, 0.4, 0.8])]
+    rgb = np.stack(colours)[cls]
+    rgba = premul(rgb, np.ones((h, w))).astype(np.float64)
+    info = [{"clear": False, "colour": c} for c in colours]
+    near = (yy > 30) & (yy < 66)
+    for pat, other in (([True, False, False], 1), ([False, True, False], 0)):
+        got = patterns._grounds(cls, info, near, rgba, None, rgb, np.array(pat))
+        assert got[other] and not got[2], (pat, got)
+
+
+def test_a_wallpapers_pieces_off_the_ring_are_its_source_but_a_region_of_another_colour_is_not():
+    """Checks away from the hole (regions that do not reach the ring, so without a class) are the
+    pattern's to copy from; a disc of a colour near a mixture of the two (a head) is not."""
+    from posecore.fillers.coverage import fill_domain
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
+    h, w = 128, 128
+    yy, xx = np.mgrid[:h, :w]
+    m = ((yy // 16 + xx // 16) % 2).astype(np.float64)[..., None]
+    rgb = np.array([0.85, 0.66, 0.8]) * (1 - m) + np.array([0.56, 0.45, 0.26]) * m
+    head = (yy - 22) ** 2 + (xx - 22) ** 2 < 12 ** 2
+    rgb[head] = (0.9, 0.71, 0.57)
+    hole = disc(h, w, 64, 64, 24)
+    known = ~hole
+    rgba = np.where(known[..., None], premul(rgb, np.ones((h, w))).astype(np.float64), 0.0)
+    domain = fill_domain(hole, hole)
+    from_hole = ndimage.distance_transform_edt(~domain)
+    near = (from_hole <= RING) & known
+    ink = ink_mask(rgba, known)
+    cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near)
+    pat = patterns.patterned(cls, info, near, rgba, ink)
+    assert pat.sum() == 2
+    src = illustration.pattern_source(rgba, domain, ink, cls, info, pat)
+    assert not src[head].any()
+    away = ndimage.distance_transform_edt(~head) > illustration.INK_AWAY + 1
+    far = known & (from_hole > RING + 2) & away
+    assert (cls[far] < 0).mean() > 0.5  # most of the pattern there has no class ...
+    assert src[far].mean() > 0.9, src[far].mean()  # ... and is the pattern's source
+
+
 def test_illustration_rebuilds_shading_that_darkens_towards_the_silhouette():
     """A softly shaded body darkening towards its edge (no outline) over a clear backdrop, the
     hole across the edge: the body's part of the hole darkens towards the new edge as the

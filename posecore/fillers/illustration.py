@@ -59,7 +59,7 @@ from .continuation import continue_lines, outline
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
 from .patterns import dots, patterned, periodic, repeats
-from .regions import RING, classes, edge_mask, ink_mask, lightness
+from .regions import RING, SAME, classes, edge_mask, ink_mask, lightness
 from .shading import edge_distances, edge_shading
 from .strokes import draw
 
@@ -229,11 +229,29 @@ def pattern_source(layer, domain, ink, cls, info, pat):
     inside = np.zeros(cls.shape, bool)
     for k in np.flatnonzero(pat):
         inside |= dots(layer, cls, info, k, np.ones(cls.shape, bool), ink, labels=True)
-    known = ~domain & ((cls >= 0) | ink)
+    # its pieces that do not reach the ring (no class of their own) are of its classes' colours
+    loose = ~domain & (cls < 0) & ~ink & (layer[..., 3] >= 0.5)
+    inside |= loose & of_colours(straight(layer), [info[k]["colour"] for k in np.flatnonzero(pat)])
+    known = ~domain & ((cls >= 0) | ink | inside)
     # (a region that does not reach the ring, a head beside the hole, is another region too)
     other = ((cls >= 0) & ~pat[np.maximum(cls, 0)] | ~domain & (cls < 0) & ~ink) & ~inside
     src = known & ~(domain | other) & ~ndimage.binary_dilation(other, iterations=INK_AWAY)
     return src & ((cls < 0) | pat[np.maximum(cls, 0)] | inside)
+
+
+def of_colours(rgb, colours):
+    """Where the colour ``rgb`` (H, W, 3) is within :data:`.SAME` of one of ``colours``, or of a
+    mixture of two of them within 2 px of such a pixel (a pattern's antialiased edges)."""
+    cs = [np.asarray(c, float) for c in colours]
+    pure = np.zeros(rgb.shape[:2], bool)
+    mix = np.zeros(rgb.shape[:2], bool)
+    for i, a in enumerate(cs):
+        pure |= np.abs(rgb - a).max(axis=-1) <= SAME
+        for b in cs[i + 1:]:
+            d = b - a
+            t = np.clip(((rgb - a) @ d) / max(float(d @ d), 1e-12), 0.0, 1.0)
+            mix |= np.abs(rgb - a - t[..., None] * d).max(axis=-1) <= SAME
+    return pure | (mix & ndimage.binary_dilation(pure, iterations=2))
 
 
 def printed_pattern(layer, domain, ink, cls, info, pat):

@@ -32,7 +32,9 @@ def patterned(cls, info, near, rgba=None, ink=None):
     their sizes at most :data:`DOT_ALIKE` times the lower: a printed pattern's dots are one
     shape, the specks of painted texture are not): small dots that segmentation could not keep
     as regions (taken as ink, or merged into the class around them, or into a class of their
-    own colour elsewhere) are the pattern's too.
+    own colour elsewhere) are the pattern's too.  Large dots, which the ring cuts into parts
+    of any size, are measured whole (:func:`_whole_pieces`); and the class a pattern's pieces
+    lie in, or whose dots they are, is the pattern's too (:func:`_grounds`).
     """
     out = np.zeros(len(info), bool)
     if any(c["clear"] for c in info):  # a backdrop the figure stands on, not a painted body
@@ -43,6 +45,8 @@ def patterned(cls, info, near, rgba=None, ink=None):
         if n >= PIECES:
             size = np.bincount(lab.ravel())[1:]
             out[k] = PIECE[0] <= float(np.median(size)) < PIECE[1]
+        if not out[k]:
+            out[k] = _whole_pieces(cls, k, near)
         ring_k = near & (cls == k)
         # (around PIECES dots there are at least half their pixels' worth of the class's own)
         if not out[k] and rgba is not None and ring_k.sum() >= PIECES * DOT[0] // 2:
@@ -53,6 +57,64 @@ def patterned(cls, info, near, rgba=None, ink=None):
             if size.size >= PIECES:
                 q1, q3 = np.percentile(size, [25, 75])
                 out[k] = q3 <= DOT_ALIKE * q1
+    if rgba is not None and out.any():
+        out |= _grounds(cls, info, near, rgba, ink, rgb, out)
+    return out
+
+
+#: at least this many of a class's pieces touching the ring are seen whole to be measured
+WHOLE = 3
+
+
+def _whole_pieces(cls, k, near):
+    """Whether class ``k`` has at least :data:`PIECES` pieces touching the ring ``near`` (large
+    dots of a wallpaper, which the ring cuts into parts of any size) and those of them seen whole
+    (nothing without a class around them: not cut by the hole, by a region off the ring or by
+    the crop's border; at least :data:`WHOLE`) are of median size within :data:`PIECE` and alike
+    (upper quartile of their sizes at most :data:`DOT_ALIKE` times the lower)."""
+    mine = cls == k
+    lab, n = ndimage.label(mine)
+    if n < PIECES:
+        return False
+    touch = np.zeros(n + 1, bool)
+    touch[np.unique(lab[near & mine])] = True
+    touch[0] = False
+    if touch.sum() < PIECES:
+        return False
+    cut = ndimage.binary_dilation(np.pad(cls < 0, 1, constant_values=True))[1:-1, 1:-1]
+    touch[np.unique(lab[cut & mine])] = False
+    touch[0] = False
+    if touch.sum() < WHOLE:
+        return False
+    size = np.bincount(lab.ravel(), minlength=n + 1)[touch]
+    q1, q2, q3 = np.percentile(size, [25, 50, 75])
+    return bool(PIECE[0] <= q2 < PIECE[1] and q3 <= DOT_ALIKE * q1)
+
+
+def _grounds(cls, info, near, rgba, ink, rgb, pat):
+    """The classes that make a pattern with the patterned classes ``pat``: the ground their
+    pieces lie in, and the pieces that lie in them.  A class is such a ground when the dots
+    (:func:`dots`) it holds touching the ring ``near`` are, most of their pixels, of patterned
+    classes (dots of a colour of their own are a class of pieces, the ground around them is one
+    piece); a class is such a piece when most of its pixels on the ring are dots of a patterned
+    class (the narrower stripes of two, which the ring cuts into small parts)."""
+    out = np.zeros(len(info), bool)
+    for k in range(len(info)):
+        ring_k = near & (cls == k)
+        if ring_k.sum() < PIECES * DOT[0] // 2:
+            continue
+        win = bbox(ring_k, int(np.sqrt(DOT[1])) + 1)
+        m = dots(rgba[win], cls[win], info, k, near[win], None if ink is None else ink[win],
+                 labels=True, rgb=rgb[win])
+        if not m.any():
+            continue
+        c = cls[win][m]
+        if pat[k]:  # the classes of its dots that are, on the ring, mostly its dots
+            for j in np.unique(c[c >= 0]):
+                ring_j = near[win] & (cls[win] == j)
+                out[j] |= not pat[j] and float((m & ring_j).sum()) >= 0.5 * ring_j.sum()
+        else:
+            out[k] |= float(np.mean((c >= 0) & pat[np.maximum(c, 0)])) >= 0.5
     return out
 
 
