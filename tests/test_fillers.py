@@ -946,6 +946,31 @@ def test_a_patterned_backdrop_alone_does_not_make_two_outlines_one():
         assert abs(side - 70.0) <= 2.0, (y, side)
 
 
+def test_a_body_of_the_wallpapers_ground_colour_is_kept_apart_from_the_wallpaper():
+    """An outlined torso as light as the ground of the dotted wallpaper it stands on (one class
+    by colour), the hole across its side: the torso's plain piece is a body of its own, so its
+    part of the hole stays plain (no dots copied into it), the wallpaper's gets its dots back and
+    the side is drawn where it was."""
+    h, w = 150, 170
+    back = (0.93, 0.69, 0.66)
+    truth = dotted(h, w, 16.0, (0.3, 0.6, 0.3), back).astype(np.float64)
+    yy, xx = np.mgrid[:h, :w]
+    truth[(yy >= 30) & (yy < 110) & (xx < 72), :3] = INK
+    truth[(yy >= 33) & (yy < 107) & (xx < 69), :3] = back
+    truth = truth.astype(np.float32)
+    hole = np.zeros((h, w), bool)
+    hole[46:96, 44:110] = True
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    ok = np.abs(out - truth).max(axis=-1) <= 24 / 255
+    assert ok[46:96, 44:66].mean() > 0.98, ok[46:96, 44:66].mean()
+    assert ok[46:96, 76:110].mean() > 0.97, ok[46:96, 76:110].mean()
+    dark = (out[..., :3].sum(-1) < 0.5) & hole
+    for y in range(50, 92, 8):
+        assert abs(np.flatnonzero(dark[y, 44:110]).mean() + 44 - 70.0) <= 2.0, y
+
+
 @pytest.mark.parametrize("kind", ["checks", "stripes"])
 def test_illustration_copies_a_periodic_wallpaper_along_its_repeats(kind):
     """A printed wallpaper repeats exactly: the hole gets it back copied along its period

@@ -58,7 +58,7 @@ from .base import FillerBase
 from .continuation import continue_lines, outline
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
-from .patterns import dots, patterned, periodic, repeats
+from .patterns import PERIOD_MAX, dots, patterned, periodic, repeats
 from .regions import RING, SAME, classes, edge_mask, ink_mask, lightness
 from .shading import edge_distances, edge_shading
 from .strokes import draw
@@ -239,6 +239,74 @@ def pattern_source(layer, domain, ink, cls, info, pat):
     return src & ((cls < 0) | pat[np.maximum(cls, 0)] | inside)
 
 
+#: a printed pattern changes colour within every repeat (:data:`.patterns.PERIOD_MAX` px at
+#: most): a piece of one of its classes with pixels farther than half of that from every change
+#: of colour is a body of that colour on it (a torso as light as the wallpaper's ground), px
+PLAIN = PERIOD_MAX / 2
+
+
+def plain_bodies(rgba, known, cls, info, pat, ring):
+    """``cls``, ``info`` and ``pat`` with the plain pieces of the patterned classes ``pat`` (see
+    :data:`PLAIN`) split off as a class of their own (a body segmentation merged with the
+    pattern for its colour), or left without a class where they do not reach the ring ``ring``.
+    A change of colour is where two known (``known``) 4-neighbours differ in class (ink,
+    another class) or where a pixel lies more than :data:`.SAME` from its class's colour (a dot
+    merged in; beside ink, the line's antialiased rim).  A piece of a patterned class that meets
+    no other colour of the pattern, only ink and the unknown (the body's sliver between its
+    outline and the hole), is the body's too."""
+    if not pat.any():
+        return cls, info, pat
+    rgb = straight(rgba)
+    colours = np.array([c["colour"] for c in info])
+    kind = np.where(cls >= 0, cls, -1)
+    off = (cls >= 0) & (np.abs(rgb - colours[np.maximum(cls, 0)]).max(axis=-1) > SAME)
+    kind[off] = -2
+    kind[off & ndimage.binary_dilation(cls < 0)] = -1  # a line's antialiased rim, not a dot
+    kind[~known] = -3  # (the unknown is no change)
+    change = np.zeros(cls.shape, bool)
+    for a, b, ca, cb in ((kind[:, 1:], kind[:, :-1], change[:, 1:], change[:, :-1]),
+                         (kind[1:, :], kind[:-1, :], change[1:, :], change[:-1, :])):
+        d = (a != b) & (a != -3) & (b != -3)
+        ca |= d
+        cb |= d
+    if not change.any():
+        return cls, info, pat
+    far = ndimage.distance_transform_edt(~change) > PLAIN
+    # pixels next to another colour of the pattern (a class, or a dot merged in), not ink
+    beside = np.zeros(cls.shape, bool)
+    for a, b, ca, cb in ((kind[:, 1:], kind[:, :-1], beside[:, 1:], beside[:, :-1]),
+                         (kind[1:, :], kind[:-1, :], beside[1:, :], beside[:-1, :])):
+        d = (a != b) & (a >= -2) & (b >= -2) & (a != -1) & (b != -1)
+        ca |= d
+        cb |= d
+    body = np.zeros(cls.shape, bool)
+    for k in np.flatnonzero(pat):
+        lab, n = ndimage.label(cls == k)
+        hit = np.unique(lab[far & (lab > 0)])
+        if 0 < hit.size < n:  # (a pattern has pieces that are not plain)
+            body |= np.isin(lab, hit[hit > 0])
+            # a piece that meets no other colour of the pattern, only ink and the unknown (a
+            # body's sliver between its outline and the hole), is the body's too
+            mixed = np.zeros(n + 1, bool)
+            mixed[np.unique(lab[beside & (lab > 0)])] = True
+            body |= (lab > 0) & ~mixed[lab]
+    if not body.any():
+        return cls, info, pat
+    cls = cls.copy()
+    info = list(info)
+    for k in np.flatnonzero(pat):  # the pattern's colour without the body's
+        rest = ring & (cls == k) & ~body
+        if rest.any():
+            info[k] = dict(info[k], colour=np.median(rgb[rest], axis=0))
+    if (body & ring).any():
+        info.append({"clear": False, "colour": np.median(rgb[body & ring], axis=0)})
+        pat = np.append(pat, False)
+        cls[body] = len(info) - 1
+    else:
+        cls[body] = -1
+    return cls, info, pat
+
+
 def of_colours(rgb, colours):
     """Where the colour ``rgb`` (H, W, 3) is within :data:`.SAME` of one of ``colours``, or of a
     mixture of two of them within 2 px of such a pixel (a pattern's antialiased edges)."""
@@ -393,6 +461,7 @@ def fill_crop(layer, hole, avoid, seed=0):
         out[hole] = 0.0
         return out
     pat = patterned(cls, info, near & known, rgba, ink)
+    cls, info, pat = plain_bodies(rgba, known, cls, info, pat, near & known)
     src, shifts = printed_pattern(rgba, domain, ink, cls, info, pat)
     # a printed wallpaper is a backdrop: it alone does not make two outlines one; a painting's
     # grain taken for a pattern may be a body's (a tunic), whose outlines pair as a body's do
