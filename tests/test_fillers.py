@@ -971,6 +971,31 @@ def test_a_body_of_the_wallpapers_ground_colour_is_kept_apart_from_the_wallpaper
         assert abs(np.flatnonzero(dark[y, 44:110]).mean() + 44 - 70.0) <= 2.0, y
 
 
+@pytest.mark.parametrize("dark", [(0.3, 0.25, 0.15), (0.54, 0.43, 0.27)], ids=["ink", "brown"])
+def test_a_light_stripe_between_dark_ones_and_the_hole_stays_the_wallpapers(dark):
+    """Stripes whose dark ones segmentation takes for ink, beside an outlined torso a little
+    darker than the light ones (one class by colour): the pieces of light stripe between the
+    hole and a dark one meet only ink and the unknown, as the torso's sliver would, but are of
+    the stripes' colour, not the torso's; they stay the wallpaper's, which gets its stripes."""
+    h, w = 150, 170
+    yy, xx = np.mgrid[:h, :w] + 0.5
+    t = (xx * np.cos(0.7) + yy * np.sin(0.7)) % 10.0
+    m = np.clip(3.0 - np.abs(t - 5.0), 0, 1)[..., None]
+    rgb = np.array([0.62, 0.75, 0.54]) * (1 - m) + np.array(dark) * m
+    y, x = np.mgrid[:h, :w]
+    rgb[(y >= 30) & (y < 110) & (x < 72)] = INK
+    rgb[(y >= 33) & (y < 107) & (x < 69)] = (0.53, 0.71, 0.52)
+    truth = premul(rgb, np.ones((h, w)))
+    hole = np.zeros((h, w), bool)
+    hole[46:96, 44:110] = True
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    ok = np.abs(out - truth).max(axis=-1) <= 24 / 255
+    assert ok[46:96, 44:66].mean() > 0.98, ok[46:96, 44:66].mean()
+    assert ok[46:96, 76:110].mean() > 0.97, ok[46:96, 76:110].mean()
+
+
 @pytest.mark.parametrize("kind", ["checks", "stripes"])
 def test_illustration_copies_a_periodic_wallpaper_along_its_repeats(kind):
     """A printed wallpaper repeats exactly: the hole gets it back copied along its period

@@ -284,12 +284,21 @@ def plain_bodies(rgba, known, cls, info, pat, ring):
         lab, n = ndimage.label(cls == k)
         hit = np.unique(lab[far & (lab > 0)])
         if 0 < hit.size < n:  # (a pattern has pieces that are not plain)
-            body |= np.isin(lab, hit[hit > 0])
+            plain = np.isin(lab, hit[hit > 0])
+            body |= plain
             # a piece that meets no other colour of the pattern, only ink and the unknown (a
-            # body's sliver between its outline and the hole), is the body's too
+            # body's sliver between its outline and the hole; or a stripe's, between two of
+            # ink), is the body's too when nearer the body's colour than the pattern's
             mixed = np.zeros(n + 1, bool)
             mixed[np.unique(lab[beside & (lab > 0)])] = True
-            body |= (lab > 0) & ~mixed[lab]
+            lone = (lab > 0) & ~mixed[lab] & ~plain
+            rest = (lab > 0) & mixed[lab] & ~plain
+            if lone.any() and rest.any():
+                own, theirs = np.median(rgb[plain], axis=0), np.median(rgb[rest], axis=0)
+                for i in np.unique(lab[lone]):
+                    c = np.median(rgb[lab == i], axis=0)
+                    if np.abs(c - own).max() < np.abs(c - theirs).max():
+                        body |= lab == i
     if not body.any():
         return cls, info, pat
     cls = cls.copy()
