@@ -42,7 +42,9 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    re-synthesised by patches of itself (:func:`.patterns.patterned`), or copied along its
    period where it repeats exactly (a printed wallpaper, :func:`.patterns.repeats`); such a
    printed backdrop is paired as a clear one is (it alone does not make two outlines one), not
-   the grain of a painting that segmentation took for a pattern (:func:`printed_pattern`).  Parts of
+   the grain of a painting that segmentation took for a pattern (:func:`printed_pattern`); its
+   pieces off the ring are its source too (:func:`pattern_source`), and a body as light as its
+   ground, one class with it by colour, is split off as a region of its own (:func:`plain_bodies`).  Parts of
    the hole far apart are filled each on its own crop (:func:`separate`); a crop above :data:`SCALE_ABOVE`
    pixels (a limb of a poster-sized picture) on a coarser grid (:func:`fill_scaled`).
 5. **Ink over**: the drawn curves are composited over the filled regions.
@@ -224,7 +226,8 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn
 
 def pattern_source(layer, domain, ink, cls, info, pat):
     """The pixels a pattern (:func:`.patterns.patterned`, classes ``pat``) is re-made from: its
-    known pixels, its dots and the ink drawn in it (dark stripes), away from every other region
+    known pixels, its dots, the ink drawn in it (dark stripes) and its pieces that reach no ring
+    (regions without a class) of its colours (:func:`of_colours`), away from every other region
     by more than an outline's width."""
     inside = np.zeros(cls.shape, bool)
     for k in np.flatnonzero(pat):
