@@ -42,7 +42,9 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    re-synthesised by patches of itself (:func:`.patterns.patterned`), or copied along its
    period where it repeats exactly (a printed wallpaper, :func:`.patterns.repeats`); such a
    printed backdrop is paired as a clear one is (it alone does not make two outlines one), not
-   the grain of a painting that segmentation took for a pattern (:func:`printed_pattern`).  Parts of
+   the grain of a painting that segmentation took for a pattern (:func:`printed_pattern`); its
+   pieces off the ring are its source too (:func:`pattern_source`), and a body as light as its
+   ground, one class with it by colour, is split off as a region of its own (:func:`plain_bodies`).  Parts of
    the hole far apart are filled each on its own crop (:func:`separate`); a crop above :data:`SCALE_ABOVE`
    pixels (a limb of a poster-sized picture) on a coarser grid (:func:`fill_scaled`).
 5. **Ink over**: the drawn curves are composited over the filled regions.
@@ -58,8 +60,8 @@ from .base import FillerBase
 from .continuation import continue_lines, outline
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
-from .patterns import dots, patterned, periodic, repeats
-from .regions import RING, classes, edge_mask, ink_mask, lightness
+from .patterns import PERIOD_MAX, dots, patterned, periodic, repeats
+from .regions import RING, SAME, classes, edge_mask, ink_mask, lightness
 from .shading import edge_distances, edge_shading
 from .strokes import draw
 
@@ -224,16 +226,112 @@ def _fill_regions(layer, domain, known, ink, cls, info, label, near, seed, drawn
 
 def pattern_source(layer, domain, ink, cls, info, pat):
     """The pixels a pattern (:func:`.patterns.patterned`, classes ``pat``) is re-made from: its
-    known pixels, its dots and the ink drawn in it (dark stripes), away from every other region
+    known pixels, its dots, the ink drawn in it (dark stripes) and its pieces that reach no ring
+    (regions without a class) of its colours (:func:`of_colours`), away from every other region
     by more than an outline's width."""
     inside = np.zeros(cls.shape, bool)
     for k in np.flatnonzero(pat):
         inside |= dots(layer, cls, info, k, np.ones(cls.shape, bool), ink, labels=True)
-    known = ~domain & ((cls >= 0) | ink)
+    # its pieces that do not reach the ring (no class of their own) are of its classes' colours
+    loose = ~domain & (cls < 0) & ~ink & (layer[..., 3] >= 0.5)
+    inside |= loose & of_colours(straight(layer), [info[k]["colour"] for k in np.flatnonzero(pat)])
+    known = ~domain & ((cls >= 0) | ink | inside)
     # (a region that does not reach the ring, a head beside the hole, is another region too)
     other = ((cls >= 0) & ~pat[np.maximum(cls, 0)] | ~domain & (cls < 0) & ~ink) & ~inside
     src = known & ~(domain | other) & ~ndimage.binary_dilation(other, iterations=INK_AWAY)
     return src & ((cls < 0) | pat[np.maximum(cls, 0)] | inside)
+
+
+#: a printed pattern changes colour within every repeat (:data:`.patterns.PERIOD_MAX` px at
+#: most): a piece of one of its classes with pixels farther than half of that from every change
+#: of colour is a body of that colour on it (a torso as light as the wallpaper's ground), px
+PLAIN = PERIOD_MAX / 2
+
+
+def plain_bodies(rgba, known, cls, info, pat, ring):
+    """``cls``, ``info`` and ``pat`` with the plain pieces of the patterned classes ``pat`` (see
+    :data:`PLAIN`) split off as a class of their own (a body segmentation merged with the
+    pattern for its colour), or left without a class where they do not reach the ring ``ring``.
+    A change of colour is where two known (``known``) 4-neighbours differ in class (ink,
+    another class) or where a pixel lies more than :data:`.SAME` from its class's colour (a dot
+    merged in; beside ink, the line's antialiased rim).  A piece of a patterned class that meets
+    no other colour of the pattern, only ink and the unknown (the body's sliver between its
+    outline and the hole), is the body's too."""
+    if not pat.any():
+        return cls, info, pat
+    rgb = straight(rgba)
+    colours = np.array([c["colour"] for c in info])
+    kind = np.where(cls >= 0, cls, -1)
+    off = (cls >= 0) & (np.abs(rgb - colours[np.maximum(cls, 0)]).max(axis=-1) > SAME)
+    kind[off] = -2
+    kind[off & ndimage.binary_dilation(cls < 0)] = -1  # a line's antialiased rim, not a dot
+    kind[~known] = -3  # (the unknown is no change)
+    change = np.zeros(cls.shape, bool)
+    for a, b, ca, cb in ((kind[:, 1:], kind[:, :-1], change[:, 1:], change[:, :-1]),
+                         (kind[1:, :], kind[:-1, :], change[1:, :], change[:-1, :])):
+        d = (a != b) & (a != -3) & (b != -3)
+        ca |= d
+        cb |= d
+    if not change.any():
+        return cls, info, pat
+    far = ndimage.distance_transform_edt(~change) > PLAIN
+    # pixels next to another colour of the pattern (a class, or a dot merged in), not ink
+    beside = np.zeros(cls.shape, bool)
+    for a, b, ca, cb in ((kind[:, 1:], kind[:, :-1], beside[:, 1:], beside[:, :-1]),
+                         (kind[1:, :], kind[:-1, :], beside[1:, :], beside[:-1, :])):
+        d = (a != b) & (a >= -2) & (b >= -2) & (a != -1) & (b != -1)
+        ca |= d
+        cb |= d
+    body = np.zeros(cls.shape, bool)
+    for k in np.flatnonzero(pat):
+        lab, n = ndimage.label(cls == k)
+        hit = np.unique(lab[far & (lab > 0)])
+        if 0 < hit.size < n:  # (a pattern has pieces that are not plain)
+            plain = np.isin(lab, hit[hit > 0])
+            body |= plain
+            # a piece that meets no other colour of the pattern, only ink and the unknown (a
+            # body's sliver between its outline and the hole; or a stripe's, between two of
+            # ink), is the body's too when nearer the body's colour than the pattern's
+            mixed = np.zeros(n + 1, bool)
+            mixed[np.unique(lab[beside & (lab > 0)])] = True
+            lone = (lab > 0) & ~mixed[lab] & ~plain
+            rest = (lab > 0) & mixed[lab] & ~plain
+            if lone.any() and rest.any():
+                own, theirs = np.median(rgb[plain], axis=0), np.median(rgb[rest], axis=0)
+                for i in np.unique(lab[lone]):
+                    c = np.median(rgb[lab == i], axis=0)
+                    if np.abs(c - own).max() < np.abs(c - theirs).max():
+                        body |= lab == i
+    if not body.any():
+        return cls, info, pat
+    cls = cls.copy()
+    info = list(info)
+    for k in np.flatnonzero(pat):  # the pattern's colour without the body's
+        rest = ring & (cls == k) & ~body
+        if rest.any():
+            info[k] = dict(info[k], colour=np.median(rgb[rest], axis=0))
+    if (body & ring).any():
+        info.append({"clear": False, "colour": np.median(rgb[body & ring], axis=0)})
+        pat = np.append(pat, False)
+        cls[body] = len(info) - 1
+    else:
+        cls[body] = -1
+    return cls, info, pat
+
+
+def of_colours(rgb, colours):
+    """Where the colour ``rgb`` (H, W, 3) is within :data:`.SAME` of one of ``colours``, or of a
+    mixture of two of them within 2 px of such a pixel (a pattern's antialiased edges)."""
+    cs = [np.asarray(c, float) for c in colours]
+    pure = np.zeros(rgb.shape[:2], bool)
+    mix = np.zeros(rgb.shape[:2], bool)
+    for i, a in enumerate(cs):
+        pure |= np.abs(rgb - a).max(axis=-1) <= SAME
+        for b in cs[i + 1:]:
+            d = b - a
+            t = np.clip(((rgb - a) @ d) / max(float(d @ d), 1e-12), 0.0, 1.0)
+            mix |= np.abs(rgb - a - t[..., None] * d).max(axis=-1) <= SAME
+    return pure | (mix & ndimage.binary_dilation(pure, iterations=2))
 
 
 def printed_pattern(layer, domain, ink, cls, info, pat):
@@ -375,6 +473,7 @@ def fill_crop(layer, hole, avoid, seed=0):
         out[hole] = 0.0
         return out
     pat = patterned(cls, info, near & known, rgba, ink)
+    cls, info, pat = plain_bodies(rgba, known, cls, info, pat, near & known)
     src, shifts = printed_pattern(rgba, domain, ink, cls, info, pat)
     # a printed wallpaper is a backdrop: it alone does not make two outlines one; a painting's
     # grain taken for a pattern may be a body's (a tunic), whose outlines pair as a body's do
