@@ -975,3 +975,37 @@ def test_only_a_pattern_that_repeats_is_paired_as_a_backdrop(monkeypatch, printe
     filler("illustration").fill(layer, hole, hole.copy())
     assert seen["patterned"]
     assert (len(seen["pattern"][0]) > 0) == printed, seen
+
+
+def test_a_boundary_along_a_sliver_of_unknown_pixels_still_gives_a_line_end():
+    """A selection's antialiased edge left a thin strip of unknown pixels lying along a box's
+    top edge (no outline) up to 2 px before the fill domain, not part of the domain: the known
+    boundary beside the domain is too short for a line end, but across the sliver (its pixels
+    given the classes of their nearest known pixels) the edge runs on, and its end is found,
+    pointing along the edge into the domain with the backdrop and the box on its sides."""
+    from posecore.fillers.regions import RING, across_slivers, classes, edge_mask, ink_mask, line_ends
+    h, w = 120, 120
+    rgb = np.zeros((h, w, 3))
+    a = np.zeros((h, w))
+    rgb[40:100, 10:110], a[40:100, 10:110] = [0.8, 0.5, 0.4], 1.0
+    rgba = premul(rgb, a).astype(np.float64)
+    domain = np.zeros((h, w), bool)
+    domain[30:110, 70:90] = True
+    sliver = np.zeros((h, w), bool)
+    sliver[39:41, 50:68] = True  # along the edge, 2 px short of the domain
+    known = ~domain & ~sliver
+    rgba[~known] = 0.0
+    near = ndimage.distance_transform_edt(~domain) <= RING
+    ink = ink_mask(rgba, known)
+    cls, info = classes(rgba, known, ink, edge_mask(rgba, known), near & known)
+    box, ground = int(cls[60, 40]), int(cls[20, 40])
+    assert not info[box]["clear"] and info[ground]["clear"]
+
+    def top_ends(c):
+        return [e for e in line_ends(rgba, c, ink, domain) if e.point[0] < 45 and e.point[1] < 75]
+    assert not top_ends(cls)  # the known boundary beside the domain alone is too short
+    lined = across_slivers(cls, known, domain)
+    assert (lined[known] == cls[known]).all() and (lined[domain] == -1).all()
+    ends = top_ends(lined)
+    assert len(ends) == 1 and ends[0].direction[1] > 0.95, ends
+    assert {ends[0].left, ends[0].right} == {box, ground}, ends

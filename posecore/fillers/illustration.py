@@ -59,7 +59,7 @@ from .continuation import continue_lines, outline
 from .coverage import bbox, fill_domain, straight
 from .diffusion import weighted_harmonic
 from .patterns import dots, patterned, periodic, repeats
-from .regions import RING, classes, edge_mask, ink_mask, lightness
+from .regions import RING, across_slivers, classes, edge_mask, ink_mask, lightness
 from .shading import edge_distances, edge_shading
 from .strokes import draw
 
@@ -378,7 +378,9 @@ def fill_crop(layer, hole, avoid, seed=0):
     src, shifts = printed_pattern(rgba, domain, ink, cls, info, pat)
     # a printed wallpaper is a backdrop: it alone does not make two outlines one; a painting's
     # grain taken for a pattern may be a body's (a tunic), whose outlines pair as a body's do
-    ends, pairs = continue_lines(rgba, known, cls, info, ink, domain, np.flatnonzero(pat) if shifts else ())
+    # (lines run on through a sliver of unknown pixels off the domain, :func:`.regions.across_slivers`)
+    ends, pairs = continue_lines(rgba, known, across_slivers(cls, known, domain), info, ink, domain,
+                                 np.flatnonzero(pat) if shifts else ())
     cover, ink_rgb, wall = draw(ends, pairs, domain.shape)
     wall &= domain
     label, p = _label(domain, wall, known, cls, info, ink)

@@ -259,6 +259,43 @@ def classes(rgba, known, ink, edges, near):
     return cls, info
 
 
+#: an unknown piece off the fill domain none of whose pixels lies farther than this from a known
+#: pixel is a sliver (see :func:`across_slivers`), px
+SLIVER = 2.0
+
+
+def across_slivers(cls, known, domain):
+    """``cls`` with the pixels of unknown slivers off ``domain`` given their nearest known
+    pixel's class (-1 when that is ink), for finding where lines enter the domain.
+
+    A selection's antialiased edge can leave a thin piece of unknown pixels that is not part
+    of the fill domain (it is not filled), cutting a class boundary a few px before it reaches
+    the domain: the boundary then holds too few pixels near the domain to give a line end
+    (a torso's top outline at the shoulder).  Through a sliver (an unknown 8-connected piece off
+    the domain within :data:`SLIVER` px of known pixels everywhere) the boundary runs on as the
+    classes on its two sides meet; larger unknown pieces keep no class.
+    """
+    off = ~known & ~domain
+    if not off.any() or not known.any():
+        return cls
+    lab, n = ndimage.label(off, np.ones((3, 3), bool))
+    out = cls
+    h, w = cls.shape
+    pad = int(np.ceil(SLIVER)) + 1  # a sliver's nearest known pixels lie within its box + pad
+    for i, (ys, xs) in enumerate(ndimage.find_objects(lab), start=1):
+        box = (slice(max(ys.start - pad, 0), min(ys.stop + pad, h)),
+               slice(max(xs.start - pad, 0), min(xs.stop + pad, w)))
+        piece = lab[box] == i
+        depth, (iy, ix) = ndimage.distance_transform_edt(~known[box], return_indices=True)
+        if depth[piece].max() > SLIVER:
+            continue
+        if out is cls:
+            out = cls.copy()
+        sub = cls[box]
+        out[box][piece] = sub[iy[piece], ix[piece]]
+    return out
+
+
 #: opaque classes touching along at least this many pixel sides without ink are one region
 TOUCH = 12
 
