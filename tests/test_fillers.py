@@ -1009,3 +1009,32 @@ def test_a_boundary_along_a_sliver_of_unknown_pixels_still_gives_a_line_end():
     ends = top_ends(lined)
     assert len(ends) == 1 and ends[0].direction[1] > 0.95, ends
     assert {ends[0].left, ends[0].right} == {box, ground}, ends
+
+
+def test_a_change_of_hue_without_a_step_in_any_channel_parts_two_regions():
+    """A yellow torso over a green leg, no outline: each channel steps by less than a colour
+    edge's threshold at the junction (red by 0.125 down, green by 0.1 up), but the hue changes;
+    in art drawn without ink the torso and the leg are two classes, and a hole across the junction
+    is filled with the torso's colour above it and the leg's below it, not a blend of the two."""
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
+    h, w = 120, 120
+    torso, leg = np.array([0.625, 0.7, 0.35]), np.array([0.5, 0.8, 0.3])
+    rgb = np.zeros((h, w, 3))
+    a = np.zeros((h, w))
+    rgb[15:60, 20:100], a[15:60, 20:100] = torso, 1.0
+    rgb[60:110, 30:90], a[60:110, 30:90] = leg, 1.0
+    truth = premul(rgb, a)
+    hole = np.zeros((h, w), bool)
+    hole[40:80, 45:75] = True
+    known = ~hole
+    rgba = np.where(known[..., None], truth.astype(np.float64), 0.0)
+    near = ndimage.distance_transform_edt(hole) <= RING
+    ink = ink_mask(rgba, known)
+    assert not ink.any()
+    cls, _ = classes(rgba, known, ink, edge_mask(rgba, known, hue=True), near & known)
+    assert cls[35, 60] >= 0 and cls[90, 60] >= 0 and cls[35, 60] != cls[90, 60]
+    layer = truth.copy()
+    layer[hole] = 0.0
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    assert np.abs(out[54:60, 45:75, :3] - torso).max() < 0.02
+    assert np.abs(out[60:66, 45:75, :3] - leg).max() < 0.02

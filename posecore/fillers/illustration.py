@@ -366,7 +366,7 @@ def fill_crop(layer, hole, avoid, seed=0):
     rgba = np.where(known[..., None], layer.astype(np.float64), 0.0)
     near = ndimage.distance_transform_edt(~domain) <= RING
     ink = ink_mask(rgba, known)
-    edges = edge_mask(rgba, known)
+    edges = edge_mask(rgba, known, hue=not ink.any())  # art without ink: hue steps bound regions
     cls, info = classes(rgba, known, ink, edges, near & known)
     frag = fragments(rgba, known, near)
     ink &= ~frag

@@ -12,9 +12,9 @@ for filtering only.
   there is as thin as drawn; a pixel only they find is ink when it has the colour of
   the other ink and that ink is of one colour (:data:`INK_SAME`, :data:`INK_UNIFORM`).
 * **Colour edges** (:func:`edge_mask`): steps, not ramps: the largest (over
-  premultiplied R, G, B, A) Gaussian gradient magnitude at sigma 1 minus the one at
-  sigma 3 (a linear ramp measures 0, a step of height ``h`` about ``0.27 h``) above
-  :data:`EDGE`.
+  premultiplied R, G, B, A, and in art drawn without ink also two chroma axes,
+  :data:`EDGE_AXES`) Gaussian gradient magnitude at sigma 1 minus the one at sigma 3 (a
+  linear ramp measures 0, a step of height ``h`` about ``0.27 h``) above :data:`EDGE`.
 * **Regions** are the 4-connected components of the remaining known pixels; tiny ones
   (< :data:`MIN_REGION` px) are dropped and every non-ink known pixel joins its nearest
   region, never one across ink (:func:`_join`).  **Classes** merge the regions that touch
@@ -136,15 +136,39 @@ def ink_mask(rgba, known):
     return ink
 
 
-def edge_mask(rgba, known):
-    """Colour and alpha steps among the known pixels (see the module docstring)."""
+#: the axes steps are measured on, as weights of premultiplied (R, G, B, A): each channel, and
+#: the two chroma axes of an orthonormal opponent basis (red-green, yellow-blue), which see a
+#: change of hue at about equal lightness (a yellow torso over a green leg, their light falling
+#: off towards the edge) that no channel alone steps by much; a grey step has no chroma (the
+#: chroma axes only for art drawn without ink, :func:`edge_mask`)
+EDGE_AXES = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
+                      [0.0, 0.0, 0.0, 1.0],
+                      [1.0 / np.sqrt(2.0), -1.0 / np.sqrt(2.0), 0.0, 0.0],
+                      [1.0 / np.sqrt(6.0), 1.0 / np.sqrt(6.0), -2.0 / np.sqrt(6.0), 0.0]])
+
+
+def _gradient_magnitudes(values, sigma, axes):
+    """Gaussian gradient magnitude at ``sigma`` of each of ``axes`` (K, C) x ``values`` (H, W, C):
+    (H, W, K).  The derivatives are linear, so each channel is filtered once."""
+    gy = ndimage.gaussian_filter(values, (sigma, sigma, 0), order=(1, 0, 0)) @ axes.T
+    gx = ndimage.gaussian_filter(values, (sigma, sigma, 0), order=(0, 1, 0)) @ axes.T
+    return np.hypot(gy, gx)
+
+
+def edge_mask(rgba, known, hue=False):
+    """Colour and alpha steps among the known pixels (see the module docstring): on each of
+    premultiplied R, G, B and A (with ``hue``, also the chroma axes of :data:`EDGE_AXES`), the
+    Gaussian gradient magnitude at sigma 1 minus the one at sigma 3.
+
+    ``hue`` is for art drawn without ink lines (soft shading), whose regions are told apart by
+    colour alone: a hue change at about equal lightness bounds two regions there.  (Where ink
+    outlines the regions a hue step without ink is a tone inside one, and a varied field of
+    colour, a painting's, would split into specks.)
+    """
     ext = nearest_fill(rgba, known).astype(np.float64)
-    step = np.zeros(known.shape)
-    for ch in range(4):
-        g1 = ndimage.gaussian_gradient_magnitude(ext[..., ch], 1.0)
-        g3 = ndimage.gaussian_gradient_magnitude(ext[..., ch], 3.0)
-        step = np.maximum(step, g1 - g3)
-    return known & (step > EDGE)
+    axes = EDGE_AXES if hue else EDGE_AXES[:4]
+    step = _gradient_magnitudes(ext, 1.0, axes) - _gradient_magnitudes(ext, 3.0, axes)
+    return known & (step.max(axis=-1) > EDGE)
 
 
 #: a free pixel whose nearest region lies across ink is joined through free pixels up to this
