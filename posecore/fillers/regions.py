@@ -147,14 +147,6 @@ EDGE_AXES = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0
                       [1.0 / np.sqrt(6.0), 1.0 / np.sqrt(6.0), -2.0 / np.sqrt(6.0), 0.0]])
 
 
-def _gradient_magnitudes(values, sigma, axes):
-    """Gaussian gradient magnitude at ``sigma`` of each of ``axes`` (K, C) x ``values`` (H, W, C):
-    (H, W, K).  The derivatives are linear, so each channel is filtered once."""
-    gy = ndimage.gaussian_filter(values, (sigma, sigma, 0), order=(1, 0, 0)) @ axes.T
-    gx = ndimage.gaussian_filter(values, (sigma, sigma, 0), order=(0, 1, 0)) @ axes.T
-    return np.hypot(gy, gx)
-
-
 def edge_mask(rgba, known, hue=False):
     """Colour and alpha steps among the known pixels (see the module docstring): on each of
     premultiplied R, G, B and A (with ``hue``, also the chroma axes of :data:`EDGE_AXES`), the
@@ -167,8 +159,13 @@ def edge_mask(rgba, known, hue=False):
     """
     ext = nearest_fill(rgba, known).astype(np.float64)
     axes = EDGE_AXES if hue else EDGE_AXES[:4]
-    step = _gradient_magnitudes(ext, 1.0, axes) - _gradient_magnitudes(ext, 3.0, axes)
-    return known & (step.max(axis=-1) > EDGE)
+    step = np.zeros(known.shape)
+    for weights in axes:
+        plane = ext @ weights
+        g1 = ndimage.gaussian_gradient_magnitude(plane, 1.0)
+        g3 = ndimage.gaussian_gradient_magnitude(plane, 3.0)
+        step = np.maximum(step, g1 - g3)
+    return known & (step > EDGE)
 
 
 #: a free pixel whose nearest region lies across ink is joined through free pixels up to this
