@@ -290,16 +290,16 @@ def across_slivers(cls, known, domain):
     pixel's class (-1 when that is ink), for finding where lines enter the domain.
 
     A selection's antialiased edge can leave a thin piece of unknown pixels that is not part
-    of the fill domain (it is not filled), cutting a class boundary a few px before it reaches
-    the domain: the boundary then holds too few pixels near the domain to give a line end
-    (a torso's top outline at the shoulder).  Through a sliver (an unknown 8-connected piece off
+    of the fill domain (it is not filled), lying along a class boundary up to a few px before it
+    reaches the domain: the boundary then holds too few pixels near the domain to give a line
+    end (a torso's top edge at the shoulder).  Through a sliver (an unknown 8-connected piece off
     the domain within :data:`SLIVER` px of known pixels everywhere) the boundary runs on as the
     classes on its two sides meet; larger unknown pieces keep no class.
     """
     off = ~known & ~domain
     if not off.any() or not known.any():
         return cls
-    lab, n = ndimage.label(off, np.ones((3, 3), bool))
+    lab, _ = ndimage.label(off, np.ones((3, 3), bool))
     out = cls
     h, w = cls.shape
     pad = int(np.ceil(SLIVER)) + 1  # a sliver's nearest known pixels lie within its box + pad
