@@ -12,9 +12,9 @@ for filtering only.
   there is as thin as drawn; a pixel only they find is ink when it has the colour of
   the other ink and that ink is of one colour (:data:`INK_SAME`, :data:`INK_UNIFORM`).
 * **Colour edges** (:func:`edge_mask`): steps, not ramps: the largest (over
-  premultiplied R, G, B, A) Gaussian gradient magnitude at sigma 1 minus the one at
-  sigma 3 (a linear ramp measures 0, a step of height ``h`` about ``0.27 h``) above
-  :data:`EDGE`.
+  premultiplied R, G, B, A, and in art drawn without ink also two chroma axes,
+  :data:`EDGE_AXES`) Gaussian gradient magnitude at sigma 1 minus the one at sigma 3 (a
+  linear ramp measures 0, a step of height ``h`` about ``0.27 h``) above :data:`EDGE`.
 * **Regions** are the 4-connected components of the remaining known pixels; tiny ones
   (< :data:`MIN_REGION` px) are dropped and every non-ink known pixel joins its nearest
   region, never one across ink (:func:`_join`).  **Classes** merge the regions that touch
@@ -136,13 +136,34 @@ def ink_mask(rgba, known):
     return ink
 
 
-def edge_mask(rgba, known):
-    """Colour and alpha steps among the known pixels (see the module docstring)."""
+#: the axes steps are measured on, as weights of premultiplied (R, G, B, A): each channel, and
+#: the two chroma axes of an orthonormal opponent basis (red-green, yellow-blue), which see a
+#: change of hue at about equal lightness (a yellow torso over a green leg, their light falling
+#: off towards the edge) that no channel alone steps by much; a grey step has no chroma (the
+#: chroma axes only for art drawn without ink, :func:`edge_mask`)
+EDGE_AXES = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
+                      [0.0, 0.0, 0.0, 1.0],
+                      [1.0 / np.sqrt(2.0), -1.0 / np.sqrt(2.0), 0.0, 0.0],
+                      [1.0 / np.sqrt(6.0), 1.0 / np.sqrt(6.0), -2.0 / np.sqrt(6.0), 0.0]])
+
+
+def edge_mask(rgba, known, hue=False):
+    """Colour and alpha steps among the known pixels (see the module docstring): on each of
+    premultiplied R, G, B and A (with ``hue``, also the chroma axes of :data:`EDGE_AXES`), the
+    Gaussian gradient magnitude at sigma 1 minus the one at sigma 3.
+
+    ``hue`` is for art drawn without ink lines (soft shading), whose regions are told apart by
+    colour alone: a hue change at about equal lightness bounds two regions there.  (Where ink
+    outlines the regions a hue step without ink is a tone inside one, and a varied field of
+    colour, a painting's, would split into specks.)
+    """
     ext = nearest_fill(rgba, known).astype(np.float64)
+    axes = EDGE_AXES if hue else EDGE_AXES[:4]
     step = np.zeros(known.shape)
-    for ch in range(4):
-        g1 = ndimage.gaussian_gradient_magnitude(ext[..., ch], 1.0)
-        g3 = ndimage.gaussian_gradient_magnitude(ext[..., ch], 3.0)
+    for weights in axes:
+        plane = ext @ weights
+        g1 = ndimage.gaussian_gradient_magnitude(plane, 1.0)
+        g3 = ndimage.gaussian_gradient_magnitude(plane, 3.0)
         step = np.maximum(step, g1 - g3)
     return known & (step > EDGE)
 
@@ -257,6 +278,43 @@ def classes(rgba, known, ink, edges, near):
         info.append({"clear": clear,
                      "colour": np.zeros(3) if clear else np.median(straight[m], axis=0)})
     return cls, info
+
+
+#: an unknown piece off the fill domain none of whose pixels lies farther than this from a known
+#: pixel is a sliver (see :func:`across_slivers`), px
+SLIVER = 2.0
+
+
+def across_slivers(cls, known, domain):
+    """``cls`` with the pixels of unknown slivers off ``domain`` given their nearest known
+    pixel's class (-1 when that is ink), for finding where lines enter the domain.
+
+    A selection's antialiased edge can leave a thin piece of unknown pixels that is not part
+    of the fill domain (it is not filled), lying along a class boundary up to a few px before it
+    reaches the domain: the boundary then holds too few pixels near the domain to give a line
+    end (a torso's top edge at the shoulder).  Through a sliver (an unknown 8-connected piece off
+    the domain within :data:`SLIVER` px of known pixels everywhere) the boundary runs on as the
+    classes on its two sides meet; larger unknown pieces keep no class.
+    """
+    off = ~known & ~domain
+    if not off.any() or not known.any():
+        return cls
+    lab, _ = ndimage.label(off, np.ones((3, 3), bool))
+    out = cls
+    h, w = cls.shape
+    pad = int(np.ceil(SLIVER)) + 1  # a sliver's nearest known pixels lie within its box + pad
+    for i, (ys, xs) in enumerate(ndimage.find_objects(lab), start=1):
+        box = (slice(max(ys.start - pad, 0), min(ys.stop + pad, h)),
+               slice(max(xs.start - pad, 0), min(xs.stop + pad, w)))
+        piece = lab[box] == i
+        depth, (iy, ix) = ndimage.distance_transform_edt(~known[box], return_indices=True)
+        if depth[piece].max() > SLIVER:
+            continue
+        if out is cls:
+            out = cls.copy()
+        sub = cls[box]
+        out[box][piece] = sub[iy[piece], ix[piece]]
+    return out
 
 
 #: opaque classes touching along at least this many pixel sides without ink are one region
