@@ -975,3 +975,64 @@ def test_only_a_pattern_that_repeats_is_paired_as_a_backdrop(monkeypatch, printe
     filler("illustration").fill(layer, hole, hole.copy())
     assert seen["patterned"]
     assert (len(seen["pattern"][0]) > 0) == printed, seen
+
+
+def rounded_outlined_box(h, w, box, radius, body, width=3):
+    """A flat-colour rectangle ``box = (y0, y1, x0, x1)`` with corners rounded by ``radius`` px
+    and an inner ink outline ``width`` px wide, over a transparent ground."""
+    y0, y1, x0, x1 = box
+    yy, xx = np.mgrid[:h, :w] + 0.5
+    cy, cx = (y0 + y1) / 2, (x0 + x1) / 2
+    qy = np.abs(yy - cy) - ((y1 - y0) / 2 - radius)
+    qx = np.abs(xx - cx) - ((x1 - x0) / 2 - radius)
+    sd = np.hypot(np.maximum(qy, 0), np.maximum(qx, 0)) + np.minimum(np.maximum(qy, qx), 0) - radius
+    rgb = np.zeros((h, w, 3))
+    rgb[sd <= 0] = INK
+    rgb[sd <= -width] = body
+    return premul(rgb, (sd <= 0).astype(float)), sd
+
+
+def test_illustration_continues_a_rounded_corner_round_a_covered_side():
+    """The arm lay along a rounded box's right side, wider than it: the top outline enters the
+    hole straight, the bottom one on its rounded corner (its direction is the arc's mean, 40
+    degrees off the top one's).  The line goes on round that corner to the side the corner
+    puts it on, straight up it, and into the top outline by a corner as round: where the box
+    was, not where the hole ends."""
+    h, w = 130, 110
+    truth, sd = rounded_outlined_box(h, w, (20, 110, 10, 72), 16.0, [0.3, 0.7, 0.4])
+    hole = np.zeros((h, w), bool)
+    hole[12:101, 52:86] = True
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.5)
+    cols = [np.flatnonzero(dark[y, 52:86]).mean() + 52 for y in range(40, 90)]
+    assert np.abs(np.array(cols) - 70.0).max() <= 1.0, cols  # the box's own side, straight
+    ink = sd > -3.0
+    drawn = dark & hole
+    # the corners are round as the box's: every drawn ink pixel lies on its outline
+    assert (ndimage.distance_transform_edt(~(ink & (sd <= 0)))[drawn] <= 1.5).all()
+    assert (out[hole][..., 3][sd[hole] > 1.5] < 0.5).all()  # the ground beyond stays clear
+
+
+def test_bend_fits_the_rounded_corner_a_line_enters_on():
+    """The bottom outline of a rounded box enters the hole on its corner's arc: the corner
+    fitted to the box's contour is the outline's own circle (centre and radius within 1 px),
+    and a straight outline entering the hole has no corner."""
+    from posecore.fillers.continuation import bend
+    from posecore.fillers.regions import End
+    h, w = 130, 110
+    truth, sd = rounded_outlined_box(h, w, (20, 110, 10, 72), 16.0, [0.3, 0.7, 0.4])
+    known = np.ones((h, w), bool)
+    known[12:101, 52:86] = False
+    region = known & (sd <= -3.0)  # the box inside its outline
+    arc = End(np.array([101.0, 68.0]), np.array([-0.57, 0.82]), 3.0, np.zeros(3), 1, 0)
+    c = bend(arc, region, known)
+    assert c is not None
+    # the outline's centre line, in pixel-index coordinates: 1.5 px inside the box's edge
+    np.testing.assert_allclose(c.centre, (93.5, 55.5), atol=1.0)
+    assert abs(c.radius - 14.5) <= 1.0, c.radius
+    assert c.turned > 35.0, c.turned
+    np.testing.assert_allclose(np.abs(c.along), (0.0, 1.0), atol=0.05)  # the bottom edge before it
+    straight = End(np.array([21.0, 51.0]), np.array([0.0, 1.0]), 3.0, np.zeros(3), 0, 1)
+    assert bend(straight, region, known) is None

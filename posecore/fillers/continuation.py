@@ -3,9 +3,9 @@
 Step 2 of :mod:`posecore.fillers.illustration`.  The line ends found on the domain's ring
 (:func:`.regions.line_ends`: ink strokes and class boundaries) are paired across the
 domain (a thin class of the ink's colour counting as ink, :func:`ink_classes`) and joined
-by curves, corners or U turns (:func:`.strokes.pair_ends`; ink lines by
+by curves, corners, U turns or a rounded box's side (:func:`.strokes.pair_ends`; ink lines by
 region group, :func:`.regions.region_groups`, so a cel-shaded region's outline is one
-line whatever tone lies beside it).  A line left unpaired runs on straight across the
+line whatever tone lies beside it; the rounded corner a line enters on, :func:`bend`).  A line left unpaired runs on straight across the
 domain when it lies inside a body (shadow edges, folds) or is the figure's edge without
 ink (backdrop on one side, body on the other).  A curve without ink that only runs along
 the clear rim of the domain is dropped (:func:`along_rim`).  After labelling,
@@ -18,8 +18,8 @@ from dataclasses import replace
 import numpy as np
 from scipy import ndimage
 
-from .regions import INK_DARK, INK_MAX, INK_SAME, lightness, line_ends, region_groups, straight_colours
-from .strokes import EDGE_INSET, pair_ends, ray
+from .regions import INK_DARK, INK_MAX, INK_SAME, REACH, lightness, line_ends, region_groups, straight_colours
+from .strokes import EDGE_INSET, Corner, pair_ends, ray
 
 #: most line ends considered (the longest-lived strokes first)
 MAX_ENDS = 48
@@ -50,7 +50,17 @@ def continue_lines(rgba, known, cls, info, ink, domain, backdrop=()):
     # (and so are the classes grouped with a patterned one: its dots, by group or on their own)
     if len(backdrop):
         clear |= {int(k) for k in np.flatnonzero(np.isin(group, group[np.asarray(backdrop, int)]))}
-    pairs = pair_ends(by_group, domain, clear, ink)
+    corners = {}
+
+    def corner(i, side):  # the rounded corner a line enters on, fitted to the region it bounds
+        if (i, side) not in corners:
+            e = by_group[i]
+            k = e.left if side == "L" else e.right
+            region = known & (cls >= 0) & ((group[np.maximum(cls, 0)] == k) if e.width > 0 else (cls == k))
+            corners[i, side] = bend(e, region, known) if k >= 0 else None
+        return corners[i, side]
+
+    pairs = pair_ends(by_group, domain, clear, ink, corner)
     paired = {i for i, j, _ in pairs} | {j for i, j, _ in pairs}
     for i, e in enumerate(ends):  # lone lines inside a body (shadow edges, folds) run on straight
         inner = e.left >= 0 and e.right >= 0 and e.left not in clear and e.right not in clear
@@ -65,6 +75,69 @@ def continue_lines(rgba, known, cls, info, ink, domain, backdrop=()):
         to_clear = ndimage.distance_transform_edt(~clear_px)
         pairs = [pr for pr in pairs if pr[1] is None or not along_rim(pr[2], ends[pr[0]], to_clear, domain)]
     return ends, pairs
+
+
+#: a line's rounded corner is sought on this many px of its region's contour behind the entry ...
+BEND_REACH = 2.5 * REACH
+#: ... whose farther half is the straight edge before the corner (at most this RMS off a line,
+#: px); the nearer pixels more than :data:`BEND_OFF` px off that line lie on the corner's arc ...
+BEND_FIT = 0.7
+BEND_OFF = 1.0
+#: ... on a circle tangent to the edge, of at most this radius, px
+BEND_RADIUS = 4.0 * REACH
+
+
+def bend(end, region, known):
+    """The rounded corner (:class:`~.strokes.Corner`) on which ``end`` enters the hole, or None.
+
+    A rounded box (a torso) whose corner lies in the hole enters it on that corner's arc:
+    its direction, the principal axis over :data:`~.regions.REACH` px, is the arc's mean
+    and says nothing of where the line goes on.  On the contour of ``region`` (the class
+    the line bounds: its pixels beside a known pixel of another class or ink) within
+    :data:`BEND_REACH` px behind the entry, the farther half gives the straight edge
+    before the corner (a line within :data:`BEND_FIT` px RMS); the nearer pixels off it
+    by more than :data:`BEND_OFF` px are the arc.  The outline "edge, then a circle tangent
+    to it" whose radius and tangent point (searched on a 0.5 px grid) put the contour's
+    pixels nearest to it is the corner, if they lie within :data:`BEND_FIT` px RMS of it.
+    The radius is the line's own: the contour lies half the ink's width (and half a
+    pixel) inside it.
+    """
+    rim = region & ~ndimage.binary_erosion(region | ~known, border_value=1)
+    y0, x0 = (int(max(v - BEND_REACH - 1, 0)) for v in end.point)
+    y1, x1 = (int(v + BEND_REACH + 2) for v in end.point)
+    ys, xs = np.nonzero(rim[y0:y1, x0:x1])
+    rel = np.column_stack([ys + y0, xs + x0]).astype(np.float64) - end.point
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    rel = rel[(dist <= BEND_REACH) & (rel @ end.direction <= 1.0)]
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    far = rel[dist >= BEND_REACH / 2]
+    if len(far) < 8:
+        return None
+    mean = far.mean(axis=0)
+    vals, vecs = np.linalg.eigh(np.cov((far - mean).T))
+    if np.sqrt(vals[0]) > BEND_FIT:
+        return None
+    u = vecs[:, 1] if np.dot(vecs[:, 1], -mean) > 0 else -vecs[:, 1]  # along the edge, to the entry
+    n = np.array([-u[1], u[0]])
+    s, h = (rel - mean) @ u, (rel - mean) @ n
+    if np.median(h[dist < REACH]) < 0:  # the arc turns to the edge's other side
+        n, h = -n, -h
+    arc = (h > BEND_OFF) & (s > 0)
+    if arc.sum() < 4 or h[arc].max() < 2 * BEND_OFF:
+        return None
+    # the edge, then the circle tangent to it at f: each pixel's distance to that outline
+    rs = np.arange(2.0, BEND_RADIUS, 0.5)[:, None, None]
+    fs = np.arange(float(s[arc].min()) - BEND_REACH, float(s[arc].max()), 0.5)[None, :, None]
+    err = np.where(s <= fs, np.abs(h), np.abs(np.hypot(s - fs, h - rs) - rs))
+    score = np.sqrt(np.mean(err ** 2, axis=-1))
+    k, m = np.unravel_index(int(np.argmin(score)), score.shape)
+    r, f = float(rs[k, 0, 0]), float(fs[0, m, 0])
+    if score[k, m] > BEND_FIT or r >= BEND_RADIUS - 0.5:
+        return None
+    centre = end.point + mean + f * u + r * n
+    turned = float(np.degrees(np.arcsin(np.clip((s[arc].max() - f) / r, 0.0, 1.0))))
+    offset = 0.5 * end.width + 0.5
+    return Corner(centre, float(r + offset), turned, end.point + mean - offset * n, u)
 
 
 def ink_classes(rgba, cls, info, ink):

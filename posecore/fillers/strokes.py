@@ -23,7 +23,11 @@ each pair is joined by a curve:
   and the chord towards the other end, so straight continuations are cheapest; a pair
   whose ends point away from each other is not a pair, unless their rays still meet ahead
   of both (a corner).
-* **Shape**: where the two directions' rays meet ahead of both ends and the line
+* **Shape**: where an end enters on a rounded corner (:class:`Corner`, fitted by
+  :func:`.continuation.bend` to the region the two ends bound), a rounded box's side
+  (:func:`_box_side`): on round that corner to where the line runs square to the other
+  end's edge, straight, and into that edge by a corner as round, if it stays in the hole.
+  Otherwise, where the two directions' rays meet ahead of both ends and the line
   turns by more than :data:`CORNER` degrees, two straight segments through that
   point (a corner, as on a rounded-rectangle torso cut by an arm); otherwise a cubic
   Bezier with the ends' directions as tangents (control points a third of the chord
@@ -42,6 +46,8 @@ each pair is joined by a curve:
   region labels and colours do not cross.
 """
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from scipy import ndimage
@@ -186,15 +192,96 @@ def _corner(a, b):
     return None
 
 
-def curve(a, b, away=None):
+#: a box's side goes on at most this many degrees more round a corner the line entered on ...
+SIDE_TURN = 150.0
+#: ... which it has turned round by at least this many degrees at the entry: a shorter arc
+#: leaves its radius, and so where the side lies, uncertain by more than the 2 px a line may
+#: be off (set on seeds 1, 3-7 of the fill benchmark: arcs of 36-52 degrees put the side
+#: within 2 px, of 26-33 not); the other end's corner, however short, still gives its edge
+SIDE_SEEN = 35.0
+
+
+def _rot(v):
+    """``v`` turned by a right angle (the sense of :func:`_cross` > 0)."""
+    return np.array([-v[1], v[0]])
+
+
+def _cross(u, v):
+    """The z component of the cross product of 2-vectors ``u`` and ``v``."""
+    return float(u[0] * v[1] - u[1] * v[0])
+
+
+class Corner(NamedTuple):
+    """The rounded corner a line enters the hole on (:func:`.continuation.bend`)."""
+
+    centre: np.ndarray  # (2,) its circle's centre
+    radius: float       # its circle's radius, px (the line's own)
+    turned: float       # how far the line has turned round it at the entry, degrees
+    edge: np.ndarray    # (2,) a point of the straight edge before the corner (on the line)
+    along: np.ndarray   # (2,) unit direction of that edge, towards the corner
+
+
+def _box_side(s, b, away, n):
+    """The side of a rounded box joining ends ``s`` and ``b``, each an ``(End, Corner or None)``
+    pair (``b``'s corner given: the rounded corner it enters on); None where it does not fit.
+
+    The line goes on round ``b``'s corner to where it runs square to ``s``'s edge (a box's
+    sides meet square), straight along that side, and turns into ``s``'s edge by a corner as
+    round as ``b``'s (a box's corners alike; less where ``s``'s edge comes closer to the
+    side): the side lies where ``b``'s corner puts it, not where the hole ends, if the line
+    has turned round it by :data:`SIDE_SEEN` degrees.  ``s``'s edge is its straight stretch
+    before its own corner if it enters on one, else its end.
+    Every sample lies within :data:`SLACK` of the hole (as a U turn's).
+    """
+    (s, cs), (b, cb) = s, b
+    if cb.turned < SIDE_SEEN:
+        return None
+    centre, radius = cb.centre, cb.radius
+    d, origin = (s.direction, s.point) if cs is None else (cs.along, cs.edge)
+    rb = b.point - centre
+    sense = 1.0 if _cross(rb, b.direction) > 0 else -1.0  # b runs round its corner this way
+    turn = np.arctan2(sense * _cross(rb, d), float(np.dot(rb, d))) % (2 * np.pi)
+    if turn > np.radians(SIDE_TURN):
+        return None
+    tangent = centre + radius * d  # where b's corner runs square to s's edge
+    ahead = float(np.dot(tangent - origin, d))
+    heading = -sense * _rot(d)  # along the side, from s's corner towards b's
+    fillet = min(radius, ahead)
+    pa = origin + ahead * d
+    if fillet < 2.0 or float(np.dot(tangent - pa, heading)) < fillet:
+        return None
+    t = np.linspace(0.0, 0.5 * np.pi, max(int(fillet * DENSITY * 1.6), 2))[:, None]
+    round_s = pa - fillet * d + fillet * heading + fillet * (np.cos(t) * -heading + np.sin(t) * d)
+    t = np.linspace(0.0, turn, max(int(radius * turn * DENSITY), 2))[:, None]
+    round_b = centre + radius * (np.cos(t) * d - sense * np.sin(t) * _rot(d))
+    pts = np.concatenate([_polyline(np.array([origin, pa - fillet * d]), n), round_s,
+                          _polyline(np.array([pa + fillet * heading, tangent]), n), round_b])
+    start = int(np.argmin(np.hypot(*(pts - s.point).T)))  # s may enter on its own corner already
+    pts = np.concatenate([_polyline(np.array([s.point, pts[start]]), 4), pts[start:],
+                          _polyline(np.array([pts[-1], b.point]), 4)])
+    h, w = away.shape
+    y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+    if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any():
+        return None
+    return pts if (away[y, x] > SLACK).mean() <= 0.02 else None
+
+
+def curve(a, b, away=None, corners=(None, None)):
     """Sample points (N, 2) of the curve joining ends ``a`` and ``b`` (None: cannot join).
 
-    ``away`` (distance to the hole) is needed for a U turn (parallel ends).
+    ``away`` (distance to the hole) is needed for a U turn (parallel ends) and a box's side;
+    ``corners``: the rounded corner each end enters on, or None (:func:`.continuation.bend`).
     """
     p, q = a.point, b.point
     chord = q - p
     dist = float(np.linalg.norm(chord))
     n = max(int(dist * DENSITY * 1.5), 8)
+    if away is not None and any(c is not None for c in corners):
+        # round the corner the line has turned farther round (the better known one)
+        ends = sorted(zip((a, b), corners), key=lambda ec: -1.0 if ec[1] is None else ec[1].turned)
+        pts = _box_side(ends[0], ends[1], away, n)
+        if pts is not None:
+            return pts
     if away is not None and np.dot(a.direction, b.direction) > np.cos(np.radians(U_TURN)):
         return _u_turn(a, b, away, n)
     corner = _corner(a, b)
@@ -206,10 +293,12 @@ def curve(a, b, away=None):
     return ((1 - u) ** 3 * p + 3 * (1 - u) ** 2 * u * c1 + 3 * (1 - u) * u ** 2 * c2 + u ** 3 * q)
 
 
-def pair_ends(ends, domain, clear=(), ink=None):
+def pair_ends(ends, domain, clear=(), ink=None, bend=None):
     """Greedy pairing of compatible ends by cost; returns ``[(i, j, samples)]``.
 
     A curve may run over the known ``ink`` as if inside the hole (a line along a visible line).
+    ``bend(i, side)``: the :class:`Corner` end ``i`` enters on, on the side (``"L"`` / ``"R"``)
+    of the region it bounds with the other end, or None (a rounded box's side, :func:`_box_side`).
     """
     cand = []
     h, w = domain.shape
@@ -242,7 +331,10 @@ def pair_ends(ends, domain, clear=(), ink=None):
         keys = [k for sa, sb in (common or [("L", "R"), ("R", "L")]) for k in ((i, sa), (j, sb))]
         if any(key in used for key in keys):
             continue
-        pts = curve(ends[i], ends[j], away)
+        corners = (None, None)
+        if bend is not None and common:  # the rounded corners on the side of the region they bound
+            corners = (bend(i, common[0][0]), bend(j, common[0][1]))
+        pts = curve(ends[i], ends[j], away, corners)
         if pts is None:
             continue
         y = np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1)
