@@ -1036,3 +1036,22 @@ def test_bend_fits_the_rounded_corner_a_line_enters_on():
     np.testing.assert_allclose(np.abs(c.along), (0.0, 1.0), atol=0.05)  # the bottom edge before it
     straight = End(np.array([21.0, 51.0]), np.array([0.0, 1.0]), 3.0, np.zeros(3), 0, 1)
     assert bend(straight, region, known) is None
+
+
+def test_bend_reads_the_line_s_own_contour_not_a_piece_across_the_ink():
+    """A piece of the same region lies across the outline beside the entry (a patch of the
+    body's colour in the ground: a pattern's dot segmented with it): the corner is still the
+    outline's own, fitted to the contour piece nearest the entry."""
+    from posecore.fillers.continuation import bend
+    from posecore.fillers.regions import End
+    h, w = 130, 110
+    _, sd = rounded_outlined_box(h, w, (20, 110, 10, 72), 16.0, [0.3, 0.7, 0.4])
+    known = np.ones((h, w), bool)
+    known[12:101, 52:86] = False
+    region = known & (sd <= -3.0)
+    region[103:108, 71:76] = True  # beyond the outline, outside the box
+    arc = End(np.array([101.0, 68.0]), np.array([-0.57, 0.82]), 3.0, np.zeros(3), 1, 0)
+    c = bend(arc, region, known)
+    assert c is not None
+    np.testing.assert_allclose(c.centre, (93.5, 55.5), atol=1.0)
+    assert abs(c.radius - 14.5) <= 1.0, c.radius

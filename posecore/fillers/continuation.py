@@ -93,7 +93,8 @@ def bend(end, region, known):
     A rounded box (a torso) whose corner lies in the hole enters it on that corner's arc:
     its direction, the principal axis over :data:`~.regions.REACH` px, is the arc's mean
     and says nothing of where the line goes on.  On the contour of ``region`` (the class
-    the line bounds: its pixels beside a known pixel of another class or ink) within
+    the line bounds: its pixels beside a known pixel of another class or ink; the connected
+    piece nearest the entry) within
     :data:`BEND_REACH` px behind the entry, the farther half gives the straight edge
     before the corner (a line within :data:`BEND_FIT` px RMS); the nearer pixels off it
     by more than :data:`BEND_OFF` px are the arc.  The outline "edge, then a circle tangent
@@ -105,10 +106,15 @@ def bend(end, region, known):
     rim = region & ~ndimage.binary_erosion(region | ~known, border_value=1)
     y0, x0 = (int(max(v - BEND_REACH - 1, 0)) for v in end.point)
     y1, x1 = (int(v + BEND_REACH + 2) for v in end.point)
-    ys, xs = np.nonzero(rim[y0:y1, x0:x1])
+    comps, _ = ndimage.label(rim[y0:y1, x0:x1], np.ones((3, 3), bool))
+    ys, xs = np.nonzero(comps)
     rel = np.column_stack([ys + y0, xs + x0]).astype(np.float64) - end.point
     dist = np.hypot(rel[:, 0], rel[:, 1])
-    rel = rel[(dist <= BEND_REACH) & (rel @ end.direction <= 1.0)]
+    if not len(rel):
+        return None
+    # the line's own contour: the piece of it nearest the entry (not another across the ink)
+    mine = comps[ys, xs] == comps[ys[np.argmin(dist)], xs[np.argmin(dist)]]
+    rel = rel[mine & (dist <= BEND_REACH) & (rel @ end.direction <= 1.0)]
     dist = np.hypot(rel[:, 0], rel[:, 1])
     far = rel[dist >= BEND_REACH / 2]
     if len(far) < 8:
