@@ -946,6 +946,21 @@ def test_a_patterned_backdrop_alone_does_not_make_two_outlines_one():
         assert abs(side - 70.0) <= 2.0, (y, side)
 
 
+def fill_across_torso_side(truth):
+    """Fill ``truth`` with a hole across the side of a torso whose outline is at x = 69..72 and
+    assert both sides of it are restored (the torso's plain part and the wallpaper's beyond);
+    the fill and the hole."""
+    hole = np.zeros(truth.shape[:2], bool)
+    hole[46:96, 44:110] = True
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    ok = np.abs(out - truth).max(axis=-1) <= 24 / 255
+    assert ok[46:96, 44:66].mean() > 0.98, ok[46:96, 44:66].mean()
+    assert ok[46:96, 76:110].mean() > 0.97, ok[46:96, 76:110].mean()
+    return out, hole
+
+
 def test_a_body_of_the_wallpapers_ground_colour_is_kept_apart_from_the_wallpaper():
     """An outlined torso as light as the ground of the dotted wallpaper it stands on (one class
     by colour), the hole across its side: the torso's plain piece is a body of its own, so its
@@ -958,14 +973,7 @@ def test_a_body_of_the_wallpapers_ground_colour_is_kept_apart_from_the_wallpaper
     truth[(yy >= 30) & (yy < 110) & (xx < 72), :3] = INK
     truth[(yy >= 33) & (yy < 107) & (xx < 69), :3] = back
     truth = truth.astype(np.float32)
-    hole = np.zeros((h, w), bool)
-    hole[46:96, 44:110] = True
-    layer = truth.copy()
-    layer[hole] = (1.0, 0.0, 1.0, 1.0)
-    out = filler("illustration").fill(layer, hole, hole.copy())
-    ok = np.abs(out - truth).max(axis=-1) <= 24 / 255
-    assert ok[46:96, 44:66].mean() > 0.98, ok[46:96, 44:66].mean()
-    assert ok[46:96, 76:110].mean() > 0.97, ok[46:96, 76:110].mean()
+    out, hole = fill_across_torso_side(truth)
     dark = (out[..., :3].sum(-1) < 0.5) & hole
     for y in range(50, 92, 8):
         assert abs(np.flatnonzero(dark[y, 44:110]).mean() + 44 - 70.0) <= 2.0, y
@@ -986,14 +994,7 @@ def test_a_light_stripe_between_dark_ones_and_the_hole_stays_the_wallpapers(dark
     rgb[(y >= 30) & (y < 110) & (x < 72)] = INK
     rgb[(y >= 33) & (y < 107) & (x < 69)] = (0.53, 0.71, 0.52)
     truth = premul(rgb, np.ones((h, w)))
-    hole = np.zeros((h, w), bool)
-    hole[46:96, 44:110] = True
-    layer = truth.copy()
-    layer[hole] = (1.0, 0.0, 1.0, 1.0)
-    out = filler("illustration").fill(layer, hole, hole.copy())
-    ok = np.abs(out - truth).max(axis=-1) <= 24 / 255
-    assert ok[46:96, 44:66].mean() > 0.98, ok[46:96, 44:66].mean()
-    assert ok[46:96, 76:110].mean() > 0.97, ok[46:96, 76:110].mean()
+    fill_across_torso_side(truth)
 
 
 @pytest.mark.parametrize("kind", ["checks", "stripes"])
