@@ -1148,3 +1148,53 @@ def test_a_change_of_hue_without_a_step_in_any_channel_parts_two_regions():
     out = filler("illustration").fill(layer, hole, hole.copy())
     assert np.abs(out[54:60, 45:75, :3] - torso).max() < 0.02
     assert np.abs(out[60:66, 45:75, :3] - leg).max() < 0.02
+
+
+def _one_class_each(truth, hole):
+    """Classes of ``truth`` with ``hole`` unknown, as the filler segments art without ink: the
+    class above and below row 60 at column 60 (the hole's middle)."""
+    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
+    known = ~hole
+    rgba = np.where(known[..., None], truth.astype(np.float64), 0.0)
+    near = ndimage.distance_transform_edt(hole) <= RING
+    ink = ink_mask(rgba, known)
+    assert not ink.any()
+    cls, _ = classes(rgba, known, ink, edge_mask(rgba, known, hue=True), near & known)
+    return int(cls[35, 60]), int(cls[90, 60])
+
+
+def test_a_step_darker_in_every_channel_parts_two_regions_without_ink():
+    """A softly shaded torso darkening down to its lower edge over a darker leg, no outline:
+    at the junction each channel steps by 0.1, less than a colour edge's threshold, and the
+    hue does not change, but the lightness steps by sqrt(3) times that; in art drawn without
+    ink the torso and the leg are two classes."""
+    h, w = 120, 120
+    rgb = np.zeros((h, w, 3))
+    down = np.linspace(0.0, 1.0, 45)[:, None, None]
+    top, bottom = np.array([0.75, 0.7, 0.75]), np.array([0.55, 0.5, 0.55])
+    rgb[15:60] = top + down * (bottom - top)
+    rgb[60:110] = bottom - 0.1
+    a = np.zeros((h, w))
+    a[15:110] = 1.0
+    hole = np.zeros((h, w), bool)
+    hole[40:80, 45:75] = True
+    torso, leg = _one_class_each(premul(rgb, a), hole)
+    assert torso >= 0 and leg >= 0 and torso != leg
+
+
+def test_a_boundary_meeting_the_silhouette_at_a_t_is_not_cut_short_by_it():
+    """A torso over a leg as wide, no outline, their light falling off towards their common
+    right-hand silhouette; a hole over the junction leaves a 3 px strip of the body beside the
+    silhouette.  The torso/leg step (red by 0.24) is a colour edge, also in that strip: the
+    silhouette's alpha step a few px across does not mask it, so the torso and the leg do not
+    meet through the strip and are two classes."""
+    h, w = 120, 120
+    rgb = np.zeros((h, w, 3))
+    a = np.zeros((h, w))
+    rgb[15:60, 20:80], a[15:60, 20:80] = [0.74, 0.5, 0.5], 1.0
+    rgb[60:110, 20:80], a[60:110, 20:80] = [0.5, 0.5, 0.5], 1.0
+    rgb *= (1.0 - 0.3 * np.clip((np.arange(w) - 70) / 10.0, 0.0, 1.0))[None, :, None]
+    hole = np.zeros((h, w), bool)
+    hole[40:80, 40:77] = True
+    torso, leg = _one_class_each(premul(rgb, a), hole)
+    assert torso >= 0 and leg >= 0 and torso != leg

@@ -12,9 +12,11 @@ for filtering only.
   there is as thin as drawn; a pixel only they find is ink when it has the colour of
   the other ink and that ink is of one colour (:data:`INK_SAME`, :data:`INK_UNIFORM`).
 * **Colour edges** (:func:`edge_mask`): steps, not ramps: the largest (over
-  premultiplied R, G, B, A, and in art drawn without ink also two chroma axes,
+  premultiplied R, G, B, A, and in art drawn without ink also the opponent axes,
   :data:`EDGE_AXES`) Gaussian gradient magnitude at sigma 1 minus the one at sigma 3 (a
-  linear ramp measures 0, a step of height ``h`` about ``0.27 h``) above :data:`EDGE`.
+  linear ramp measures 0, a step of height ``h`` about ``0.27 h``) above :data:`EDGE`; in
+  art without ink, minus the sigma 3 gradient's component along the sigma 1 one
+  (:func:`_hue_steps`).
 * **Regions** are the 4-connected components of the remaining known pixels; tiny ones
   (< :data:`MIN_REGION` px) are dropped and every non-ink known pixel joins its nearest
   region, never one across ink (:func:`_join`).  **Classes** merge the regions that touch
@@ -137,35 +139,66 @@ def ink_mask(rgba, known):
 
 
 #: the axes steps are measured on, as weights of premultiplied (R, G, B, A): each channel, and
-#: the two chroma axes of an orthonormal opponent basis (red-green, yellow-blue), which see a
+#: the orthonormal opponent basis: two chroma axes (red-green, yellow-blue), which see a
 #: change of hue at about equal lightness (a yellow torso over a green leg, their light falling
-#: off towards the edge) that no channel alone steps by much; a grey step has no chroma (the
-#: chroma axes only for art drawn without ink, :func:`edge_mask`)
+#: off towards the edge) that no channel alone steps by much (a grey step has no chroma), and
+#: lightness, on which a step darker in every channel (a shaded torso's dark lower edge over a
+#: darker leg) measures up to sqrt(3) times its largest channel's (the opponent axes only for art
+#: drawn without ink, :func:`edge_mask`)
 EDGE_AXES = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
                       [0.0, 0.0, 0.0, 1.0],
                       [1.0 / np.sqrt(2.0), -1.0 / np.sqrt(2.0), 0.0, 0.0],
-                      [1.0 / np.sqrt(6.0), 1.0 / np.sqrt(6.0), -2.0 / np.sqrt(6.0), 0.0]])
+                      [1.0 / np.sqrt(6.0), 1.0 / np.sqrt(6.0), -2.0 / np.sqrt(6.0), 0.0],
+                      [1.0 / np.sqrt(3.0), 1.0 / np.sqrt(3.0), 1.0 / np.sqrt(3.0), 0.0]])
 
 
 def edge_mask(rgba, known, hue=False):
     """Colour and alpha steps among the known pixels (see the module docstring): on each of
-    premultiplied R, G, B and A (with ``hue``, also the chroma axes of :data:`EDGE_AXES`), the
-    Gaussian gradient magnitude at sigma 1 minus the one at sigma 3.
+    premultiplied R, G, B and A, the Gaussian gradient magnitude at sigma 1 minus the one at
+    sigma 3.
 
     ``hue`` is for art drawn without ink lines (soft shading), whose regions are told apart by
-    colour alone: a hue change at about equal lightness bounds two regions there.  (Where ink
-    outlines the regions a hue step without ink is a tone inside one, and a varied field of
-    colour, a painting's, would split into specks.)
+    colour alone (:func:`_hue_steps`).  (Where ink outlines the regions a hue step without ink
+    is a tone inside one, and a varied field of colour, a painting's, would split into specks.)
     """
     ext = nearest_fill(rgba, known).astype(np.float64)
-    axes = EDGE_AXES if hue else EDGE_AXES[:4]
+    if hue:
+        return known & (_hue_steps(ext) > EDGE)
     step = np.zeros(known.shape)
-    for weights in axes:
+    for weights in EDGE_AXES[:4]:
         plane = ext @ weights
         g1 = ndimage.gaussian_gradient_magnitude(plane, 1.0)
         g3 = ndimage.gaussian_gradient_magnitude(plane, 3.0)
         step = np.maximum(step, g1 - g3)
     return known & (step > EDGE)
+
+
+def _hue_steps(ext):
+    """Step strength per pixel of premultiplied RGBA ``ext`` (no unknown pixels) in art without
+    ink: the largest over every axis of :data:`EDGE_AXES` of the sigma 1 gradient's magnitude
+    minus the sigma 3 gradient's component along it.
+
+    A hue change at about equal lightness, or a step darker in every channel, bounds two
+    regions there (the opponent axes).  The wide-scale gradient is taken along the step's own
+    direction only: a linear ramp still measures 0 and a lone step the same as by magnitudes,
+    but where a boundary meets the figure's silhouette at a T (a torso's lower edge over a leg,
+    beside their outline, their light falling off towards it) the silhouette's alpha step 3-4
+    px across no longer raises the wide gradient enough to cut the boundary short of the
+    silhouette, leaving a gap through which the two regions are one.  (Gradients are linear:
+    each axis's are those of the four channels, weighted.)
+    """
+    planes = [np.ascontiguousarray(ext[..., c]) for c in range(4)]
+    # per channel: d/drow and d/dcol at sigma 1, then at sigma 3
+    grads = [[ndimage.gaussian_filter(p, sigma, order=order) for p in planes]
+             for sigma in (1.0, 3.0) for order in ((1, 0), (0, 1))]
+    step = np.full(ext.shape[:2], -np.inf)
+    for weights in EDGE_AXES:
+        fine_y, fine_x, wide_y, wide_x = (sum(w * g[c] for c, w in enumerate(weights) if w)
+                                          for g in grads)
+        size = np.hypot(fine_y, fine_x)
+        along = (fine_y * wide_y + fine_x * wide_x) / np.maximum(size, 1e-12)
+        step = np.maximum(step, size - np.maximum(along, 0.0))
+    return step
 
 
 #: a free pixel whose nearest region lies across ink is joined through free pixels up to this
