@@ -809,6 +809,39 @@ def test_illustration_resynthesises_the_grain_of_a_textured_region_over_its_shad
     assert got["illustration"][1] < max(1.5 * got["diffusion"][1], 0.02), got
 
 
+def streaked_body(seed, h=128, w=128):
+    """An opaque painted region: light falling across it (x), brush streaks along x (sigma 1 x 5)
+    and a fine grain (sigma 1)."""
+    rng = np.random.default_rng(seed)
+    streak = ndimage.gaussian_filter(rng.standard_normal((h, w)), (1.0, 5.0))
+    fine = ndimage.gaussian_filter(rng.standard_normal((h, w)), 1.0)
+    shade = (0.45 + 0.3 * np.mgrid[:h, :w][1] / w + 0.06 * streak / streak.std()
+             + 0.05 * fine / fine.std())
+    return premul(np.clip(np.array([0.9, 0.75, 0.5]) * shade[..., None], 0, 1), np.ones((h, w)))
+
+
+def test_illustration_keeps_the_brush_streaks_of_a_textured_region():
+    """The streaks re-synthesised into a textured region keep their length: the hole's detail
+    between the scales of 3 and 8 px (a streak's length, not the grain's width) is, over three
+    bodies, of at least 0.6 of the ring's strength (a split of the patches' detail at 4 px kept
+    0.53)."""
+    def band(img):
+        rgb = img[..., :3].astype(np.float64)
+        return np.stack([ndimage.gaussian_filter(rgb[..., c], 3) - ndimage.gaussian_filter(rgb[..., c], 8)
+                         for c in range(3)], -1)
+    hole = disc(128, 128, 64, 64, 24)
+    inner = ndimage.binary_erosion(hole, iterations=3)
+    ring = ndimage.binary_dilation(hole, iterations=8) & ~hole
+    kept = []
+    for seed in (0, 2, 3):
+        truth = streaked_body(seed)
+        layer = truth.copy()
+        layer[hole] = 0.0
+        out = filler("illustration").fill(layer, hole, hole.copy())
+        kept.append(band(out)[inner].std(axis=0).max() / band(truth)[ring].std(axis=0).max())
+    assert np.median(kept) >= 0.6, kept
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_painted_grain_is_not_a_wallpaper_of_dots(seed):
     """The specks of a grained body are dots of unlike sizes, not a printed pattern's (which are

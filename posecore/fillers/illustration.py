@@ -363,8 +363,11 @@ def _fill_pattern(layer, domain, seed, out_rgb, out_a, label, pat, src, shifts):
 
 
 #: a textured class keeps the harmonic fill's shading (its colour blurred by a Gaussian of
-#: this sigma, px) and takes only the finer grain from the re-synthesised patches
-GRAIN_SIGMA = 4.0
+#: this sigma, px) and takes only the finer grain from the re-synthesised patches; brush
+#: streaks run longer than the grain is wide (10-20 px along the stroke), and a split at 4 px
+#: left their length to the smooth harmonic fill (washed-out streaks, their edges lost); a
+#: coarser split carries the patches' own light in, where the ring's is to be continued
+GRAIN_SIGMA = 5.0
 
 
 def _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=False):
