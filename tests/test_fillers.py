@@ -842,6 +842,23 @@ def test_illustration_keeps_the_brush_streaks_of_a_textured_region():
     assert np.median(kept) >= 0.6, kept
 
 
+@pytest.mark.parametrize("body,seed", [(grained_body, 0), (grained_body, 1), (grained_body, 2),
+                                       (streaked_body, 0), (streaked_body, 2)])
+def test_illustration_lays_in_grain_of_the_rings_strength(body, seed):
+    """The grain re-synthesised into a textured region is as strong as the ring's (its robust
+    std within 15 % below, 25 % above), not calmer (the patches matched to the smooth harmonic
+    start were the calm ones: 0.69-0.95 of it)."""
+    truth = body(seed=seed)
+    hole = disc(128, 128, 64, 64, 24)
+    inner = ndimage.binary_erosion(hole, iterations=3)
+    ring = ndimage.binary_dilation(hole, iterations=8) & ~hole
+    layer = truth.copy()
+    layer[hole] = 0.0
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    ratio = illustration.grain(grain_detail(out), inner) / illustration.grain(grain_detail(truth), ring)
+    assert 0.85 <= ratio <= 1.25, ratio
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_painted_grain_is_not_a_wallpaper_of_dots(seed):
     """The specks of a grained body are dots of unlike sizes, not a printed pattern's (which are

@@ -32,9 +32,9 @@ bounding box plus a context margin of a third of its size, :data:`MIN_MARGIN` to
    std of its fine detail above :data:`TEXTURE`, :func:`grain`) then gets its grain
    re-synthesised by PatchMatch (:func:`posecore.fillers.exemplar.synthesise`) from
    patches lying wholly inside that class, laid over the harmonic fill's shading
-   (detail finer than :data:`GRAIN_SIGMA` only).  A class that is clear on the ring
-   (alpha < 0.5, the backdrop) fills with its own alpha, so a transparent backdrop
-   stays transparent.  Where an opaque class meets a clear one without ink the
+   (detail finer than :data:`GRAIN_SIGMA` only, at the strength of the source's).  A class
+   that is clear on the ring (alpha < 0.5, the backdrop) fills with its own alpha, so a
+   transparent backdrop stays transparent.  Where an opaque class meets a clear one without ink the
    silhouette gets a 1 px antialiased edge
    (the coverage rule of :mod:`.coverage` on the summed indicators).  A thick outline
    drawn as a dark region of its own is continued along the new silhouette
@@ -169,7 +169,11 @@ def _textured(rgba, ring):
 def grain(detail, mask):
     """Robust std (1.4826 x the median absolute deviation) of ``detail`` (H, W, 3) on ``mask``,
     the largest over the channels."""
-    d = detail[mask]
+    return _robust_std(detail[mask])
+
+
+def _robust_std(d):
+    """:func:`grain` of the values ``d`` (N, 3)."""
     return float((1.4826 * np.median(np.abs(d - np.median(d, axis=0)), axis=0)).max())
 
 
@@ -368,6 +372,9 @@ def _fill_pattern(layer, domain, seed, out_rgb, out_a, label, pat, src, shifts):
 #: left their length to the smooth harmonic fill (washed-out streaks, their edges lost); a
 #: coarser split carries the patches' own light in, where the ring's is to be continued
 GRAIN_SIGMA = 5.0
+#: the re-synthesised grain is scaled to its source's strength by a factor of at most this (or
+#: at least its inverse; a guard for a source of a few patches)
+GRAIN_GAIN = 2.0
 
 
 def _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=False):
@@ -377,7 +384,9 @@ def _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=False):
 
     With ``grain_only`` only the patches' detail finer than :data:`GRAIN_SIGMA` is taken and
     laid over the harmonic fill's own shading (a painted region: its grain re-synthesised, its
-    light and colour continued from its ring, never carried in from a distant part of it).
+    light and colour continued from its ring, never carried in from a distant part of it), at
+    the strength of the source's own detail (its robust std, scaled by at most
+    :data:`GRAIN_GAIN`): patches chosen to match the smooth start are calmer than the source.
     """
     from .exemplar import synthesise
     est = np.zeros(layer.shape, np.float32)
@@ -395,9 +404,36 @@ def _resynthesise(layer, src, part, out_rgb, out_a, seed, grain_only=False):
         straight_res[both] = res[both, :3] / np.maximum(res[both, 3:4], 1e-6)
         w = ndimage.gaussian_filter(both.astype(np.float64), GRAIN_SIGMA)
         low = ndimage.gaussian_filter(straight_res, (GRAIN_SIGMA, GRAIN_SIGMA, 0))
-        low = low[part] / np.maximum(w[part], 1e-6)[:, None]
-        synth = np.clip(out_rgb[part] + synth - low, 0, 1)
+        low = low / np.maximum(w, 1e-6)[..., None]
+        # the patches' detail, and the source's to compare, each without the light the
+        # high-pass leaves in (:func:`_finer`)
+        detail = _finer(synth - low[part], part)
+        source = _finer((straight_res - low)[src], src)
+        # the patches best matching a smooth start are the calmer ones: the grain laid in is
+        # brought to the strength of the source's own (robust std, :func:`grain`)
+        gain = _robust_std(source) / max(_robust_std(detail), 1e-6)
+        detail = detail * float(np.clip(gain, 1 / GRAIN_GAIN, GRAIN_GAIN))
+        synth = np.clip(out_rgb[part] + detail, 0, 1)
     out_rgb[part] = synth
+
+
+def _finer(values, mask):
+    """``values`` (N, 3) on ``mask`` less their Gaussian blur at twice :data:`GRAIN_SIGMA`
+    (normalised over ``mask``): the light a high-pass at :data:`GRAIN_SIGMA` leaves in, while
+    the streaks it kept stay."""
+    # (a blur this wide is taken on a grid 4 times coarser, bilinearly brought back)
+    f = 4
+    h, w = mask.shape
+    hh, ww = -(-h // f), -(-w // f)
+    full = np.zeros((hh * f, ww * f, 4))
+    full[:h, :w][mask] = np.concatenate([values, np.ones((len(values), 1))], -1)
+    small = full.reshape(hh, f, ww, f, 4).mean(axis=(1, 3))
+    small = ndimage.gaussian_filter(small, (2 * GRAIN_SIGMA / f, 2 * GRAIN_SIGMA / f, 0))
+    ys, xs = np.nonzero(mask)
+    at = [(ys + 0.5) / f - 0.5, (xs + 0.5) / f - 0.5]
+    low = np.stack([ndimage.map_coordinates(small[..., c], at, order=1, mode="nearest")
+                    for c in range(4)], -1)
+    return values - low[:, :3] / np.maximum(low[:, 3:], 1e-6)
 
 
 def _silhouette(alpha, label, p, info, domain, cls):
