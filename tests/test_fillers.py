@@ -449,6 +449,32 @@ def test_a_u_turn_without_ink_rounds_its_corners_as_far_as_the_hole_allows():
     assert u_turn(3.0) < 1.0
 
 
+def test_a_u_turn_tries_no_side_beyond_the_hole():
+    """Two parallel outlines entering a hole too narrow for their U turn (it ends 12 px past
+    the ends, 20 px wide where they lie 50 apart): no side fits, and the search for one tries
+    no side that lies farther than :data:`SLACK` (and a pixel) beyond the hole's deepest pixel,
+    where every straight sample would lie outside it, not pushes all across the image."""
+    from posecore.fillers import strokes
+    from posecore.fillers.regions import End
+    domain = np.zeros((200, 200), bool)
+    domain[5:66, 20:32] = True
+    domain[25:45, 20:32] = False  # the hole splits: no side joins the two ends inside it
+    away = ndimage.distance_transform_edt(~domain)
+    ends = [End(np.array([row, 20.0]), np.array([0.0, 1.0]), 0.0, np.zeros(3), 0, 1) for row in (10.0, 60.0)]
+    tried = []
+    rounded = strokes._rounded
+
+    def spy(points, radius, n):
+        tried.append(points[1][1])  # the side's column
+        return rounded(points, radius, n)
+    strokes._rounded = spy
+    try:
+        assert strokes.curve(ends[0], ends[1], away) is None
+    finally:
+        strokes._rounded = rounded
+    assert tried and max(tried) <= 31 + strokes.SLACK + 1.0, max(tried)
+
+
 def test_a_line_end_knows_the_region_beside_it_when_the_hole_runs_along_the_line():
     """An arm lay along the inside of a box's right outline: where the outline enters the hole,
     the body beside it is unknown for 20 px back along the line; the end still finds the body

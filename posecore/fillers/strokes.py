@@ -132,6 +132,16 @@ def _rounded(points, radius, n):
     return np.concatenate(out)
 
 
+#: the most samples a rounded corner of :func:`_rounded` has (its largest fillet)
+QUAD_MAX = int(4 * max(FILLETS) * DENSITY)
+
+
+def _deepest(away, d):
+    """The farthest any pixel of the hole (``away`` 0) lies along unit direction ``d``."""
+    y, x = np.nonzero(away == 0)
+    return float(np.max(y * d[0] + x * d[1])) if y.size else -np.inf
+
+
 def _u_turn(a, b, away, n):
     """Two corners and a straight side joining parallel ends ``a`` and ``b`` (None: no room).
 
@@ -141,7 +151,8 @@ def _u_turn(a, b, away, n):
     lines is taken to be region, its covered side kept straight.  The pushes are tried
     outwards from the ends; those that do not fit before the first that does are
     skipped (the hole may begin a few px past where the lines enter it), and the
-    search stops at the first that does not fit after it.  The side is then drawn back
+    search stops at the first that does not fit after it, or where a side would lie
+    beyond the hole's deepest pixel by more than :data:`SLACK` (no deeper one fits).  The side is then drawn back
     by :data:`SLACK` and half the ink width, and for a boundary without ink by
     :data:`EDGE_INSET` more.
     """
@@ -164,8 +175,15 @@ def _u_turn(a, b, away, n):
                 return pts
         return None
 
+    # a side deeper than every pixel of the hole (``away`` 0) by SLACK and a rounded pixel's
+    # 0.71 px lies farther than SLACK from it at all its straight samples, which are n of at
+    # most 3 n + 2 * QUAD_MAX: where n outweighs 2 % of that, no deeper push fits either
+    deepest = _deepest(away, d)
+    stop = deepest - base + SLACK + 0.75 if n > 0.02 * (3 * n + 2 * QUAD_MAX) else np.inf
     best = None
     for s in np.arange(2.0, h + w, 1.0):
+        if s > stop:
+            break
         if fit(s) is None:
             if best is not None:
                 break
