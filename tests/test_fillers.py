@@ -1215,6 +1215,29 @@ def test_illustration_continues_a_rounded_corner_round_a_covered_side():
     assert (out[hole][..., 3][sd[hole] > 1.5] < 0.5).all()  # the ground beyond stays clear
 
 
+def test_a_line_entering_at_a_junction_goes_on_round_the_torso_s_corner():
+    """A rounded torso over a narrower leg, the arm over the torso's side down to where its
+    rounded bottom corner meets the leg's outline: at the hole the two lines are one ink
+    junction (an L, no line end as a whole).  Its two branches are line ends of their own:
+    the torso's bottom outline goes on round its corner and up the torso's side, where the
+    box was (not at the hole's edge), and the leg's outline stops at the junction (nothing
+    drawn up inside the torso)."""
+    h, w = 140, 110
+    torso, sd = rounded_outlined_box(h, w, (20, 110, 10, 72), 16.0, [0.3, 0.7, 0.4])
+    leg = outlined_box(h, w, (100, h + 10, 12, 68), [0.45, 0.3, 0.6])
+    truth = np.where(torso[..., 3:] > 0, torso, leg).astype(np.float32)
+    hole = np.zeros((h, w), bool)
+    hole[12:106, 67:86] = True
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.5)
+    cols = [np.flatnonzero(dark[y, 67:86]).mean() + 67 for y in range(35, 95)]
+    assert np.abs(np.array(cols) - 70.0).max() <= 1.0, cols  # the torso's own side, straight
+    assert not (dark & hole & (sd < -4.0)).any()  # no line up inside the torso
+    assert (out[hole][..., 3][sd[hole] > 1.5] < 0.5).all()  # the ground beyond stays clear
+
+
 def test_bend_fits_the_rounded_corner_a_line_enters_on():
     """The bottom outline of a rounded box enters the hole on its corner's arc: the corner
     fitted to the box's contour is the outline's own circle (centre and radius within 1 px),

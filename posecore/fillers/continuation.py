@@ -7,7 +7,8 @@ by curves, corners, U turns or a rounded box's side (:func:`.strokes.pair_ends`;
 region group, :func:`.regions.region_groups`, so a cel-shaded region's outline is one
 line whatever tone lies beside it; the rounded corner a line enters on, :func:`bend`).  A line left unpaired runs on straight across the
 domain when it lies inside a body (shadow edges, folds) or is the figure's edge without
-ink (backdrop on one side, body on the other).  A curve without ink that only runs along
+ink (backdrop on one side, body on the other); a branch of an ink junction left unpaired
+stops where it is (a leg's outline at the torso's) and is dropped.  A curve without ink that only runs along
 the clear rim of the domain is dropped (:func:`along_rim`).  After labelling,
 :func:`outline` inks the new boundaries between classes an ink line separates.
 """
@@ -66,10 +67,16 @@ def continue_lines(rgba, known, cls, info, ink, domain, backdrop=()):
         inner = e.left >= 0 and e.right >= 0 and e.left not in clear and e.right not in clear
         # and lone silhouette boundaries without ink (backdrop on one side, body on the other)
         edge = e.width == 0 and e.left >= 0 and e.right >= 0 and (e.left in clear) != (e.right in clear)
-        if i not in paired and ((inner and (e.width == 0 or e.left == e.right)) or edge):
+        if i not in paired and not e.junction and ((inner and (e.width == 0 or e.left == e.right)) or edge):
             pts = ray(e, domain)
             if pts is not None:
                 pairs.append((i, None, pts))
+    # a branch of an ink junction left unpaired is no line of its own (a leg's outline stops
+    # at the torso's): dropped, so no new boundary is inked for it either
+    keep = [i for i, e in enumerate(ends) if i in paired or not e.junction]
+    index = {i: k for k, i in enumerate(keep)}
+    ends = [ends[i] for i in keep]
+    pairs = [(index[i], None if j is None else index[j], pts) for i, j, pts in pairs]
     clear_px = known & (rgba[..., 3] < 0.5)
     if clear_px.any():
         to_clear = ndimage.distance_transform_edt(~clear_px)

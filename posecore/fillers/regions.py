@@ -71,6 +71,7 @@ class End:
     colour: np.ndarray     # (3,) straight ink colour (zeros for boundaries)
     left: int              # class on the left of the direction (-1 unknown)
     right: int             # class on the right
+    junction: bool = False  # one branch of an ink junction at the hole (see :func:`line_ends`)
 
 
 def nearest_fill(values, known):
@@ -505,12 +506,17 @@ def _ends_of(strokes, group_of, rgba, cls, dist, ink):
         if len(pts) < 6:
             continue
         branches = [(pts, *_axis(pts, entry))]
+        junction = False
         if ink is not None:
             # an ink line with a blob stuck to it near the hole (a pattern's dot): the line's
-            # own branch gives the end; a junction (two branches) keeps the old test
+            # own branch gives the end; a junction (two branches) that is no line as a whole (a
+            # torso's bottom outline meeting a leg's at the corner, an L) gives an end per branch
             found = _branches(pts, entry)
             if len(found) == 1 and len(found[0][0]) < ALL_SHARE * len(pts):
                 branches = found
+            elif len(found) == 2 and branches[0][2] < 4.0:
+                branches = found
+                junction = True
         for pts, axis, elong in branches:
             proj = (pts - entry) @ axis
             length = max(float(np.ptp(proj)), 1.0)
@@ -527,13 +533,20 @@ def _ends_of(strokes, group_of, rgba, cls, dist, ink):
                     continue
             else:
                 width, colour = 0.0, np.zeros(3)
-            left, right = _side_classes(cls, entry, axis, width / 2 + 2.0)
-            out.append(End(entry, axis, width, np.clip(colour, 0, 1), left, right))
+            probe = pts.mean(axis=0) if junction else entry  # (the branch's own sides)
+            left, right = _side_classes(cls, probe, axis, width / 2 + 2.0)
+            out.append(End(entry, axis, width, np.clip(colour, 0, 1), left, right, junction))
     return out
 
 
 def line_ends(rgba, cls, ink, domain):
-    """Every :class:`End` of an ink stroke or a class boundary at the edge of ``domain``."""
+    """Every :class:`End` of an ink stroke or a class boundary at the edge of ``domain``.
+
+    Where two ink branches meet at the hole and are no one line (a torso's bottom outline
+    meeting a leg's at its corner), each branch is an end of its own, marked ``junction``,
+    its sides read beside its own pixels: only the branch that goes on round a rounded
+    corner it enters on pairs (:func:`.strokes.curve`); the other stops there.
+    """
     dist = ndimage.distance_transform_edt(~domain)
     ends = []
     if ink.any():

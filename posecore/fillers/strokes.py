@@ -27,7 +27,8 @@ each pair is joined by a curve:
   :func:`.continuation.bend` to the region the two ends bound), a rounded box's side
   (:func:`_box_side`): on round that corner to where the line runs square to the other
   end's edge, straight, and into that edge by a corner as round, if it stays in the hole.
-  Otherwise, where the two directions' rays meet ahead of both ends and the line
+  An end that is a branch of an ink junction (:func:`.regions.line_ends`) is joined only so:
+  its direction is its corner's, not a side's.  Otherwise, where the two directions' rays meet ahead of both ends and the line
   turns by more than :data:`CORNER` degrees, two straight segments through that
   point (a corner, as on a rounded-rectangle torso cut by an arm); otherwise a cubic
   Bezier with the ends' directions as tangents (control points a third of the chord
@@ -300,6 +301,8 @@ def curve(a, b, away=None, corners=(None, None)):
         pts = _box_side(ends[0], ends[1], away, n)
         if pts is not None:
             return pts
+    if a.junction or b.junction:  # (its direction is the corner's: no U turn, corner or Bezier)
+        return None
     if away is not None and np.dot(a.direction, b.direction) > np.cos(np.radians(U_TURN)):
         return _u_turn(a, b, away, n)
     corner = _corner(a, b)
