@@ -449,6 +449,32 @@ def test_a_u_turn_without_ink_rounds_its_corners_as_far_as_the_hole_allows():
     assert u_turn(3.0) < 1.0
 
 
+def test_a_u_turn_tries_no_side_beyond_the_hole():
+    """Two parallel outlines entering a hole too narrow for their U turn (it ends 12 px past
+    the ends, 20 px wide where they lie 50 apart): no side fits, and the search for one tries
+    no side that lies farther than :data:`SLACK` (and a pixel) beyond the hole's deepest pixel,
+    where every straight sample would lie outside it, not pushes all across the image."""
+    from posecore.fillers import strokes
+    from posecore.fillers.regions import End
+    domain = np.zeros((200, 200), bool)
+    domain[5:66, 20:32] = True
+    domain[25:45, 20:32] = False  # the hole splits: no side joins the two ends inside it
+    away = ndimage.distance_transform_edt(~domain)
+    ends = [End(np.array([row, 20.0]), np.array([0.0, 1.0]), 0.0, np.zeros(3), 0, 1) for row in (10.0, 60.0)]
+    tried = []
+    rounded = strokes._rounded
+
+    def spy(points, radius, n):
+        tried.append(points[1][1])  # the side's column
+        return rounded(points, radius, n)
+    strokes._rounded = spy
+    try:
+        assert strokes.curve(ends[0], ends[1], away) is None
+    finally:
+        strokes._rounded = rounded
+    assert tried and max(tried) <= 31 + strokes.SLACK + 1.0, max(tried)
+
+
 def test_a_line_end_knows_the_region_beside_it_when_the_hole_runs_along_the_line():
     """An arm lay along the inside of a box's right outline: where the outline enters the hole,
     the body beside it is unknown for 20 px back along the line; the end still finds the body
@@ -1236,6 +1262,29 @@ def test_illustration_continues_a_rounded_corner_round_a_covered_side():
     drawn = dark & hole
     # the corners are round as the box's: every drawn ink pixel lies on its outline
     assert (ndimage.distance_transform_edt(~(ink & (sd <= 0)))[drawn] <= 1.5).all()
+    assert (out[hole][..., 3][sd[hole] > 1.5] < 0.5).all()  # the ground beyond stays clear
+
+
+def test_a_line_entering_at_a_junction_goes_on_round_the_torso_s_corner():
+    """A rounded torso over a narrower leg, the arm over the torso's side down to where its
+    rounded bottom corner meets the leg's outline: at the hole the two lines are one ink
+    junction (an L, no line end as a whole).  Its two branches are line ends of their own:
+    the torso's bottom outline goes on round its corner and up the torso's side, where the
+    box was (not at the hole's edge), and the leg's outline stops at the junction (nothing
+    drawn up inside the torso)."""
+    h, w = 140, 110
+    torso, sd = rounded_outlined_box(h, w, (20, 110, 10, 72), 16.0, [0.3, 0.7, 0.4])
+    leg = outlined_box(h, w, (100, h + 10, 12, 68), [0.45, 0.3, 0.6])
+    truth = np.where(torso[..., 3:] > 0, torso, leg).astype(np.float32)
+    hole = np.zeros((h, w), bool)
+    hole[12:106, 67:86] = True
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.5)
+    cols = [np.flatnonzero(dark[y, 67:86]).mean() + 67 for y in range(35, 95)]
+    assert np.abs(np.array(cols) - 70.0).max() <= 1.0, cols  # the torso's own side, straight
+    assert not (dark & hole & (sd < -4.0)).any()  # no line up inside the torso
     assert (out[hole][..., 3][sd[hole] > 1.5] < 0.5).all()  # the ground beyond stays clear
 
 

@@ -27,7 +27,8 @@ each pair is joined by a curve:
   :func:`.continuation.bend` to the region the two ends bound), a rounded box's side
   (:func:`_box_side`): on round that corner to where the line runs square to the other
   end's edge, straight, and into that edge by a corner as round, if it stays in the hole.
-  Otherwise, where the two directions' rays meet ahead of both ends and the line
+  An end that is a branch of an ink junction (:func:`.regions.line_ends`) is joined only so:
+  its direction is its corner's, not a side's.  Otherwise, where the two directions' rays meet ahead of both ends and the line
   turns by more than :data:`CORNER` degrees, two straight segments through that
   point (a corner, as on a rounded-rectangle torso cut by an arm); otherwise a cubic
   Bezier with the ends' directions as tangents (control points a third of the chord
@@ -132,6 +133,16 @@ def _rounded(points, radius, n):
     return np.concatenate(out)
 
 
+#: the most samples a rounded corner of :func:`_rounded` has (its largest fillet)
+QUAD_MAX = int(4 * max(FILLETS) * DENSITY)
+
+
+def _deepest(away, d):
+    """The farthest any pixel of the hole (``away`` 0) lies along unit direction ``d``."""
+    y, x = np.nonzero(away == 0)
+    return float(np.max(y * d[0] + x * d[1])) if y.size else -np.inf
+
+
 def _u_turn(a, b, away, n):
     """Two corners and a straight side joining parallel ends ``a`` and ``b`` (None: no room).
 
@@ -141,7 +152,8 @@ def _u_turn(a, b, away, n):
     lines is taken to be region, its covered side kept straight.  The pushes are tried
     outwards from the ends; those that do not fit before the first that does are
     skipped (the hole may begin a few px past where the lines enter it), and the
-    search stops at the first that does not fit after it.  The side is then drawn back
+    search stops at the first that does not fit after it, or where a side would lie
+    beyond the hole's deepest pixel by more than :data:`SLACK` (no deeper one fits).  The side is then drawn back
     by :data:`SLACK` and half the ink width, and for a boundary without ink by
     :data:`EDGE_INSET` more.
     """
@@ -164,8 +176,15 @@ def _u_turn(a, b, away, n):
                 return pts
         return None
 
+    # a side deeper than every pixel of the hole (``away`` 0) by SLACK and a rounded pixel's
+    # 0.71 px lies farther than SLACK from it at all its straight samples, which are n of at
+    # most 3 n + 2 * QUAD_MAX: where n outweighs 2 % of that, no deeper push fits either
+    deepest = _deepest(away, d)
+    stop = deepest - base + SLACK + 0.75 if n > 0.02 * (3 * n + 2 * QUAD_MAX) else np.inf
     best = None
     for s in np.arange(2.0, h + w, 1.0):
+        if s > stop:
+            break
         if fit(s) is None:
             if best is not None:
                 break
@@ -282,6 +301,8 @@ def curve(a, b, away=None, corners=(None, None)):
         pts = _box_side(ends[0], ends[1], away, n)
         if pts is not None:
             return pts
+    if a.junction or b.junction:  # (its direction is the corner's: no U turn, corner or Bezier)
+        return None
     if away is not None and np.dot(a.direction, b.direction) > np.cos(np.radians(U_TURN)):
         return _u_turn(a, b, away, n)
     corner = _corner(a, b)
