@@ -1203,7 +1203,6 @@ def test_a_change_of_hue_without_a_step_in_any_channel_parts_two_regions():
     edge's threshold at the junction (red by 0.125 down, green by 0.1 up), but the hue changes;
     in art drawn without ink the torso and the leg are two classes, and a hole across the junction
     is filled with the torso's colour above it and the leg's below it, not a blend of the two."""
-    from posecore.fillers.regions import RING, classes, edge_mask, ink_mask
     h, w = 120, 120
     torso, leg = np.array([0.625, 0.7, 0.35]), np.array([0.5, 0.8, 0.3])
     rgb = np.zeros((h, w, 3))
@@ -1213,13 +1212,8 @@ def test_a_change_of_hue_without_a_step_in_any_channel_parts_two_regions():
     truth = premul(rgb, a)
     hole = np.zeros((h, w), bool)
     hole[40:80, 45:75] = True
-    known = ~hole
-    rgba = np.where(known[..., None], truth.astype(np.float64), 0.0)
-    near = ndimage.distance_transform_edt(hole) <= RING
-    ink = ink_mask(rgba, known)
-    assert not ink.any()
-    cls, _ = classes(rgba, known, ink, edge_mask(rgba, known, hue=True), near & known)
-    assert cls[35, 60] >= 0 and cls[90, 60] >= 0 and cls[35, 60] != cls[90, 60]
+    above, below = _one_class_each(truth, hole)
+    assert above >= 0 and below >= 0 and above != below
     layer = truth.copy()
     layer[hole] = 0.0
     out = filler("illustration").fill(layer, hole, hole.copy())
@@ -1242,6 +1236,17 @@ def rounded_outlined_box(h, w, box, radius, body, width=3):
     return premul(rgb, (sd <= 0).astype(float)), sd
 
 
+def filled_side(truth, hole, rows):
+    """Fill ``truth`` with ``hole`` unknown: the fill, its dark opaque (ink) pixels, and on each
+    of ``rows`` the mean column of the ink within the hole's columns (where a side was drawn)."""
+    layer = truth.copy()
+    layer[hole] = (1.0, 0.0, 1.0, 1.0)
+    out = filler("illustration").fill(layer, hole, hole.copy())
+    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.5)
+    x0, x1 = np.flatnonzero(hole.any(axis=0))[[0, -1]]
+    return out, dark, np.array([np.flatnonzero(dark[y, x0:x1 + 1]).mean() + x0 for y in rows])
+
+
 def test_illustration_continues_a_rounded_corner_round_a_covered_side():
     """The arm lay along a rounded box's right side, wider than it: the top outline enters the
     hole straight, the bottom one on its rounded corner (its direction is the arc's mean, 40
@@ -1252,12 +1257,8 @@ def test_illustration_continues_a_rounded_corner_round_a_covered_side():
     truth, sd = rounded_outlined_box(h, w, (20, 110, 10, 72), 16.0, [0.3, 0.7, 0.4])
     hole = np.zeros((h, w), bool)
     hole[12:101, 52:86] = True
-    layer = truth.copy()
-    layer[hole] = (1.0, 0.0, 1.0, 1.0)
-    out = filler("illustration").fill(layer, hole, hole.copy())
-    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.5)
-    cols = [np.flatnonzero(dark[y, 52:86]).mean() + 52 for y in range(40, 90)]
-    assert np.abs(np.array(cols) - 70.0).max() <= 1.0, cols  # the box's own side, straight
+    out, dark, cols = filled_side(truth, hole, range(40, 90))
+    assert np.abs(cols - 70.0).max() <= 1.0, cols  # the box's own side, straight
     ink = sd > -3.0
     drawn = dark & hole
     # the corners are round as the box's: every drawn ink pixel lies on its outline
@@ -1278,12 +1279,8 @@ def test_a_line_entering_at_a_junction_goes_on_round_the_torso_s_corner():
     truth = np.where(torso[..., 3:] > 0, torso, leg).astype(np.float32)
     hole = np.zeros((h, w), bool)
     hole[12:106, 67:86] = True
-    layer = truth.copy()
-    layer[hole] = (1.0, 0.0, 1.0, 1.0)
-    out = filler("illustration").fill(layer, hole, hole.copy())
-    dark = (out[..., :3].sum(-1) < 0.5) & (out[..., 3] > 0.5)
-    cols = [np.flatnonzero(dark[y, 67:86]).mean() + 67 for y in range(35, 95)]
-    assert np.abs(np.array(cols) - 70.0).max() <= 1.0, cols  # the torso's own side, straight
+    out, dark, cols = filled_side(truth, hole, range(35, 95))
+    assert np.abs(cols - 70.0).max() <= 1.0, cols  # the torso's own side, straight
     assert not (dark & hole & (sd < -4.0)).any()  # no line up inside the torso
     assert (out[hole][..., 3][sd[hole] > 1.5] < 0.5).all()  # the ground beyond stays clear
 
