@@ -270,22 +270,12 @@ def plain_bodies(rgba, known, cls, info, pat, ring):
     kind[off] = -2
     kind[off & ndimage.binary_dilation(cls < 0)] = -1  # a line's antialiased rim, not a dot
     kind[~known] = -3  # (the unknown is no change)
-    change = np.zeros(cls.shape, bool)
-    for a, b, ca, cb in ((kind[:, 1:], kind[:, :-1], change[:, 1:], change[:, :-1]),
-                         (kind[1:, :], kind[:-1, :], change[1:, :], change[:-1, :])):
-        d = (a != b) & (a != -3) & (b != -3)
-        ca |= d
-        cb |= d
+    change = _between(kind, lambda a, b: (a != b) & (a != -3) & (b != -3))
     if not change.any():
         return cls, info, pat
     far = ndimage.distance_transform_edt(~change) > PLAIN
     # pixels next to another colour of the pattern (a class, or a dot merged in), not ink
-    beside = np.zeros(cls.shape, bool)
-    for a, b, ca, cb in ((kind[:, 1:], kind[:, :-1], beside[:, 1:], beside[:, :-1]),
-                         (kind[1:, :], kind[:-1, :], beside[1:, :], beside[:-1, :])):
-        d = (a != b) & (a >= -2) & (b >= -2) & (a != -1) & (b != -1)
-        ca |= d
-        cb |= d
+    beside = _between(kind, lambda a, b: (a != b) & (a >= -2) & (b >= -2) & (a != -1) & (b != -1))
     body = np.zeros(cls.shape, bool)
     for k in np.flatnonzero(pat):
         lab, n = ndimage.label(cls == k)
@@ -321,6 +311,18 @@ def plain_bodies(rgba, known, cls, info, pat, ring):
     else:
         cls[body] = -1
     return cls, info, pat
+
+
+def _between(kind, differ):
+    """Both pixels of every pair of 4-neighbours of ``kind`` (H, W) for which ``differ(a, b)``
+    holds (elementwise on the two shifted arrays)."""
+    out = np.zeros(kind.shape, bool)
+    for a, b, ca, cb in ((kind[:, 1:], kind[:, :-1], out[:, 1:], out[:, :-1]),
+                         (kind[1:, :], kind[:-1, :], out[1:, :], out[:-1, :])):
+        d = differ(a, b)
+        ca |= d
+        cb |= d
+    return out
 
 
 def of_colours(rgb, colours):

@@ -143,6 +143,16 @@ def _deepest(away, d):
     return float(np.max(y * d[0] + x * d[1])) if y.size else -np.inf
 
 
+def _in_hole(pts, away):
+    """Whether the samples ``pts`` lie within :data:`SLACK` of the hole (``away``: the distance
+    to it), all but 2 % of them; None when one falls off the image."""
+    h, w = away.shape
+    y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+    if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any():
+        return None
+    return bool((away[y, x] > SLACK).mean() <= 0.02)
+
+
 def _u_turn(a, b, away, n):
     """Two corners and a straight side joining parallel ends ``a`` and ``b`` (None: no room).
 
@@ -169,10 +179,10 @@ def _u_turn(a, b, away, n):
         pb = b.point + (base - np.dot(b.point, d) + s) * d
         for r in (FILLETS[::-1] if a.width + b.width == 0 else FILLETS):  # see the module docstring
             pts = _rounded(np.array([a.point, pa, pb, b.point]), r, n)
-            y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
-            if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any():
+            inside = _in_hole(pts, away)
+            if inside is None:
                 return None
-            if (away[y, x] > SLACK).mean() <= 0.02:
+            if inside:
                 return pts
         return None
 
@@ -278,11 +288,7 @@ def _box_side(s, b, away, n):
     start = int(np.argmin(np.hypot(*(pts - s.point).T)))  # s may enter on its own corner already
     pts = np.concatenate([_polyline(np.array([s.point, pts[start]]), 4), pts[start:],
                           _polyline(np.array([pts[-1], b.point]), 4)])
-    h, w = away.shape
-    y, x = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
-    if (y < 0).any() or (y >= h).any() or (x < 0).any() or (x >= w).any():
-        return None
-    return pts if (away[y, x] > SLACK).mean() <= 0.02 else None
+    return pts if _in_hole(pts, away) else None
 
 
 def curve(a, b, away=None, corners=(None, None)):
